@@ -57,6 +57,8 @@ from rollpipe.stages.fuzzy_fit import fitted_model, kept_mask, rebuild_model
 
 PARTIALS = ("clp", "clbeta", "clbetadot", "clphi", "cl_alpha_phi")
 EXTRA_PARTIALS = ("clalpha", "clalphadot")
+#: inputs whose products with each other may form a kinematic relation
+ANGLE_INPUTS = frozenset({"alpha_rad", "beta_rad", "phi_rad", "theta_rad"})
 COMBINATIONS = ("clp_osc", "c_phi", "c_phidot", "dcl_phi", "dcl_alphaphi", "dcl_osc")
 TOTALS = ("dcl_dphi_total", "damping_total")
 IDENT = PARTIALS + ("clp_osc", "c_phi", "c_phidot") + TOTALS
@@ -149,7 +151,10 @@ def identifiability_columns(
     widths = np.minimum(widths, cfg.ident_max_width)
     names = list(directions)
     dirs = np.stack([directions[k][q_idx][:, act] / sd for k in names], axis=1)
-    ident_q = twin_identifiability(z_fit, z_all[q_idx], dirs, widths)
+    # kinematic twins: products of the rig's angles, and of an angle with a rate
+    inputs = [model.feature_names_[j] for j in act]
+    angles = np.array([name in ANGLE_INPUTS for name in inputs])
+    ident_q = twin_identifiability(z_fit, z_all[q_idx], dirs, widths, quadratic=angles)
     # every row takes the value of its nearest query point (standardised inputs)
     _, nearest = cKDTree(z_all[q_idx]).query(z_all)
     return {k: ident_q[nearest, j] for j, k in enumerate(names)}

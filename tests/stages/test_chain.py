@@ -56,10 +56,63 @@ def test_campaign_separates_clbeta_and_its_alpha_derivative(campaign_runs):
 
 
 def test_single_run_marks_the_alpha_derivative_undetermined(campaign_runs):
+    # a decaying run spends most of its points near wings level, where clbeta is
+    # determined (stiffness = Clbeta sin theta); the sustained runs below test clbeta
     frame, meta = campaign_runs[2]
     fit = fit_campaign([frame], [meta])
     med = fit.scalars["campaign_median"]
     assert med["clbeta_alpha_ident"] < 0.1 and med["clalpha_ident"] < 0.1, med
+
+
+@pytest.fixture(scope="module")
+def sustained_runs():
+    """The campaign configuration with little damping: the runs roll +-25 deg throughout."""
+    aero = dict(CAMPAIGN_AERO, cl_p=-0.01)
+    out = []
+    for i, theta in enumerate(CAMPAIGN_THETAS):
+        frame, meta, _ = simulate(
+            f"sust{i}",
+            aero,
+            LOW_NOISE,
+            100 + i,
+            duration_s=20.0,
+            rig={"theta_deg": theta},
+            initial={"phi_deg": 25.0},
+        )
+        out.append((frame, meta))
+    return out
+
+
+def test_sustained_campaign_separates_clbeta_and_its_alpha_derivative(sustained_runs):
+    fit = fit_campaign([f for f, _ in sustained_runs], [m for _, m in sustained_runs])
+    med = fit.scalars["campaign_median"]
+    alpha = np.concatenate([f["alpha_rad"].to_numpy() for f, _ in sustained_runs])
+    truth = -0.10 - 1.0 * (alpha - np.deg2rad(6.0))
+    est = np.concatenate([f["clbeta"] for f in fit.derivatives])
+    assert abs(np.median(est) / np.median(truth) - 1) < 0.2
+    assert np.sqrt(np.mean((est - truth) ** 2)) < 0.1 * np.sqrt(np.mean(truth**2))
+    assert abs(med["clbeta_alpha"] / -1.0 - 1) < 0.2, med["clbeta_alpha"]
+    # alpha and beta^2 fall together on every run (partly collinear): 1/VIF above 0.4
+    assert med["clbeta_ident"] > 0.75 and med["clbeta_alpha_ident"] > 0.4, med
+
+
+def test_sustained_single_runs_leave_clbeta_and_its_alpha_derivative_undetermined(
+    sustained_runs,
+):
+    for frame, meta in sustained_runs:
+        fit = fit_campaign([frame], [meta])
+        med = fit.scalars["campaign_median"]
+        assert med["clbeta_ident"] < 0.1, (meta["theta_deg"], med)
+        assert med["clbeta_alpha_ident"] < 0.1 and med["clalpha_ident"] < 0.1, med
+    # ... but at wings level the run's roll stiffness is Clbeta sin(theta): determined
+    frame, meta = sustained_runs[2]
+    d = fit_campaign([frame], [meta]).derivatives[0]
+    beta = np.abs(frame["beta_rad"].to_numpy())
+    level, flank = beta < 0.1 * beta.max(), beta > 0.6 * beta.max()
+    assert np.median(d["clbeta_ident"][level]) > 0.2
+    assert np.median(d["clbeta_ident"][flank]) < 0.1
+    truth = -0.10 - 1.0 * (frame["alpha_rad"].to_numpy() - np.deg2rad(6.0))
+    assert np.median(np.abs(d["clbeta"][level] / truth[level] - 1)) < 0.1
 
 
 def test_chain_is_registered_and_fuzzy_model_travels_privately():
