@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rollpipe.physics import motion
 from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_path_slopes, ftr_rates
 
 D_PHI = 1e-4
@@ -99,45 +100,22 @@ def equilibria(model: Any, theta_rad: float, limit_rad: float) -> list[dict[str,
 def well_events(
     t: NDArray, phi: NDArray, wells_rad: list[float], barriers_rad: list[float]
 ) -> list[dict[str, float]]:
-    """Well-to-well transitions of the true motion.
+    """Well-to-well transitions of the true motion (:func:`rollpipe.physics.motion.well_events`).
 
     A transition into well ``j`` is committed when phi comes within half the
     barrier-to-well distance of ``w_j``; its time is the (interpolated) last barrier
-    crossing before that.
+    crossing before that; ``peak_phi_deg`` is the largest excursion after it.
     """
-    if len(wells_rad) < 2:
-        return []
-    wells = np.asarray(wells_rad)
-    bars = np.asarray(barriers_rad)
-    basin = np.searchsorted(bars, phi)
-    events: list[dict[str, float]] = []
-    cur = int(basin[0])
-    last_cross = float(t[0])
-    for i in range(1, phi.size):
-        b = int(basin[i])
-        if b != basin[i - 1]:
-            j = min(b, int(basin[i - 1]))  # barrier between basins j and j+1
-            y0, y1 = phi[i - 1] - bars[j], phi[i] - bars[j]
-            frac = y0 / (y0 - y1) if y0 != y1 else 0.0
-            last_cross = float(t[i - 1] + frac * (t[i] - t[i - 1]))
-        if b != cur:
-            edge = bars[b - 1] if b > cur else bars[b]
-            if abs(phi[i] - wells[b]) <= 0.5 * abs(wells[b] - edge):
-                events.append(
-                    {
-                        "t_s": round(last_cross, 4),
-                        "from_phi_deg": round(math.degrees(wells[cur]), 3),
-                        "to_phi_deg": round(math.degrees(wells[b]), 3),
-                    }
-                )
-                cur = b
-    # the largest excursion after each event, until the next one (roll-off size)
-    times = [e["t_s"] for e in events] + [float(t[-1]) + 1.0]
-    for e, t_next in zip(events, times[1:], strict=True):
-        seg = phi[(t >= e["t_s"]) & (t < t_next)]
-        if seg.size:
-            peak = seg.max() if e["to_phi_deg"] > e["from_phi_deg"] else seg.min()
-            e["peak_phi_deg"] = round(math.degrees(float(peak)), 3)
+    events = []
+    for d in motion.well_events(t, phi, np.asarray(wells_rad), np.asarray(barriers_rad)):
+        e = {
+            "t_s": round(d.t_s, 4),
+            "from_phi_deg": round(math.degrees(d.from_level), 3),
+            "to_phi_deg": round(math.degrees(d.to_level), 3),
+        }
+        if math.isfinite(d.peak):
+            e["peak_phi_deg"] = round(math.degrees(d.peak), 3)
+        events.append(e)
     return events
 
 

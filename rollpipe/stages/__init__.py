@@ -6,6 +6,7 @@ from rollpipe.errors import ConfigError, did_you_mean
 from rollpipe.stages import (
     atf_fit,
     campaign_fit,
+    classify,
     compare,
     derivatives,
     frequency_response,
@@ -26,6 +27,7 @@ REGISTRY: dict[str, StageSpec] = {
         filter_stage.SPEC,
         fuzzy_fit.SPEC,
         derivatives.SPEC,
+        classify.SPEC,
         frequency_response.SPEC,
         atf_fit.SPEC,
         compare.SPEC,
@@ -48,7 +50,7 @@ CANONICAL_ORDER: dict[str, tuple[str, ...]] = {
 }
 
 #: Stages of the design card not built yet, with where they are planned.
-PLANNED = {"classify": "the verdicts (a later issue)"}
+PLANNED: dict[str, str] = {}
 
 
 def unknown_stage_message(name: str) -> str:
