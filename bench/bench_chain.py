@@ -4,7 +4,7 @@
 
 A simulated wing-rock run (60 s at 200 Hz, the sample runs' measurement effects)
 through ingest and friction once, then timed: filter, fuzzy_fit (structure search),
-a fixed-structure fuzzy fit, derivatives, and the whole filter -> derivatives chain.
+a fixed-structure fuzzy fit, derivatives, classify, and the whole filter -> classify chain.
 Prints medians of repeats and the peak traced memory of one chain.
 """
 
@@ -22,7 +22,7 @@ from _chain_runs import SAMPLE_EFFECTS, WING_ROCK, simulate  # noqa: E402
 
 from bench._timing import median_time  # noqa: E402
 from rollpipe.models.fuzzy import FuzzyModel  # noqa: E402
-from rollpipe.stages import derivatives, fuzzy_fit  # noqa: E402
+from rollpipe.stages import classify, derivatives, fuzzy_fit  # noqa: E402
 from rollpipe.stages import filter as filter_stage  # noqa: E402
 from rollpipe.stages.filter import PAPER_INPUTS  # noqa: E402
 
@@ -51,8 +51,12 @@ def main() -> None:
         b = fuzzy_fit.run(
             a.frame, meta, fuzzy_fit.FuzzyFitConfig(inputs=PAPER_INPUTS), {"filter": a.scalars}
         )
-        derivatives.run(b.frame, meta, derivatives.DerivativesConfig(), {"fuzzy_fit": b.scalars})
+        c = derivatives.run(
+            b.frame, meta, derivatives.DerivativesConfig(), {"fuzzy_fit": b.scalars}
+        )
+        classify.run(c.frame, meta, classify.ClassifyConfig(), {})
 
+    r3 = derivatives.run(r2.frame, meta, derivatives.DerivativesConfig(), {"fuzzy_fit": r2.scalars})
     rows = {
         "filter stage (search on all points + passes + held-out R^2)": _median_s(
             lambda: filter_stage.run(
@@ -75,7 +79,12 @@ def main() -> None:
             ),
             args.repeats,
         ),
-        "whole chain filter -> fuzzy_fit -> derivatives": _median_s(chain, args.repeats),
+        "classify stage (swings, wells, events, K, paper's criterion)": _median_s(
+            lambda: classify.run(r3.frame, meta, classify.ClassifyConfig(), {}), args.repeats
+        ),
+        "whole chain filter -> fuzzy_fit -> derivatives -> classify": _median_s(
+            chain, args.repeats
+        ),
     }
     tracemalloc.start()
     chain()

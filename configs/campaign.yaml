@@ -6,7 +6,7 @@ runs:
   - ../sample_runs/campaign/*
 out: ../out/campaign
 pipeline:
-  free_to_roll: [ingest, friction, filter, fuzzy_fit, derivatives, campaign_fit]
+  free_to_roll: [ingest, friction, filter, fuzzy_fit, derivatives, classify, campaign_fit]
 stages:
   campaign_fit:
     inputs: [alpha_rad, beta_rad, p_hat]   # phi and the rates never separate on the rig

@@ -21,9 +21,8 @@ jobs: 1
 # Forced-oscillation runs of one frequency series (series_id, or the default key of
 # RUN_FORMAT.md) are fitted together by the group stages atf_fit and compare, whose
 # results go to <out>/series/<series_id>.parquet and onto every run of the series.
-# Naming a stage that is not built yet says so.
 pipeline:
-  free_to_roll: [ingest, friction, filter, fuzzy_fit, derivatives]
+  free_to_roll: [ingest, friction, filter, fuzzy_fit, derivatives, classify]
   forced_oscillation: [ingest, frequency_response, atf_fit, compare]
 
 # Per-stage settings; every key is optional (the values below are the defaults).
@@ -108,6 +107,25 @@ stages:
     ident_max_data: 3000
     bootstrap: 40                # moving-block bootstrap replicates: SEs of the totals
     seed: 0                      # (sampling errors at the fitted structure; 0 = off)
+
+  classify:
+    # The verdict (precedence divergent, wing_drop, wing_rock, roll_off, stable) from
+    # the motion and the path stiffness K = -dcl_dphi_total; the paper's wing-drop
+    # criterion on its partials is reported beside it (wing_drop_times_paper_s).
+    swing_delta_deg: 0.5         # hysteresis of a swing reversal
+    window_s: 1.0                # shortest averaging window for the roll wells
+    dwell_s: 1.0                 # least time near a level for it to be a well
+    well_bandwidth_deg: 1.0      # kernel width of the averaged roll angle's density
+    drop_min_deg: 5.0            # least distance between two wells of a wing drop
+    wing_rock_min_amp_deg: 2.0   # limit cycle: least amplitude (half peak-to-peak)
+    wing_rock_max_cv: 0.35       #   and most spread of swing amplitudes and periods
+    min_cycles: 5                #   over at least this many swings of the second half
+    growth_factor: 2.0           # envelope growth over the second half: not sustained
+    roll_off_min_deg: 3.0        # mean roll of the second half that is a roll-off
+    stop_margin_deg: 2.0         # within this of roll_stop_deg counts as reaching it
+    k_n_se: 2.0                  # K against the run beyond this many standard errors
+    small_cl: 0.005              # paper's criterion: a "small" Cl contribution
+    merge_s: 0.25                # flagged points closer than this are one instant
 
   frequency_response:
     se: spectral                 # sine SEs: spectral sandwich (coloured noise), hac, ols

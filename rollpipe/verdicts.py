@@ -50,6 +50,8 @@ SCHEMA: dict[str, pa.DataType] = {
     "atf_c_att_se": pa.float64(),
     "qs_rms": pa.float64(),
     "atf_rms": pa.float64(),
+    # extensions of OUTPUT_FORMAT v1 (appended, so positions of the above stay)
+    "wing_drop_times_paper_s": pa.list_(pa.float64()),
 }
 COLUMNS = tuple(SCHEMA)
 
@@ -91,8 +93,9 @@ def verdict_row(
         row["verdict"] = row["verdict"] or "n/a"
         if row["series_id"] is None and meta.get("series_id") is not None:
             row["series_id"] = str(meta["series_id"])
-    if row["wing_drop_times_s"] is None and status == "ok":
-        row["wing_drop_times_s"] = []
+    for name in ("wing_drop_times_s", "wing_drop_times_paper_s"):
+        if row[name] is None and status == "ok":
+            row[name] = []
     return row
 
 
@@ -132,8 +135,7 @@ def write_verdicts(
     table = verdict_table(rows)
     atomic_write_with(pq_path, lambda tmp: pq.write_table(table, tmp))
     frame = table.to_pandas()
-    frame["wing_drop_times_s"] = [
-        "" if v is None else ";".join(f"{x:.6g}" for x in v) for v in frame["wing_drop_times_s"]
-    ]
+    for name in ("wing_drop_times_s", "wing_drop_times_paper_s"):
+        frame[name] = ["" if v is None else ";".join(f"{x:.6g}" for x in v) for v in frame[name]]
     atomic_write_text(csv_path, frame.to_csv(index=False, lineterminator="\n"))
     return pq_path, csv_path

@@ -233,11 +233,15 @@ def test_bad_config_is_one_line_exit_2(case, run_dir, config_file, tmp_path):
     assert not (tmp_path / "out").exists()
 
 
-def test_planned_stage_says_not_implemented(run_dir, config_file):
+def test_classify_after_ingest_alone_gives_a_verdict(run_dir, config_file, tmp_path):
     write_ftr(run_dir, "good")
     result = invoke("run", config_file("pipeline:\n  free_to_roll: [ingest, classify]\n"))
-    assert result.exit_code == 2
-    assert "not implemented yet" in result.stderr
+    assert result.exit_code == 0, result.output
+    table = pd.read_parquet(tmp_path / "out" / "verdicts.parquet")
+    (row,) = table.itertuples()
+    assert row.verdict == "wing_rock", row.verdict_evidence  # a sustained 15 deg, 2 Hz sine
+    assert row.verdict_evidence
+    assert (tmp_path / "out" / "good" / "02_classify.parquet").exists()
 
 
 def test_rerun_skips_force_redoes_and_config_change_reruns(run_dir, config_file, tmp_path):

@@ -57,7 +57,8 @@ def turning_points(x: NDArray[np.float64], delta: float) -> NDArray[np.int64]:
             elif x[i] - x[i_ext] >= delta:
                 out.append(i_ext)
                 direction, i_ext = +1, i
-    return np.asarray(out, dtype=np.int64)
+    idx = np.asarray(out, dtype=np.int64)
+    return idx[idx > 0]  # the record's first sample is where it starts, not a reversal
 
 
 @dataclass(frozen=True)
@@ -90,9 +91,9 @@ def swings(t: NDArray[np.float64], x: NDArray[np.float64], delta: float) -> Swin
 
 
 def envelope_growth(sw: Swings) -> tuple[float, float]:
-    """Slope of ``log(amplitude)`` on time [1/s] and its standard error (NaN if < 4 swings)."""
+    """Slope of ``log(amplitude)`` on time [1/s] and its standard error (NaN if < 3 swings)."""
     ok = sw.amplitude > 0
-    if ok.sum() < 4:
+    if ok.sum() < 3:
         return float("nan"), float("nan")
     tt, ya = sw.t[ok], np.log(sw.amplitude[ok])
     design = np.column_stack([np.ones(tt.size), tt - tt.mean()])

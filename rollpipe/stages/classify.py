@@ -180,15 +180,18 @@ def run(
     stop = meta.get("roll_stop_deg")
     stop = float(stop) if stop is not None else None
     reached_stop = stop is not None and max_abs >= stop - cfg.stop_margin_deg
+    grown = sw_all
     if reached_stop:
         # the growth that took it there: swings before the first contact with the stop
         t_stop = float(t[np.argmax(np.abs(phi) >= stop - cfg.stop_margin_deg)])
         before = sw_all.t < t_stop
-        growth_all, growth_all_se = motion.envelope_growth(
-            motion.Swings(
-                *(a[before] for a in (sw_all.t, sw_all.amplitude, sw_all.level, sw_all.half_period))
-            )
+        grown = motion.Swings(
+            sw_all.t[before],
+            sw_all.amplitude[before],
+            sw_all.level[before],
+            sw_all.half_period[before],
         )
+        growth_all, growth_all_se = motion.envelope_growth(grown)
     grew = math.isfinite(growth_all) and growth_all > 3.0 * growth_all_se and growth_all > 0
     half = 0.5 * duration
     grows_fast = (
@@ -208,10 +211,19 @@ def run(
     if (reached_stop and (grew or not deps)) or (stop is None and grows_fast):
         verdict = "divergent"
         where = f"reached the roll stop {stop:g} deg" if reached_stop else "no roll stop given"
-        evidence = (
-            f"swing envelope grows at {growth_all:.3f} +- {growth_all_se:.3f} 1/s; {where} "
-            f"(max |phi| {max_abs:.1f} deg)"
+        if grown.n:
+            rise = (
+                f"swings grew from {grown.amplitude[0]:.1f} to {grown.amplitude[-1]:.1f} deg "
+                f"over {grown.n} half-cycles"
+            )
+        else:
+            rise = "no swing before the stop"
+        rate = (
+            f" (envelope {growth_all:+.2f} +- {growth_all_se:.2f} 1/s)"
+            if math.isfinite(growth_all)
+            else ""
         )
+        evidence = f"{rise}{rate}; {where} (max |phi| {max_abs:.1f} deg)"
     elif deps:
         verdict = "wing_drop"
         moves = ", ".join(
