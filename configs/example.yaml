@@ -22,7 +22,7 @@ jobs: 1
 # RUN_FORMAT.md) are fitted together by the group stages atf_fit and compare, whose
 # results go to <out>/series/<series_id>.parquet and onto every run of the series.
 pipeline:
-  free_to_roll: [ingest, friction, filter, fuzzy_fit, derivatives, classify]
+  free_to_roll: [ingest, friction, filter, fuzzy_fit, derivatives, classify, discrepancy]
   forced_oscillation: [ingest, frequency_response, atf_fit, compare]
 
 # Per-stage settings; every key is optional (the values below are the defaults).
@@ -126,6 +126,21 @@ stages:
     k_n_se: 2.0                  # K against the run beyond this many standard errors
     small_cl: 0.005              # paper's criterion: a "small" Cl contribution
     merge_s: 0.25                # flagged points closer than this are one instant
+
+  discrepancy:
+    # The loop (DOMAIN.md): replay the fuzzy model of cl_balance in an ideal rig over
+    # windows restarted from the measured state and over the whole run; test the rig
+    # candidates (bearing friction, inertia error, balance-encoder skew) on the
+    # balance-vs-inertia identity; extend the rig (or refit on the shifted balance)
+    # and keep the extension only if it cuts the replay error on held-out blocks.
+    window_periods: 4.0          # replay window in dominant periods
+    min_window_s: 1.0            #   but at least this long
+    n_blocks: 5                  # held-out time blocks for the gain
+    cutoff_factor: 3.0           # identity low-pass corner in dominant frequencies
+    t_min: 4.0                   # identity t-statistic that makes a rig term a candidate
+    min_gain_pct: 5.0            # least held-out gain that accepts an extension
+    n_se: 2.0                    #   and this many standard errors of it
+    confounded_corr: 0.9         # estimate correlation above which two causes are confounded
 
   frequency_response:
     se: spectral                 # sine SEs: spectral sandwich (coloured noise), hac, ols

@@ -24,6 +24,8 @@ COLUMNS = (
     ("verdict", "verdict"),
     ("verdict_evidence", "evidence"),
     ("wing_drop_times_s", "wing-drop times [s]"),
+    ("cause", "cause"),
+    ("gain_pct", "gain [%]"),
     ("mean_roll_deg", "mean roll [deg]"),
     ("max_abs_roll_deg", "max abs roll [deg]"),
     ("n_samples", "samples"),
@@ -67,6 +69,8 @@ def write_report(outcomes, out_dir: Path, groups=()) -> Path:
             continue
         lines.append(f"### {o.run_id}")
         lines.append("")
+        if o.row.get("cause_evidence"):
+            lines.append(f"- discrepancy: {o.row['cause_evidence']}")
         for note in o.notes:
             lines.append(f"- {note}")
         for png in sorted((out_dir / o.run_id).glob("*.png")):

@@ -52,6 +52,7 @@ SCHEMA: dict[str, pa.DataType] = {
     "atf_rms": pa.float64(),
     # extensions of OUTPUT_FORMAT v1 (appended, so positions of the above stay)
     "wing_drop_times_paper_s": pa.list_(pa.float64()),
+    "cause_evidence": pa.string(),
 }
 COLUMNS = tuple(SCHEMA)
 

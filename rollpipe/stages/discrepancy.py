@@ -1,0 +1,378 @@
+"""Stage ``discrepancy``: simulate the identified model, name what it lacks, measure the gain.
+
+DOMAIN.md, "Simulation, discrepancy and extension". Needs ``fuzzy_fit`` (target
+``cl_balance``) upstream.
+
+1. **Show.** The baseline is the fuzzy model of ``cl_balance`` in an ideal rig (the
+   stated inertia, no friction, balance and encoder in step). It is simulated
+   (:mod:`rollpipe.models.replay`) over consecutive windows of ``window_periods``
+   dominant periods (at least ``min_window_s``), each restarted from the measured
+   ``(phi, p)``, and over the whole run: roll-angle RMS error per window, and the
+   whole run's swing amplitude, frequency and mean roll against the measurement.
+2. **Name the cause.** The rig candidates (bearing friction, inertia error, time skew
+   between balance and encoder) are tested on the balance-vs-inertia identity
+   (:mod:`rollpipe.physics.identity`), which the aerodynamic model does not enter:
+   a candidate is considered when its term is significant (``t_min``).
+3. **Extend** the baseline with the candidate (friction torque in the rig, the
+   corrected inertia, or the model refitted on the balance shifted by the skew).
+4. **Measure the gain** on data the fit did not see: the run is cut into ``n_blocks``
+   contiguous time blocks; for each block the candidate's parameter comes from the
+   identity on the other blocks, and the baseline and the extension are replayed
+   over the block's windows. ``gain_pct = 100 (1 - SSE_ext / SSE_base)`` over all
+   held-out windows, its standard error from the spread over blocks. The cause is the
+   candidate with the largest gain, accepted only if the gain exceeds ``min_gain_pct``
+   and ``n_se`` standard errors; otherwise ``none``. Two accepted candidates whose
+   identity estimates correlate beyond ``confounded_corr`` give ``confounded``.
+
+Aerodynamic candidates (lag, cross-stiffness, missing variable, hysteresis) are not
+tested yet: the identity is blind to them by design, and the stage says so in
+``cause_evidence`` when the baseline's windows miss by more than the rig candidates
+explain.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rollpipe.config import option
+from rollpipe.errors import RunDataError
+from rollpipe.models.blocks import block_labels
+from rollpipe.models.replay import TabulatedAero, replay_run, replay_windows, window_starts
+from rollpipe.physics import motion
+from rollpipe.physics.identity import identity_regression
+from rollpipe.sim.rig import RigParams, rig_from_metadata
+from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.filter import fit_fixed
+from rollpipe.stages.fuzzy_fit import fitted_model, kept_mask, rebuild_model
+
+COLUMNS = ("phi_replay_rad", "phi_window_rad", "window_error_deg")
+#: cause -> (identity terms it needs significant, parameter name, identity term of it)
+CAUSES = {
+    "bearing_friction": (("coulomb", "viscous"), "friction_coulomb_m", "coulomb"),
+    "inertia_error": (("inertia",), "ixx_ratio", "inertia"),
+    "time_skew": (("skew",), "skew_s", "skew"),
+}
+
+
+@dataclass(frozen=True)
+class DiscrepancyConfig:
+    """Settings of the discrepancy loop (module doc)."""
+
+    window_periods: float = option(
+        4.0, lo=0.5, hi=100.0, doc="replay window length in dominant periods"
+    )
+    min_window_s: float = option(1.0, lo=0.05, doc="shortest replay window [s]")
+    n_blocks: int = option(5, lo=2, hi=50, doc="held-out time blocks for the gain")
+    cutoff_factor: float = option(
+        3.0, lo=1.0, hi=50.0, doc="identity low-pass corner in dominant frequencies"
+    )
+    t_min: float = option(4.0, lo=0.0, doc="identity t-statistic for a rig term to be a candidate")
+    min_gain_pct: float = option(
+        5.0, lo=0.0, hi=100.0, doc="smallest held-out gain that accepts an extension [%]"
+    )
+    n_se: float = option(2.0, lo=0.0, doc="gain must exceed this many of its standard errors")
+    confounded_corr: float = option(
+        0.9, lo=0.0, hi=1.0, doc="estimate correlation above which two causes are confounded"
+    )
+
+
+def _scale(frame: pd.DataFrame, meta: Mapping[str, Any]) -> np.ndarray:
+    return frame["qbar_pa"].to_numpy(dtype=float) * float(meta["area_m2"]) * float(meta["span_m"])
+
+
+def _normal_force_fit(frame: pd.DataFrame, meta: Mapping[str, Any]) -> tuple[float, float]:
+    """``(cn0, cn_alpha)`` of the balance normal force, for the friction rig (0, 0 without it)."""
+    if "normal_force_n" not in frame.columns:
+        return 0.0, 0.0
+    fn = frame["normal_force_n"].to_numpy(dtype=float)
+    qs = frame["qbar_pa"].to_numpy(dtype=float) * float(meta["area_m2"])
+    a = frame["alpha_rad"].to_numpy(dtype=float)
+    ok = np.isfinite(fn) & (qs > 0)
+    design = np.column_stack([np.ones(ok.sum()), a[ok]])
+    coef, *_ = np.linalg.lstsq(design, fn[ok] / qs[ok], rcond=None)
+    return float(coef[0]), float(coef[1])
+
+
+def _rig(meta: Mapping[str, Any], cause: str | None, value: dict, cn: tuple[float, float]):
+    """The ideal rig of the metadata, extended by one rig cause."""
+    base = rig_from_metadata(dict(meta))
+    if cause == "inertia_error":
+        return replace(base, ixx_kgm2=base.ixx_kgm2 * value["inertia"])
+    if cause == "bearing_friction":
+        return replace(
+            base,
+            bearing_radius_m=1.0,
+            bearing_mu=max(value["coulomb"], 0.0),
+            viscous_nms=max(value["viscous"], 0.0),
+            cn0=cn[0],
+            cn_alpha=cn[1],
+        )
+    return base
+
+
+class _Loop:
+    """The run's data and the baseline model, shared by every candidate."""
+
+    def __init__(self, frame, meta, cfg, model, fz) -> None:  # noqa: ANN001
+        self.frame, self.meta, self.cfg, self.model = frame, meta, cfg, model
+        self.names = list(model.feature_names_)
+        self.kept = kept_mask(frame, bool(fz.get("fuzzy_used_filter", True)))
+        self.nodes = dict(fz.get("fuzzy_nodes") or {})
+        self.t = frame["time_s"].to_numpy(dtype=float)
+        self.phi = frame["phi_rad"].to_numpy(dtype=float)
+        self.p = frame["p_rad_s"].to_numpy(dtype=float)
+        self.dt = float(np.median(np.diff(self.t)))
+        # the motion's own frequency (swings), not the spectrum's peak: a run that drops
+        # between wells has its peak at the drift, its swings at the oscillation
+        sw = motion.swings(self.t, np.rad2deg(self.phi), 0.5)
+        f_dom = float(fz.get("_f_dominant_hz") or 0.0)
+        if sw.n >= 4:
+            f_dom = max(f_dom, float(1.0 / (2.0 * np.median(sw.half_period))))
+        self.f_dom = f_dom if f_dom > 0 else 1.0
+        window = max(cfg.min_window_s, cfg.window_periods / self.f_dom)
+        window = min(window, 0.5 * (self.t[-1] - self.t[0]) / cfg.n_blocks)
+        self.length = max(4, int(round(window / self.dt)))
+        self.starts = window_starts(self.t.size, self.dt, self.length * self.dt)
+        labels = block_labels(self.t.size, cfg.n_blocks)
+        self.block_of_window = [int(labels[s]) for s in self.starts]
+        self.labels = labels
+        self.scale = _scale(frame, meta)
+        self.load = (
+            frame["radial_load_n"].to_numpy(dtype=float)
+            if "radial_load_n" in frame.columns
+            else None
+        )
+        self.cn = _normal_force_fit(frame, meta)
+        self.base_aero = self.tabulate(model)
+        self.base_rig = rig_from_metadata(dict(meta))
+
+    def tabulate(self, model) -> TabulatedAero:  # noqa: ANN001
+        return TabulatedAero.from_model(
+            lambda f: model.predict(f[self.names]), self.names, self.frame, self.meta
+        )
+
+    def identity(self, use: np.ndarray | None = None):  # noqa: ANN201
+        return identity_regression(
+            self.t,
+            self.phi,
+            self.frame["cl_balance"].to_numpy(dtype=float),
+            self.scale,
+            float(self.meta["ixx_kgm2"]),
+            self.load,
+            self.cfg.cutoff_factor * self.f_dom,
+            use=use,
+        )
+
+    def windows(self, aero: TabulatedAero, rig: RigParams, which: list[int]):  # noqa: ANN201
+        starts = [self.starts[i] for i in which]
+        return replay_windows(aero, rig, self.t, self.phi, self.p, starts, self.length)
+
+    def skew_aero(self, tau: float) -> TabulatedAero:
+        """The model refitted (same nodes) on the balance moved back by ``tau``."""
+        cl = self.frame["cl_balance"].to_numpy(dtype=float)
+        shifted = np.interp(self.t + tau, self.t, cl)
+        x = self.frame[self.names].to_numpy(dtype=float)[self.kept]
+        refit = fit_fixed(x, shifted[self.kept], self.names, self.nodes)
+        return self.tabulate(refit)
+
+    def extension(self, cause: str, value: dict) -> tuple[TabulatedAero, RigParams]:
+        if cause == "time_skew":
+            return self.skew_aero(value["skew"]), self.base_rig
+        return self.base_aero, _rig(self.meta, cause, value, self.cn)
+
+
+def _significant(fit, cause: str, t_min: float) -> bool:  # noqa: ANN001
+    """A candidate's identity term is significant, with a physical sign where it has one."""
+    if cause == "bearing_friction":  # friction takes energy out: both terms >= 0
+        return any(fit.value[k] >= t_min * fit.se[k] for k in ("coulomb", "viscous"))
+    return max(fit.t_stat[k] for k in CAUSES[cause][0]) >= t_min
+
+
+def _sse(windows, phi: np.ndarray) -> float:  # noqa: ANN001
+    return float(sum(np.sum((w.phi_sim - phi[w.start : w.stop]) ** 2) for w in windows))
+
+
+def _heldout_gain(loop: _Loop, cause: str) -> dict[str, Any]:
+    """Gain of one candidate over the baseline on held-out blocks (module doc)."""
+    base_sse, ext_sse, per_block, values = [], [], [], []
+    for b in range(loop.cfg.n_blocks):
+        which = [i for i, bw in enumerate(loop.block_of_window) if bw == b]
+        if not which:
+            continue
+        fit = loop.identity(use=loop.labels != b)
+        values.append(fit.value[CAUSES[cause][2]])
+        aero, rig = loop.extension(cause, fit.value)
+        sb = _sse(loop.windows(loop.base_aero, loop.base_rig, which), loop.phi)
+        se = _sse(loop.windows(aero, rig, which), loop.phi)
+        base_sse.append(sb)
+        ext_sse.append(se)
+        per_block.append(1.0 - se / sb if sb > 0 else 0.0)
+    gain = 1.0 - sum(ext_sse) / sum(base_sse) if sum(base_sse) > 0 else 0.0
+    g = np.asarray(per_block)
+    se = float(np.std(g, ddof=1) / math.sqrt(g.size)) if g.size > 1 else math.inf
+    return {
+        "cause": cause,
+        "gain_pct": 100.0 * gain,
+        "gain_se_pct": 100.0 * se,
+        "block_gains_pct": [round(100.0 * v, 2) for v in per_block],
+        "block_values": [float(v) for v in values],
+    }
+
+
+def _motion_summary(t: np.ndarray, phi_deg: np.ndarray) -> dict[str, float]:
+    half = t >= t[0] + 0.5 * (t[-1] - t[0])
+    sw = motion.swings(t[half], phi_deg[half], 0.5)
+    return {
+        "amplitude_deg": float(np.median(sw.amplitude)) if sw.n else 0.0,
+        "frequency_hz": float(1.0 / (2.0 * np.median(sw.half_period))) if sw.n else math.nan,
+        "mean_roll_deg": float(np.mean(phi_deg[half])),
+    }
+
+
+def run(
+    frame: pd.DataFrame,
+    meta: dict[str, Any],
+    cfg: DiscrepancyConfig,
+    upstream: Mapping[str, dict] | None = None,
+) -> StageResult:
+    """Replay, diagnose, extend and score one run (module doc)."""
+    upstream = upstream or {}
+    fz = upstream.get("fuzzy_fit")
+    if fz is None:
+        raise RunDataError(
+            "stages.discrepancy: expected the fuzzy_fit stage's result upstream, found none "
+            "(put fuzzy_fit before discrepancy)"
+        )
+    if fz.get("fuzzy_target") != "cl_balance":
+        raise RunDataError(
+            "stages.discrepancy: expected fuzzy_fit target 'cl_balance' (the baseline is the "
+            f"model of the balance in an ideal rig), found '{fz.get('fuzzy_target')}'"
+        )
+    for name in ("time_s", "phi_rad", "p_rad_s", "cl_balance", "qbar_pa"):
+        if name not in frame.columns:
+            raise RunDataError(f"stages.discrepancy: expected column '{name}', missing")
+    model = fitted_model(fz) or rebuild_model(frame, fz)
+    f_dom = float(upstream.get("ingest", {}).get("f_dominant_hz") or 0.0)
+    loop = _Loop(frame, meta, cfg, model, {**fz, "_f_dominant_hz": f_dom})
+
+    # 1. show: baseline windows and the whole run
+    base_windows = loop.windows(loop.base_aero, loop.base_rig, list(range(len(loop.starts))))
+    err = np.full(loop.t.size, np.nan)
+    phi_win = np.full(loop.t.size, np.nan)
+    win_err = []
+    for w in base_windows:
+        e = math.degrees(w.rms_error(loop.phi))
+        err[w.start : w.stop] = e
+        phi_win[w.start : w.stop] = w.phi_sim
+        win_err.append(e)
+    phi_run = replay_run(loop.base_aero, loop.base_rig, loop.t, loop.phi[0], loop.p[0])
+    measured = _motion_summary(loop.t, np.rad2deg(loop.phi))
+    simulated = _motion_summary(loop.t, np.rad2deg(phi_run))
+
+    # 2. name: rig candidates on the identity
+    try:
+        fit = loop.identity()
+    except ValueError as exc:  # e.g. a bearing stuck most of the run
+        fit = None
+        why = str(exc)
+    candidates = [c for c in CAUSES if fit is not None and _significant(fit, c, cfg.t_min)]
+    # 3.-4. extend and score each candidate on held-out blocks
+    scored = sorted(
+        (_heldout_gain(loop, c) for c in candidates), key=lambda s: s["gain_pct"], reverse=True
+    )
+    accepted = [
+        s
+        for s in scored
+        if s["gain_pct"] > cfg.min_gain_pct and s["gain_pct"] > cfg.n_se * s["gain_se_pct"]
+    ]
+    cause, param, value, stderr, gain = "none", None, None, None, None
+    ident_line = (
+        "identity t: " + ", ".join(f"{k} {v:.1f}" for k, v in fit.t_stat.items())
+        if fit is not None
+        else f"identity not computed ({why})"
+    )
+    if accepted:
+        best = accepted[0]
+        cause = best["cause"]
+        _, param, term = CAUSES[cause]
+        value, stderr, gain = fit.value[term], fit.se[term], best["gain_pct"]
+        order = ("inertia", "coulomb", "viscous", "skew")
+        mine = [order.index(k) for k in CAUSES[best["cause"]][0]]
+        for other in accepted[1:]:
+            theirs = [order.index(k) for k in CAUSES[other["cause"]][0]]
+            if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
+                cause = "confounded"
+        evidence = (
+            f"{best['cause']}: {param} = {value:.4g} +- {stderr:.2g}; held-out replay error "
+            f"-{gain:.1f} % (+- {best['gain_se_pct']:.1f}) over {len(loop.starts)} windows"
+        )
+        if len(scored) > 1:
+            evidence += "; also tried " + ", ".join(
+                f"{o['cause']} -{o['gain_pct']:.1f} %" for o in scored if o is not best
+            )
+        if cause == "confounded":
+            evidence = "confounded with " + accepted[1]["cause"] + "; " + evidence
+    elif scored:
+        s = scored[0]
+        evidence = (
+            f"none: best candidate {s['cause']} gains {s['gain_pct']:.1f} +- "
+            f"{s['gain_se_pct']:.1f} % on held-out windows (needs > {cfg.min_gain_pct:g} % "
+            f"and {cfg.n_se:g} SE)"
+        )
+    elif fit is None:
+        evidence = "none: the rig candidates could not be tested"
+    else:
+        evidence = "none: no rig term significant on the balance-vs-inertia identity"
+    evidence += f"; {ident_line}; baseline window error median {np.median(win_err):.2f} deg"
+
+    out = frame.copy()
+    out["phi_replay_rad"] = phi_run
+    out["phi_window_rad"] = phi_win
+    out["window_error_deg"] = err
+    scalars: dict[str, Any] = {
+        "cause": cause,
+        "cause_parameter": param if cause != "none" else None,
+        "cause_value": value,
+        "cause_stderr": stderr,
+        "gain_pct": gain,
+        "cause_evidence": evidence,
+        "candidates": scored,
+        "identity_value": fit.value if fit else None,
+        "identity_se": fit.se if fit else None,
+        "identity_t": fit.t_stat if fit else None,
+        "identity_r2": fit.r2 if fit else None,
+        "replay_window_s": loop.length * loop.dt,
+        "replay_window_error_deg": win_err,
+        "replay_measured": measured,
+        "replay_baseline": simulated,
+    }
+    if accepted:
+        aero, rig = loop.extension(accepted[0]["cause"], fit.value)
+        ext_run = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
+        out["phi_replay_ext_rad"] = ext_run
+        scalars["replay_extended"] = _motion_summary(loop.t, np.rad2deg(ext_run))
+    return StageResult(out, scalars, [])
+
+
+def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:
+    """The report figure of this stage (:mod:`rollpipe.plots.discrepancy`)."""
+    from rollpipe.plots.discrepancy import discrepancy_figure
+
+    return discrepancy_figure(frame, scalars, meta)
+
+
+SPEC = StageSpec(
+    name="discrepancy",
+    run=run,
+    config_cls=DiscrepancyConfig,
+    test_types=("free_to_roll",),
+    columns={"free_to_roll": COLUMNS},
+    doc="replay the identified model, name the rig effect it lacks, score the extension",
+    plot=plot,
+)

@@ -1,0 +1,133 @@
+"""discrepancy: replay the identified model, name the hidden rig effect, recover it, and
+score the extension on held-out windows (the hidden-effect runs of
+configs/synth/hidden_effects.yaml)."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rollpipe.errors import RunDataError
+from rollpipe.models.replay import TabulatedAero, replay_run
+from rollpipe.physics.identity import identity_regression
+from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
+from rollpipe.sim.aero import model_from_spec
+from rollpipe.sim.rig import rig_from_metadata
+from rollpipe.stages import discrepancy, friction, fuzzy_fit, ingest
+from rollpipe.stages import filter as filter_stage
+
+ROOT = Path(__file__).resolve().parents[2]
+HIDDEN = ROOT / "configs" / "synth" / "hidden_effects.yaml"
+#: the simulator model's argument order (rates in rad/s)
+NAMES = ("phi_rad", "p_rad_s", "alpha_rad", "beta_rad", "alphadot_rad_s", "betadot_rad_s")
+
+
+@cache
+def _chain(run_id: str):
+    (run,) = [r for r in load_spec(HIDDEN) if r.run_id == run_id]
+    frame, meta, truth = simulate_run(run)
+    ing = ingest.run(frame, meta, ingest.IngestConfig())
+    fr = friction.run(ing.frame, meta, friction.FrictionConfig(), {"ingest": ing.scalars})
+    fi = filter_stage.run(fr.frame, meta, filter_stage.FilterConfig(), {})
+    fz = fuzzy_fit.run(fi.frame, meta, fuzzy_fit.FuzzyFitConfig(), {"filter": fi.scalars})
+    up = {"ingest": ing.scalars, "fuzzy_fit": fz.scalars}
+    return fz.frame, meta, truth, up
+
+
+@cache
+def _loop(run_id: str):
+    frame, meta, truth, up = _chain(run_id)
+    return discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(), up), truth
+
+
+def test_nothing_hidden_comes_back_none():
+    result, _ = _loop("hid_none")
+    s = result.scalars
+    assert s["cause"] == "none" and s["gain_pct"] is None, s["cause_evidence"]
+    assert max(s["identity_t"].values()) < 3.0
+
+
+@pytest.mark.parametrize(
+    "run_id, cause, truth_value, rel_tol",
+    [
+        # mu 0.01 x bearing radius 0.04 m
+        ("hid_friction", "bearing_friction", 0.01 * 0.04, 0.15),
+        # metadata inertia 10 % above the truth: I_true / I_meta = 1 / 1.1
+        ("hid_inertia", "inertia_error", 1.0 / 1.1, 0.01),
+        # balance 10 ms behind the encoder
+        ("hid_skew", "time_skew", 0.010, 0.10),
+    ],
+)
+def test_hidden_rig_effect_is_named_and_recovered(run_id, cause, truth_value, rel_tol):
+    result, _ = _loop(run_id)
+    s = result.scalars
+    assert s["cause"] == cause, s["cause_evidence"]
+    assert abs(s["cause_value"] / truth_value - 1) < rel_tol, (s["cause_value"], truth_value)
+    assert abs(s["cause_value"] - truth_value) < 4 * s["cause_stderr"] + 0.02 * truth_value
+    # the extension is worth it on windows the fit did not see, beyond its spread
+    (best,) = [c for c in s["candidates"] if c["cause"] == cause]
+    assert s["gain_pct"] > 50 and s["gain_pct"] > 5 * best["gain_se_pct"], best
+    assert all(g > 0 for g in best["block_gains_pct"])
+    for key in ("cause", "cause_parameter", "cause_value", "cause_stderr", "gain_pct"):
+        assert s[key] is not None
+
+
+@pytest.mark.parametrize("run_id", ["hid_lag", "hid_cross"])
+def test_aerodynamic_effects_leave_the_identity_intact(run_id):
+    # a lag or a cross-stiffness is measured by the balance: no rig term is needed
+    result, _ = _loop(run_id)
+    assert max(result.scalars["identity_t"].values()) < 4.0, result.scalars["identity_t"]
+
+
+def test_inertia_error_shifts_the_replayed_frequency_and_the_extension_restores_it():
+    result, _ = _loop("hid_inertia")
+    s = result.scalars
+    f_meas = s["replay_measured"]["frequency_hz"]
+    # I_meta = 1.1 I_true: the ideal-rig replay is slower by about sqrt(1.1)
+    assert s["replay_baseline"]["frequency_hz"] < 0.97 * f_meas
+    assert abs(s["replay_extended"]["frequency_hz"] / f_meas - 1) < 0.02
+
+
+def test_replay_of_the_true_model_reproduces_a_clean_run():
+    # the replay machinery itself: tabulate the simulator's own model on a run without
+    # turbulence or sensor effects, replay the whole run from its first state
+    spec = presets.ftr_spec(
+        "clean",
+        presets.WING_ROCK_AERO,
+        {},
+        duration_s=10.0,
+        rig={"bearing_mu": 0.0, "viscous_nms": 0.0},
+    )
+    (run,) = parse_spec({"runs": [spec]}, "test")
+    frame, meta, _ = simulate_run(run)
+    ing = ingest.run(frame, meta, ingest.IngestConfig())
+    rig = rig_from_metadata(meta)
+    model = model_from_spec(run.aero, rig.span_m, rig.velocity_mps, run.rig.theta_deg)
+
+    def predict(f):
+        cl, _ = model(*(f[c].to_numpy() for c in NAMES), 0.0, ())
+        return np.asarray(cl, dtype=float) * np.ones(len(f))
+
+    aero = TabulatedAero.from_model(predict, list(NAMES), ing.frame, meta)
+    t = ing.frame["time_s"].to_numpy()
+    phi = ing.frame["phi_rad"].to_numpy()
+    sim = replay_run(aero, rig, t, phi[0], float(np.deg2rad(run.initial.p_deg_s)))
+    assert np.sqrt(np.mean((sim - phi) ** 2)) < 0.01 * np.std(phi)
+
+
+def test_identity_needs_moving_samples():
+    t = np.arange(0.0, 1.0, 0.01)
+    with pytest.raises(ValueError, match="moving samples"):
+        identity_regression(t, np.zeros_like(t), np.zeros_like(t), 1.0, 1.0, None, 5.0)
+
+
+def test_discrepancy_needs_the_fuzzy_model_of_the_balance():
+    frame, meta, _, up = _chain("hid_none")
+    with pytest.raises(RunDataError, match="fuzzy_fit"):
+        discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(), {})
+    bad = {**up, "fuzzy_fit": {**up["fuzzy_fit"], "fuzzy_target": "cl_corr"}}
+    with pytest.raises(RunDataError, match="cl_balance"):
+        discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(), bad)
