@@ -329,7 +329,10 @@ def run(
         evidence = "none: the rig candidates could not be tested"
     else:
         evidence = "none: no rig term significant on the balance-vs-inertia identity"
-    evidence += f"; {ident_line}; baseline window error median {np.median(win_err):.2f} deg"
+    evidence += (
+        f"; {ident_line}; baseline window error median {np.median(win_err):.2f} deg; "
+        f"whole-run swing {simulated['amplitude_deg']:.1f} deg against {measured['amplitude_deg']:.1f}"
+    )
 
     out = frame.copy()
     out["phi_replay_rad"] = phi_run
@@ -357,6 +360,9 @@ def run(
         ext_run = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
         out["phi_replay_ext_rad"] = ext_run
         scalars["replay_extended"] = _motion_summary(loop.t, np.rad2deg(ext_run))
+        scalars["cause_evidence"] += (
+            f" ({scalars['replay_extended']['amplitude_deg']:.1f} extended)"
+        )
     return StageResult(out, scalars, [])
 
 
