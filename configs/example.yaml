@@ -95,6 +95,11 @@ stages:
     min_gain: 0.01               # the search stops below this relative held-out gain
     ridge: 1.0e-6
     use_filter: true             # fit on the filter's kept points
+    estimator: lstsq             # lstsq, iv (instrumental variables) or auto (iv unless it
+                                 #   fits much worse): iv removes the turbulence bias of
+                                 #   the damping on turbulence-driven runs (docs/IDENTIFICATION.md)
+    iv_delay_s: 0.15             # iv: instruments = the inputs this much earlier
+    iv_max_mse_increase: 0.25    # auto: largest residual increase that keeps iv
 
   derivatives:
     # Central differences of the fitted model at every kept point: the paper's partials

@@ -326,6 +326,48 @@ class FuzzyModel:
         del self._fit_weight
         return self
 
+    def refit_iv(self, X: ArrayLike, y: ArrayLike, Z: ArrayLike) -> FuzzyModel:
+        """Re-estimate the consequents by instrumental variables, structure kept.
+
+        Equation error is biased where the noise in ``y`` also drove the inputs (on the
+        rig: turbulence is in the balance moment *and* pushed the roll rate). With
+        instruments ``Z`` (the inputs at an earlier time, beyond the noise's correlation
+        time) the consequents solve ``(B^T A / n + diag(pen)) c = B^T y / n``, ``A`` and
+        ``B`` the design matrices of ``X`` and ``Z`` (same rules, same penalty as
+        :meth:`fit`). ``rms_``, ``r2_`` are recomputed on ``X``; the held-out scores of
+        the least-squares fit (``cv_*``) no longer apply and become NaN.
+
+        Parameters
+        ----------
+        X, Z : array_like, shape (n, n_features_in_)
+            Inputs and their instruments, row by row.
+        y : array_like, shape (n,)
+            Target [output units].
+        """
+        xa = self._prepare(X, "refit_iv")[:, self.active_]
+        za = self._prepare(Z, "refit_iv")[:, self.active_]
+        y = np.asarray(y, dtype=float).ravel()
+        if y.size != xa.shape[0] or za.shape[0] != xa.shape[0]:
+            raise ValueError("refit_iv: X, Z and y must have the same number of rows")
+        ys = (y - self.y_mean_) / self.y_scale_
+        zt, rules, weights = self._basis_std(xa)
+        design = la.design_matrix(zt, rules, weights, self.n_rules_, augmented=True)
+        zt_i, rules_i, weights_i = self._basis_std(za)
+        inst = la.design_matrix(zt_i, rules_i, weights_i, self.n_rules_, augmented=True)
+        n = float(xa.shape[0])
+        mat = (inst.T @ design).toarray() / n
+        pen = la.penalty_diagonal(zt.shape[1], self.n_rules_, self.ridge, self.ridge_affine)
+        mat[np.diag_indices_from(mat)] += pen
+        coef = np.linalg.solve(mat, inst.T @ ys / n)
+        self.coef_ = la.combine(coef, zt.shape[1])
+        fitted = self._predict_active(xa)
+        self.rms_ = rms(y - fitted, None)
+        self.r2_ = r2(y, fitted, None)
+        self.cv_pred_ = None
+        self.cv_r2_ = self.cv_rms_ = float("nan")
+        self.estimator_ = "iv"
+        return self
+
     def _standardise(
         self,
         X: NDArray[np.float64],

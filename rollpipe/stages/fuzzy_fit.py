@@ -2,8 +2,8 @@
 
 DOMAIN.md stage 4. Target ``cl_balance`` by default (the aerodynamics; the bearing
 lives in the equation of motion), ``target: cl_corr`` for the paper's choice. Inputs
-default to the paper's eight motion variables; an input constant in the run drops
-out (``fuzzy_dropped``). Fitted on the filter's kept points (all points when the
+default to ``(alpha, beta, phi, p_hat, alphadot_hat, betadot_hat)`` (``inputs:`` sets
+the paper's eight); an input constant in the run drops out (``fuzzy_dropped``). Fitted on the filter's kept points (all points when the
 filter has not run); the node counts per input are chosen on held-out time blocks
 unless ``nodes`` fixes them.
 
@@ -11,6 +11,19 @@ Output: ``cl_model`` on every point. Scalars: ``fit_r2`` (all points), ``fit_r2_
 (kept points), ``fit_r2_heldout`` (time blocks, kept points), ``fit_rms``,
 ``fuzzy_structure``, ``fuzzy_nodes`` (node positions: enough to rebuild the model
 deterministically from the frame), ``fuzzy_n_coef`` and ``fuzzy_n_rules``.
+
+Estimator (``estimator``): least squares on the equation error (default), or
+instrumental variables for the consequents (structure from least squares). Where
+turbulence drives the motion, the turbulent moment is in ``cl_balance`` and has pushed
+the rate the same way, so least squares biases the damping towards destabilising;
+instruments ``iv_delay_s`` earlier (beyond the turbulence's correlation time) remove
+that. ``auto`` keeps the IV fit unless its mean square residual is more than
+``iv_max_mse_increase`` above least squares' (weak instruments). Measured on the
+sample runs (median ``damping_total``, truth in brackets): stable run LS +0.047, IV
+-0.184 (-0.246); six-drop run LS +0.044, IV -0.061 (-0.058); wing rock LS -0.0159, IV
+-0.0170 (-0.0172); single-drop run: IV residual +68 %, ``auto`` keeps LS (+0.0036,
+truth -0.027). IV costs stiffness accuracy on the six-drop run (K 0.0013 against LS
+0.0022, truth 0.0022).
 
 The fitted :class:`~rollpipe.models.fuzzy.FuzzyModel` itself travels in the private
 scalar ``_model`` (read it with :func:`fitted_model`): the pipeline pops keys that
@@ -20,6 +33,7 @@ start with ``_`` before writing the artifact metadata and saves ``_model`` with
 
 from __future__ import annotations
 
+import copy
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -64,6 +78,17 @@ class FuzzyFitConfig:
     min_gain: float = option(0.01, lo=0.0, hi=0.5, doc="search stops below this held-out gain")
     ridge: float = option(1e-6, lo=0.0, lo_open=True, doc="damping of rule deviations")
     use_filter: bool = option(True, doc="fit on the filter's kept points when it has run")
+    estimator: str = option(
+        "lstsq",
+        choices=("lstsq", "iv", "auto"),
+        doc="consequents: least squares, instrumental variables, or iv unless it fits much worse",
+    )
+    iv_delay_s: float = option(
+        0.15, lo=0.0, lo_open=True, doc="iv: instruments are the inputs this much earlier [s]"
+    )
+    iv_max_mse_increase: float = option(
+        0.25, lo=0.0, doc="auto: keep iv if its mean square residual is at most this much higher"
+    )
 
 
 def fitted_model(result: StageResult | Mapping[str, Any]) -> FuzzyModel | None:
@@ -89,8 +114,11 @@ def rebuild_model(frame: pd.DataFrame, scalars: Mapping[str, Any]) -> FuzzyModel
     names = list(scalars["fuzzy_inputs"])
     kept = kept_mask(frame, bool(scalars.get("fuzzy_used_filter", True)))
     x = frame[names].to_numpy(dtype=float)[kept]
-    y = frame[scalars["fuzzy_target"]].to_numpy(dtype=float)[kept]
-    return fit_fixed(x, y, names, dict(scalars["fuzzy_nodes"]))
+    y_all = frame[scalars["fuzzy_target"]].to_numpy(dtype=float)
+    model = fit_fixed(x, y_all[kept], names, dict(scalars["fuzzy_nodes"]))
+    if scalars.get("fuzzy_estimator") == "iv":
+        model = iv_refit(model, frame, names, y_all, kept, float(scalars["fuzzy_iv_delay_s"]))
+    return model
 
 
 def run(
@@ -123,6 +151,9 @@ def run(
         model.fit(x[kept], y[kept], names)
     for w in caught:
         warnings.warn(f"fuzzy_fit: {w.message}", w.category, stacklevel=2)
+    estimator, iv_info = "lstsq", {}
+    if cfg.estimator != "lstsq" and cfg.mode == "lstsq":
+        model, estimator, iv_info = _instrumental(model, frame, x, y, kept, cfg)
     pred = model.predict(x)
     out = frame.copy()
     out["cl_model"] = pred
@@ -144,6 +175,8 @@ def run(
         "fuzzy_mode": cfg.mode,
         "fuzzy_used_filter": bool(cfg.use_filter and "kept" in frame.columns),
         "fuzzy_n_fit": int(kept.sum()),
+        "fuzzy_estimator": estimator,
+        **iv_info,
         MODEL_KEY: model,
     }
     if cfg.mode == "lms":
@@ -153,6 +186,49 @@ def run(
         f"R^2 {model.r2_:.4f} kept / {scalars['fit_r2']:.4f} all / {model.cv_r2_:.4f} held out"
     ]
     return StageResult(out, scalars, notes)
+
+
+def _iv_rows(frame: pd.DataFrame, kept: np.ndarray, delay_s: float) -> tuple[np.ndarray, int]:
+    """Rows usable with instruments ``delay_s`` earlier, and the delay in samples."""
+    t = frame["time_s"].to_numpy(dtype=float)
+    d = max(1, int(round(delay_s / float(np.median(np.diff(t))))))
+    rows = kept.copy()
+    rows[:d] = False
+    return rows, d
+
+
+def iv_refit(
+    model: FuzzyModel,
+    frame: pd.DataFrame,
+    names: list[str],
+    y: np.ndarray,
+    kept: np.ndarray,
+    delay_s: float,
+) -> FuzzyModel:
+    """A copy of ``model`` with its consequents re-estimated by instrumental variables.
+
+    Instruments: the model inputs ``delay_s`` earlier, beyond the correlation time of
+    the turbulence that is both in ``cl_balance`` and in the motion it drove
+    (:meth:`FuzzyModel.refit_iv`).
+    """
+    x = frame[names].to_numpy(dtype=float)
+    rows, d = _iv_rows(frame, kept, delay_s)
+    z = np.roll(x, d, axis=0)
+    return copy.deepcopy(model).refit_iv(x[rows], y[rows], z[rows])
+
+
+def _instrumental(model, frame, x, y, kept, cfg):  # noqa: ANN001, ANN202
+    """IV consequents, and whether they are kept (``auto``: unless they fit much worse)."""
+    names = list(model.feature_names_)
+    rows, _ = _iv_rows(frame, kept, cfg.iv_delay_s)
+    iv = iv_refit(model, frame, names, y, kept, cfg.iv_delay_s)
+    mse_ls = float(np.mean((y[rows] - model.predict(x[rows])) ** 2))
+    mse_iv = float(np.mean((y[rows] - iv.predict(x[rows])) ** 2))
+    increase = mse_iv / mse_ls - 1.0 if mse_ls > 0 else 0.0
+    info = {"fuzzy_iv_delay_s": cfg.iv_delay_s, "fuzzy_iv_mse_increase": increase}
+    if cfg.estimator == "iv" or increase <= cfg.iv_max_mse_increase:
+        return iv, "iv", info
+    return model, "lstsq", info
 
 
 def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:

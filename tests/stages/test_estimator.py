@@ -1,0 +1,68 @@
+"""fuzzy_fit's estimator: instrumental variables against the turbulence bias of least
+squares on the damping (sample runs with the simulator's truth)."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from rollpipe.io.runfile import read_run
+from rollpipe.stages import derivatives, friction, fuzzy_fit, ingest
+from rollpipe.stages import filter as filter_stage
+
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_runs"
+FAST = derivatives.DerivativesConfig(bootstrap=0, max_structures=0)
+
+
+@cache
+def _filtered(run_id: str):
+    run = read_run(SAMPLES / f"{run_id}.csv")
+    ing = ingest.run(run.frame, run.meta, ingest.IngestConfig())
+    fr = friction.run(ing.frame, run.meta, friction.FrictionConfig(), {"ingest": ing.scalars})
+    fi = filter_stage.run(fr.frame, run.meta, filter_stage.FilterConfig(), {})
+    truth = yaml.safe_load((SAMPLES / f"{run_id}.truth.yaml").read_text())["totals"]
+    return fi.frame, run.meta, truth
+
+
+def _damping(run_id: str, estimator: str):
+    frame, meta, truth = _filtered(run_id)
+    fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), {})
+    d = derivatives.run(fz.frame, meta, FAST, {"fuzzy_fit": fz.scalars})
+    return d.scalars["damping_total_median"], truth["damping_total_median"], fz.scalars
+
+
+def test_least_squares_damping_has_the_wrong_sign_on_a_turbulence_driven_run():
+    ls, truth, _ = _damping("ftr_stable_a6", "lstsq")
+    assert truth < 0 < ls  # the bias documented in docs/IDENTIFICATION.md
+
+
+def test_iv_recovers_the_damping_of_a_turbulence_driven_run():
+    iv, truth, scalars = _damping("ftr_stable_a6", "auto")
+    assert scalars["fuzzy_estimator"] == "iv"
+    assert iv < 0 and abs(iv / truth - 1) < 0.3, (iv, truth)
+
+
+def test_iv_leaves_a_motion_dominated_run_alone():
+    ls, truth, _ = _damping("ftr_wingrock_a4p85", "lstsq")
+    iv, _, _ = _damping("ftr_wingrock_a4p85", "iv")
+    assert abs(iv / ls - 1) < 0.1 and abs(iv / truth - 1) < 0.1, (ls, iv, truth)
+
+
+def test_auto_keeps_least_squares_where_the_instruments_are_weak():
+    _, _, scalars = _damping("ftr_wingdrop_a7p85", "auto")
+    assert scalars["fuzzy_estimator"] == "lstsq"
+    assert scalars["fuzzy_iv_mse_increase"] > 0.25
+
+
+@pytest.mark.parametrize("estimator", ["iv", "auto"])
+def test_rebuilt_model_repeats_the_iv_fit(estimator):
+    frame, meta, _ = _filtered("ftr_stable_a6")
+    fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), {})
+    model = fuzzy_fit.fitted_model(fz)
+    rebuilt = fuzzy_fit.rebuild_model(fz.frame, fz.scalars)
+    x = fz.frame[model.feature_names_]
+    np.testing.assert_allclose(rebuilt.predict(x), model.predict(x), rtol=1e-9, atol=1e-12)
