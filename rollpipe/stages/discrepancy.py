@@ -44,12 +44,13 @@ from rollpipe.config import option
 from rollpipe.errors import RunDataError
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.replay import TabulatedAero, replay_run, replay_windows, window_starts
+from rollpipe.physics import derivatives as pd_
 from rollpipe.physics import motion
 from rollpipe.physics.identity import identity_regression
 from rollpipe.sim.rig import RigParams, rig_from_metadata
 from rollpipe.stages.base import StageResult, StageSpec
 from rollpipe.stages.filter import fit_fixed
-from rollpipe.stages.fuzzy_fit import fitted_model, kept_mask, rebuild_model
+from rollpipe.stages.fuzzy_fit import fitted_model, iv_refit, kept_mask, rebuild_model
 
 COLUMNS = ("phi_replay_rad", "phi_window_rad", "window_error_deg")
 #: cause -> (identity terms it needs significant, parameter name, identity term of it)
@@ -79,6 +80,9 @@ class DiscrepancyConfig:
     n_se: float = option(2.0, lo=0.0, doc="gain must exceed this many of its standard errors")
     confounded_corr: float = option(
         0.9, lo=0.0, hi=1.0, doc="estimate correlation above which two causes are confounded"
+    )
+    iv_delay_s: float = option(
+        0.15, lo=0.0, lo_open=True, doc="turbulence_bias: instrument delay of the IV refit [s]"
     )
 
 
@@ -181,6 +185,28 @@ class _Loop:
         refit = fit_fixed(x, shifted[self.kept], self.names, self.nodes)
         return self.tabulate(refit)
 
+    def fold_models(self, b: int):  # noqa: ANN201
+        """Least-squares and IV models (same nodes) fitted without block ``b``."""
+        y = self.frame["cl_balance"].to_numpy(dtype=float)
+        train = self.kept & (self.labels != b) if b >= 0 else self.kept
+        x = self.frame[self.names].to_numpy(dtype=float)
+        ls = fit_fixed(x[train], y[train], self.names, self.nodes)
+        iv = iv_refit(ls, self.frame, self.names, y, train, self.cfg.iv_delay_s)
+        return ls, iv
+
+    def damping_median(self, model) -> float:  # noqa: ANN001
+        """Median ``damping_total`` of a model over the kept points."""
+        x = self.frame[self.names].to_numpy(dtype=float)[self.kept]
+        phi = self.phi[self.kept]
+        theta = (
+            self.frame["theta_rad"].to_numpy(dtype=float)[self.kept]
+            if "theta_rad" in self.frame.columns
+            else np.full(phi.size, math.radians(float(self.meta["theta_deg"])))
+        )
+        _, damp_dir = pd_.path_directions(self.names, phi, theta)
+        widths = pd_.local_widths(model, x)
+        return float(np.median(pd_.directional_derivative(model, x, damp_dir, widths)))
+
     def extension(self, cause: str, value: dict) -> tuple[TabulatedAero, RigParams]:
         if cause == "time_skew":
             return self.skew_aero(value["skew"]), self.base_rig
@@ -222,6 +248,39 @@ def _heldout_gain(loop: _Loop, cause: str) -> dict[str, Any]:
         "gain_se_pct": 100.0 * se,
         "block_gains_pct": [round(100.0 * v, 2) for v in per_block],
         "block_values": [float(v) for v in values],
+    }
+
+
+def _heldout_turbulence_gain(loop: _Loop) -> dict[str, Any]:
+    """IV consequents against least squares, both fitted without the held-out block."""
+    base_sse, ext_sse, per_block, values = [], [], [], []
+    for b in range(loop.cfg.n_blocks):
+        which = [i for i, bw in enumerate(loop.block_of_window) if bw == b]
+        if not which:
+            continue
+        ls, iv = loop.fold_models(b)
+        values.append(loop.damping_median(iv))
+        sb = _sse(loop.windows(loop.tabulate(ls), loop.base_rig, which), loop.phi)
+        se = _sse(loop.windows(loop.tabulate(iv), loop.base_rig, which), loop.phi)
+        base_sse.append(sb)
+        ext_sse.append(se)
+        per_block.append(1.0 - se / sb if sb > 0 else 0.0)
+    gain = 1.0 - sum(ext_sse) / sum(base_sse) if sum(base_sse) > 0 else 0.0
+    g = np.asarray(per_block)
+    se = float(np.std(g, ddof=1) / math.sqrt(g.size)) if g.size > 1 else math.inf
+    v = np.asarray(values)
+    jack = (
+        float(np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2)))
+        if v.size > 1
+        else math.nan
+    )
+    return {
+        "cause": "turbulence_bias",
+        "gain_pct": 100.0 * gain,
+        "gain_se_pct": 100.0 * se,
+        "block_gains_pct": [round(100.0 * x, 2) for x in per_block],
+        "block_values": [float(x) for x in values],
+        "value_se": jack,
     }
 
 
@@ -283,9 +342,10 @@ def run(
         why = str(exc)
     candidates = [c for c in CAUSES if fit is not None and _significant(fit, c, cfg.t_min)]
     # 3.-4. extend and score each candidate on held-out blocks
-    scored = sorted(
-        (_heldout_gain(loop, c) for c in candidates), key=lambda s: s["gain_pct"], reverse=True
-    )
+    scored = [_heldout_gain(loop, c) for c in candidates]
+    if fz.get("fuzzy_estimator", "lstsq") == "lstsq":
+        scored.append(_heldout_turbulence_gain(loop))
+    scored.sort(key=lambda s: s["gain_pct"], reverse=True)
     accepted = [
         s
         for s in scored
@@ -300,21 +360,35 @@ def run(
     if accepted:
         best = accepted[0]
         cause = best["cause"]
-        _, param, term = CAUSES[cause]
-        value, stderr, gain = fit.value[term], fit.se[term], best["gain_pct"]
-        order = ("inertia", "coulomb", "viscous", "skew")
-        mine = [order.index(k) for k in CAUSES[best["cause"]][0]]
-        for other in accepted[1:]:
-            theirs = [order.index(k) for k in CAUSES[other["cause"]][0]]
-            if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
-                cause = "confounded"
+        gain = best["gain_pct"]
+        if cause == "turbulence_bias":
+            param = "damping_total"
+            _, iv_all = loop.fold_models(-1)
+            value, stderr = loop.damping_median(iv_all), best["value_se"]
+            ls_damping = loop.damping_median(model)
+        else:
+            _, param, term = CAUSES[cause]
+            value, stderr = fit.value[term], fit.se[term]
+            order = ("inertia", "coulomb", "viscous", "skew")
+            mine = [order.index(k) for k in CAUSES[cause][0]]
+            for other in accepted[1:]:
+                if other["cause"] not in CAUSES:
+                    continue
+                theirs = [order.index(k) for k in CAUSES[other["cause"]][0]]
+                if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
+                    cause = "confounded"
         evidence = (
             f"{best['cause']}: {param} = {value:.4g} +- {stderr:.2g}; held-out replay error "
-            f"-{gain:.1f} % (+- {best['gain_se_pct']:.1f}) over {len(loop.starts)} windows"
+            f"{-gain:+.1f} % (+- {best['gain_se_pct']:.1f}) over {len(loop.starts)} windows"
         )
+        if best["cause"] == "turbulence_bias":
+            evidence += (
+                f" (least squares gives {ls_damping:+.4f}: turbulence in the balance drove "
+                "the rate; instrumental variables refit, fuzzy_fit estimator iv)"
+            )
         if len(scored) > 1:
             evidence += "; also tried " + ", ".join(
-                f"{o['cause']} -{o['gain_pct']:.1f} %" for o in scored if o is not best
+                f"{o['cause']} {-o['gain_pct']:+.1f} %" for o in scored if o is not best
             )
         if cause == "confounded":
             evidence = "confounded with " + accepted[1]["cause"] + "; " + evidence
@@ -356,7 +430,10 @@ def run(
         "replay_baseline": simulated,
     }
     if accepted:
-        aero, rig = loop.extension(accepted[0]["cause"], fit.value)
+        if accepted[0]["cause"] == "turbulence_bias":
+            aero, rig = loop.tabulate(loop.fold_models(-1)[1]), loop.base_rig
+        else:
+            aero, rig = loop.extension(accepted[0]["cause"], fit.value)
         ext_run = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
         out["phi_replay_ext_rad"] = ext_run
         scalars["replay_extended"] = _motion_summary(loop.t, np.rad2deg(ext_run))

@@ -9,8 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from rollpipe.errors import RunDataError
+from rollpipe.io.runfile import read_run
 from rollpipe.models.replay import TabulatedAero, replay_run
 from rollpipe.physics.identity import identity_regression
 from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
@@ -131,3 +133,34 @@ def test_discrepancy_needs_the_fuzzy_model_of_the_balance():
     bad = {**up, "fuzzy_fit": {**up["fuzzy_fit"], "fuzzy_target": "cl_corr"}}
     with pytest.raises(RunDataError, match="cl_balance"):
         discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(), bad)
+
+
+@cache
+def _sample_loop(run_id: str):
+    run = read_run(ROOT / "sample_runs" / f"{run_id}.csv")
+    ing = ingest.run(run.frame, run.meta, ingest.IngestConfig())
+    fr = friction.run(ing.frame, run.meta, friction.FrictionConfig(), {"ingest": ing.scalars})
+    fi = filter_stage.run(fr.frame, run.meta, filter_stage.FilterConfig(), {})
+    fz = fuzzy_fit.run(fi.frame, run.meta, fuzzy_fit.FuzzyFitConfig(), {"filter": fi.scalars})
+    up = {"ingest": ing.scalars, "fuzzy_fit": fz.scalars}
+    truth = yaml.safe_load((ROOT / "sample_runs" / f"{run_id}.truth.yaml").read_text())
+    return discrepancy.run(fz.frame, run.meta, discrepancy.DiscrepancyConfig(), up), truth
+
+
+def test_turbulence_bias_is_named_where_the_iv_refit_replays_better():
+    # six wing drops between banked wells, turbulence-driven in the wells: least squares
+    # gives destabilising damping (+0.044), the IV refit the truth's sign and size
+    result, truth = _sample_loop("ftr_wingdrops_a9p57")
+    s = result.scalars
+    assert s["cause"] == "turbulence_bias", s["cause_evidence"]
+    true_damping = truth["totals"]["damping_total_median"]
+    assert s["cause_parameter"] == "damping_total"
+    assert abs(s["cause_value"] / true_damping - 1) < 0.15, (s["cause_value"], true_damping)
+    assert s["gain_pct"] > 30
+
+
+def test_an_iv_refit_that_replays_worse_is_refused():
+    # on the single-drop run the instruments are weak: the refit replays worse
+    result, _ = _sample_loop("ftr_wingdrop_a7p85")
+    (tb,) = [c for c in result.scalars["candidates"] if c["cause"] == "turbulence_bias"]
+    assert tb["gain_pct"] < 0 and result.scalars["cause"] != "turbulence_bias"
