@@ -110,6 +110,8 @@ stages:
     ident_bandwidth: 0.5
     ident_max_width: 0.3
     ident_max_data: 3000
+    structure_tolerance: 0.01    # structures within 1 % held-out RMS of the best are
+    max_structures: 8            #   equally good; up to 8 refitted for the spread (0: off)
     bootstrap: 40                # moving-block bootstrap replicates: SEs of the totals
     seed: 0                      # (sampling errors at the fitted structure; 0 = off)
 
@@ -146,6 +148,7 @@ stages:
     min_gain_pct: 5.0            # least held-out gain that accepts an extension
     n_se: 2.0                    #   and this many standard errors of it
     confounded_corr: 0.9         # estimate correlation above which two causes are confounded
+    iv_delay_s: 0.15             # turbulence_bias candidate: instrument delay of the IV refit
 
   frequency_response:
     se: spectral                 # sine SEs: spectral sandwich (coloured noise), hac, ols
@@ -159,6 +162,7 @@ stages:
   compare:
     n_blocks: 5                  # sweeps: contiguous held-out time blocks
     min_sine_runs: 4             # sine series: hold each run out, fit on the others
+    smooth_motion: true          # simulate on the motion smoothed with the ingest window
 
 # The readable report: <out>/report.md (verdict table, problems found, plots) and a
 # PNG per run and stage (<out>/<run_id>/ingest.png ...).

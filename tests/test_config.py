@@ -42,3 +42,22 @@ def test_order_is_checked(tmp_path):
         ConfigError, match=r"forced_oscillation\[1\]: stage 'ingest' is listed twice"
     ):
         load_config(path)
+
+
+def test_example_config_documents_every_key_with_its_default():
+    # configs/example.yaml is the reference: every key of every listed stage, at its default
+    import dataclasses
+
+    import yaml
+
+    raw = yaml.safe_load((ROOT / "configs" / "example.yaml").read_text())
+    listed = set(raw["pipeline"]["free_to_roll"]) | set(raw["pipeline"]["forced_oscillation"])
+    for name in sorted(listed):
+        section = raw["stages"].get(name) or {}
+        for f in dataclasses.fields(REGISTRY[name].config_cls):
+            assert f.name in section, f"example.yaml: stages.{name}.{f.name} not documented"
+            default = getattr(REGISTRY[name].config_cls(), f.name)
+            value = section[f.name]
+            if isinstance(default, tuple):
+                value = tuple(value)
+            assert value == default, f"stages.{name}.{f.name}: {value!r} != default {default!r}"
