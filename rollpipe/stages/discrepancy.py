@@ -403,6 +403,12 @@ def run(
         evidence = "none: the rig candidates could not be tested"
     else:
         evidence = "none: no rig term significant on the balance-vs-inertia identity"
+    slow = float(np.mean(np.abs(loop.p) < np.deg2rad(0.5)))
+    if fit is None and slow > 0.3:
+        evidence += (
+            f"; the bearing is at rest {100 * slow:.0f} % of the run (stick-slip: friction "
+            "dominates, see the friction stage)"
+        )
     evidence += (
         f"; {ident_line}; baseline window error median {np.median(win_err):.2f} deg; "
         f"whole-run swing {simulated['amplitude_deg']:.1f} deg against {measured['amplitude_deg']:.1f}"
