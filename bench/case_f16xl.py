@@ -29,7 +29,7 @@ from rollpipe.models.atf import (  # noqa: E402
     cross_plot_estimate,
     holdout_time_rms,
 )
-from rollpipe.physics.oscillation import sweep_frequency_response  # noqa: E402
+from rollpipe.physics.sweep import sweep_frequency_response  # noqa: E402
 from rollpipe.plots.oscillation import (  # noqa: E402
     bode_figure,
     cross_plot_figure,

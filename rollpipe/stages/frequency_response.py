@@ -4,7 +4,7 @@ Sine runs: in-phase and quadrature parts at the forcing frequency by least-squar
 projection (mean and trend removed), standard errors that allow for coloured noise
 (:func:`rollpipe.physics.oscillation.sine_frequency_response`). Sweeps (multi-sine,
 Schroeder, chirp): the frequency response at the excited lines of the band by a
-Fourier integral (:func:`~rollpipe.physics.oscillation.sweep_frequency_response`).
+Fourier integral (:func:`~rollpipe.physics.sweep.sweep_frequency_response`).
 Static derivative = in-phase / amplitude, dynamic = quadrature / (amplitude x
 omega_hat), ``omega_hat = omega l / 2V`` with ``l = span_m``.
 """
@@ -20,7 +20,8 @@ import pandas as pd
 
 from rollpipe.config import option
 from rollpipe.errors import RunDataError
-from rollpipe.physics.oscillation import sine_frequency_response, sweep_frequency_response
+from rollpipe.physics.oscillation import sine_frequency_response
+from rollpipe.physics.sweep import sweep_frequency_response
 from rollpipe.stages._series import fr_to_dict, series_id
 from rollpipe.stages.base import StageResult, StageSpec
 

@@ -22,11 +22,8 @@ from rollpipe.models.atf import (
     separated_gain,
     steady_dynamic_derivative,
 )
-from rollpipe.physics.oscillation import (
-    FrequencyResponse,
-    sine_frequency_response,
-    sweep_frequency_response,
-)
+from rollpipe.physics.oscillation import FrequencyResponse, sine_frequency_response
+from rollpipe.physics.sweep import sweep_frequency_response
 
 REPO = Path(__file__).resolve().parents[2]
 F16XL = REPO / ".." / "shared" / "reference" / "f16xl_r1263e"

@@ -9,15 +9,13 @@ from scipy.signal import lfilter
 
 from rollpipe.physics.oscillation import (
     FrequencyResponse,
-    excited_lines,
-    fourier_integral,
     oscillation_derivatives,
     project_sine,
     reduced_frequency,
     sine_frequency_response,
     spectral_covariance,
-    sweep_frequency_response,
 )
+from rollpipe.physics.sweep import excited_lines, fourier_integral, sweep_frequency_response
 
 
 def exact_lag_states(t, amps, omegas, phases, taus, settle_s):
