@@ -31,7 +31,13 @@ Verdicts, first that holds (DOMAIN.md precedence):
    extremes (a limit cycle needs it destabilising at small amplitude, damped at large);
 4. ``roll_off``: mean roll over the second half at least ``roll_off_min_deg`` from
    level and larger than the swing amplitude there;
-5. ``stable``.
+5. ``stable``. Where the record is stationary (the two halves' spreads within a factor
+   2: turbulence-driven, not a decay), evidence adds the model-free resonance of the roll
+   angle's spectrum
+   (:mod:`rollpipe.physics.spectral`: frequency, damping ratio, and the path totals
+   ``damping_total`` and ``K`` they imply, scalars ``spectral_*``) beside the model's
+   medians: on turbulence-driven runs the equation-error model's damping is biased
+   (docs/IDENTIFICATION.md), the spectrum's is not.
 
 Columns: ``wing_drop_event`` (True from the barrier crossing to the commitment, for
 each departure) and ``wing_drop_event_paper`` (the paper's criterion per
@@ -52,7 +58,7 @@ import pandas as pd
 
 from rollpipe.config import option
 from rollpipe.errors import RunDataError
-from rollpipe.physics import motion, wingdrop
+from rollpipe.physics import motion, spectral, wingdrop
 from rollpipe.stages.base import StageResult, StageSpec
 
 COLUMNS = ("wing_drop_event",)
@@ -259,12 +265,24 @@ def run(
             f"no sustained motion: second-half swings {amp2:.2f} deg (median), mean "
             f"{mean2:+.2f} deg, std {float(np.std(phi[second])):.2f} deg"
         )
+        # the spectrum's resonance needs a stationary, turbulence-driven record (no decay)
+        s1, s2 = float(np.std(phi[~second])), float(np.std(phi[second]))
+        stationary = s1 > 0 and 0.5 < s2 / s1 < 2.0
+        spec = _spectral(t, frame["phi_rad"].to_numpy(dtype=float), meta) if stationary else {}
+        if spec:
+            evidence += (
+                f"; spectrum: resonance {spec['spectral_frequency_hz']:.2f} Hz, zeta "
+                f"{spec['spectral_zeta']:.2f}, damping_total "
+                f"{spec['spectral_damping_total']:+.3f}, K {spec['spectral_stiffness_k']:.4f}"
+            )
         if "damping_total" in frame.columns and k is not None:
             evidence += (
-                f"; median K {float(np.nanmedian(k)):+.4f}, damping_total "
+                f"; model: median K {float(np.nanmedian(k)):+.4f}, damping_total "
                 f"{float(np.nanmedian(frame['damping_total'])):+.4f}"
             )
 
+    if verdict != "stable":
+        spec = {}
     out = frame.copy()
     out["wing_drop_event"] = event
     out["wing_drop_event_paper"] = paper
@@ -288,8 +306,27 @@ def run(
         "k_sign_of_run": k_sign,
         "k_against_fraction": float(np.mean(k_flags[np.isfinite(k)])) if k is not None else None,
         "k_against_at_departures": k_at_event,
+        **spec,
     }
     return StageResult(out, scalars, [])
+
+
+def _spectral(t: np.ndarray, phi: np.ndarray, meta: dict[str, Any]) -> dict[str, float]:
+    """Model-free resonance of a turbulence-driven run (:mod:`rollpipe.physics.spectral`)."""
+    keys = ("ixx_kgm2", "qbar_pa", "area_m2", "span_m", "velocity_mps")
+    if any(meta.get(k) is None for k in keys):
+        return {}
+    res = spectral.resonance_fit(t, phi)
+    if res is None:
+        return {}
+    totals = spectral.rig_totals(res, meta)
+    return {
+        "spectral_frequency_hz": res.frequency_hz,
+        "spectral_zeta": res.zeta,
+        "spectral_damping_total": totals["damping_total"],
+        "spectral_damping_total_se": totals["damping_total_se"],
+        "spectral_stiffness_k": totals["stiffness_k"],
+    }
 
 
 def _damping_line(frame: pd.DataFrame, phi: np.ndarray, amp: float) -> str:

@@ -284,6 +284,33 @@ def _heldout_turbulence_gain(loop: _Loop) -> dict[str, Any]:
     }
 
 
+def _spectral_check(loop: _Loop, model, cls: Mapping[str, Any]) -> dict[str, Any]:  # noqa: ANN001
+    """The model's damping against the spectrum's (classify, stationary stable runs).
+
+    A deterministic replay cannot arbitrate the damping of a turbulence-driven run (it
+    cannot reproduce the forcing and favours an under-damped model, docs/LOOP.md); the
+    roll angle's spectrum can.
+    """
+    spec = cls.get("spectral_damping_total")
+    if spec is None:
+        return {}
+    mine = loop.damping_median(model)
+    _, iv = loop.fold_models(-1)
+    iv_d = loop.damping_median(iv)
+    agree = mine < 0 and 0.5 < mine / spec < 2.0
+    text = (
+        f"spectral check: model damping_total {mine:+.3f} "
+        + ("agrees with" if agree else "disagrees with")
+        + f" the spectrum's {spec:+.3f}"
+    )
+    if not agree:
+        text += (
+            f" (equation-error turbulence bias; instrumental variables give {iv_d:+.3f}: "
+            "fuzzy_fit estimator iv)"
+        )
+    return {"model": mine, "spectrum": float(spec), "iv": iv_d, "agree": agree, "text": text}
+
+
 def _motion_summary(t: np.ndarray, phi_deg: np.ndarray) -> dict[str, float]:
     half = t >= t[0] + 0.5 * (t[-1] - t[0])
     sw = motion.swings(t[half], phi_deg[half], 0.5)
@@ -403,6 +430,9 @@ def run(
         evidence = "none: the rig candidates could not be tested"
     else:
         evidence = "none: no rig term significant on the balance-vs-inertia identity"
+    check = _spectral_check(loop, model, upstream.get("classify") or {})
+    if check:
+        evidence += "; " + check["text"]
     slow = float(np.mean(np.abs(loop.p) < np.deg2rad(0.5)))
     if fit is None and slow > 0.3:
         evidence += (
@@ -434,6 +464,7 @@ def run(
         "replay_window_error_deg": win_err,
         "replay_measured": measured,
         "replay_baseline": simulated,
+        "spectral_check": {k: v for k, v in check.items() if k != "text"} or None,
     }
     if accepted:
         if accepted[0]["cause"] == "turbulence_bias":

@@ -176,3 +176,12 @@ def test_classify_says_which_column_is_missing():
     frame = pd.DataFrame({"time_s": [0.0, 0.1]})
     with pytest.raises(Exception, match="phi_rad"):
         classify.run(frame, {"run_id": "x"}, CFG, {})
+
+
+def test_stationary_stable_run_reports_its_spectral_damping_and_a_decay_does_not():
+    result, truth = _sample(str(SAMPLES / "ftr_stable_a6.csv"))
+    s = result.scalars
+    assert abs(s["spectral_damping_total"] / truth["totals"]["damping_total_median"] - 1) < 0.15
+    assert "spectrum: resonance" in s["verdict_evidence"]
+    decay, _ = _sample(str(SAMPLES / "campaign" / "camp_t06.csv"))  # released from 25 deg
+    assert "spectral_damping_total" not in decay.scalars

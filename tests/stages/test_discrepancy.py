@@ -18,7 +18,7 @@ from rollpipe.physics.identity import identity_regression
 from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
 from rollpipe.sim.aero import model_from_spec
 from rollpipe.sim.rig import rig_from_metadata
-from rollpipe.stages import discrepancy, friction, fuzzy_fit, ingest
+from rollpipe.stages import classify, discrepancy, friction, fuzzy_fit, ingest
 from rollpipe.stages import filter as filter_stage
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -142,7 +142,8 @@ def _sample_loop(run_id: str):
     fr = friction.run(ing.frame, run.meta, friction.FrictionConfig(), {"ingest": ing.scalars})
     fi = filter_stage.run(fr.frame, run.meta, filter_stage.FilterConfig(), {})
     fz = fuzzy_fit.run(fi.frame, run.meta, fuzzy_fit.FuzzyFitConfig(), {"filter": fi.scalars})
-    up = {"ingest": ing.scalars, "fuzzy_fit": fz.scalars}
+    cl = classify.run(fz.frame, run.meta, classify.ClassifyConfig(), {})
+    up = {"ingest": ing.scalars, "fuzzy_fit": fz.scalars, "classify": cl.scalars}
     truth = yaml.safe_load((ROOT / "sample_runs" / f"{run_id}.truth.yaml").read_text())
     return discrepancy.run(fz.frame, run.meta, discrepancy.DiscrepancyConfig(), up), truth
 
@@ -164,3 +165,13 @@ def test_an_iv_refit_that_replays_worse_is_refused():
     result, _ = _sample_loop("ftr_wingdrop_a7p85")
     (tb,) = [c for c in result.scalars["candidates"] if c["cause"] == "turbulence_bias"]
     assert tb["gain_pct"] < 0 and result.scalars["cause"] != "turbulence_bias"
+
+
+def test_spectral_check_flags_the_biased_damping_of_a_turbulence_driven_run():
+    # the replay cannot arbitrate here (it favours the under-damped model); the spectrum can
+    result, truth = _sample_loop("ftr_stable_a6")
+    check = result.scalars["spectral_check"]
+    true = truth["totals"]["damping_total_median"]
+    assert check["agree"] is False and check["model"] > 0 > check["spectrum"]
+    assert check["iv"] < 0 and abs(check["spectrum"] / true - 1) < 0.15
+    assert "spectral check" in result.scalars["cause_evidence"]
