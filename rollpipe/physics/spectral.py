@@ -38,6 +38,27 @@ class Resonance:
     zeta: float  #: damping ratio
     zeta_se: float  #: its standard error from the log-PSD fit
     n_segments: int  #: Welch segments averaged
+    log_amplitude: float = 0.0  #: log A of the fitted spectrum [rad^2 s^-3]
+
+    def psd(self, frequency_hz: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The fitted spectrum at ``frequency_hz`` [rad^2/Hz]."""
+        w = 2.0 * math.pi * np.asarray(frequency_hz, dtype=float)
+        wn = 2.0 * math.pi * self.frequency_hz
+        return np.exp(self.log_amplitude) / ((wn**2 - w**2) ** 2 + (2 * self.zeta * wn * w) ** 2)
+
+
+def welch_psd(
+    t: NDArray[np.float64], phi: NDArray[np.float64], segment_s: float = 8.0
+) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Welch PSD of ``phi`` (segments of ``segment_s``, at most a quarter of the record)."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(phi, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    seg = int(round(min(segment_s, 0.25 * float(t[-1] - t[0])) / dt))
+    if seg < 16:
+        return None
+    f, psd = welch(x - x.mean(), fs=1.0 / dt, nperseg=seg)
+    return f, psd
 
 
 def resonance_fit(
@@ -53,14 +74,13 @@ def resonance_fit(
     half overlap; the fit weights every frequency line equally in log power (the Welch
     estimate's log has a constant variance).
     """
-    t = np.asarray(t, dtype=float)
-    x = np.asarray(phi, dtype=float)
-    dt = float(np.median(np.diff(t)))
-    duration = float(t[-1] - t[0])
-    seg = int(round(min(segment_s, 0.25 * duration) / dt))
-    if seg < 16:
+    spectrum = welch_psd(t, phi, segment_s)
+    if spectrum is None:
         return None
-    f, psd = welch(x - x.mean(), fs=1.0 / dt, nperseg=seg)
+    f, psd = spectrum
+    x = np.asarray(phi, dtype=float)
+    dt = float(np.median(np.diff(np.asarray(t, dtype=float))))
+    seg = int(round(min(segment_s, 0.25 * float(t[-1] - t[0])) / dt))
     band = (f >= f_lo) & (f <= f_hi) & (psd > 0)
     if band.sum() < 6:
         return None
@@ -87,7 +107,9 @@ def resonance_fit(
     except np.linalg.LinAlgError:
         zeta_se = math.nan
     n_seg = max(1, int((x.size - seg) // (seg // 2)) + 1)
-    return Resonance(float(sol.x[1] / (2 * math.pi)), float(sol.x[2]), zeta_se, n_seg)
+    return Resonance(
+        float(sol.x[1] / (2 * math.pi)), float(sol.x[2]), zeta_se, n_seg, float(sol.x[0])
+    )
 
 
 def rig_totals(res: Resonance, meta: dict) -> dict[str, float]:

@@ -13,7 +13,10 @@ from rollpipe.plots.ftr import _figure
 def classify_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
     """Roll angle with dwell levels and departures; path stiffness with K-against points."""
     has_k = "stiffness_k" in frame.columns or "dcl_dphi_total" in frame.columns
+    has_psd = scalars.get("spectral_frequency_hz") is not None
     fig, axes = _figure(2 if has_k else 1, height=2.6)
+    if has_psd:
+        _spectrum_inset(fig, frame, scalars)
     t = frame["time_s"].to_numpy()
     phi = np.rad2deg(frame["phi_rad"].to_numpy())
     ax = axes[0]
@@ -25,7 +28,7 @@ def classify_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str
     for i, ts in enumerate(scalars.get("wing_drop_times_paper_s") or []):
         ax.axvline(ts, color="C1", lw=0.6, ls="--", label="paper's criterion" if i == 0 else None)
     ax.set_ylabel("roll angle [deg]")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="upper left" if has_psd else "upper right")
     if has_k:
         k = (
             frame["stiffness_k"].to_numpy(dtype=float)
@@ -41,3 +44,30 @@ def classify_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str
         axes[1].legend(fontsize=7, loc="upper right")
     fig.suptitle(f"{meta['run_id']}: {scalars.get('verdict')}", fontsize=10)
     return {"": fig}
+
+
+def _spectrum_inset(fig, frame: pd.DataFrame, scalars: dict[str, Any]) -> None:  # noqa: ANN001
+    """The roll angle's Welch PSD and the fitted resonance, inset in the first panel."""
+    from rollpipe.physics.spectral import Resonance, welch_psd
+
+    spectrum = welch_psd(frame["time_s"].to_numpy(), frame["phi_rad"].to_numpy())
+    if spectrum is None:
+        return
+    f, psd = spectrum
+    res = Resonance(
+        scalars["spectral_frequency_hz"],
+        scalars["spectral_zeta"],
+        0.0,
+        0,
+        scalars.get("spectral_log_amplitude", 0.0),
+    )
+    band = (f > 0.1) & (f < 10.0)
+    ax = fig.axes[0].inset_axes([0.70, 0.52, 0.28, 0.42])
+    ax.loglog(f[band], psd[band], lw=0.7, color="k")
+    ax.loglog(f[band], res.psd(f[band]), lw=0.9, color="C3")
+    ax.set_title(
+        f"spectrum: {res.frequency_hz:.2f} Hz, zeta {res.zeta:.2f}, "
+        f"damping {scalars['spectral_damping_total']:+.3f}",
+        fontsize=6,
+    )
+    ax.tick_params(labelsize=5)

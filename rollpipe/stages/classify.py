@@ -326,6 +326,7 @@ def _spectral(t: np.ndarray, phi: np.ndarray, meta: dict[str, Any]) -> dict[str,
         "spectral_damping_total": totals["damping_total"],
         "spectral_damping_total_se": totals["damping_total_se"],
         "spectral_stiffness_k": totals["stiffness_k"],
+        "spectral_log_amplitude": res.log_amplitude,
     }
 
 
