@@ -268,6 +268,8 @@ def run(
         # the spectrum's resonance needs a stationary, turbulence-driven record (no decay)
         s1, s2 = float(np.std(phi[~second])), float(np.std(phi[second]))
         stationary = s1 > 0 and 0.5 < s2 / s1 < 2.0
+        if "qbar_pa" in frame.columns:  # the column wins over the metadata (RUN_FORMAT)
+            meta = {**meta, "qbar_pa": float(np.median(frame["qbar_pa"].to_numpy(dtype=float)))}
         spec = _spectral(t, frame["phi_rad"].to_numpy(dtype=float), meta) if stationary else {}
         if spec:
             evidence += (

@@ -124,6 +124,9 @@ class _Loop:
     """The run's data and the baseline model, shared by every candidate."""
 
     def __init__(self, frame, meta, cfg, model, fz) -> None:  # noqa: ANN001
+        # the column wins over the metadata (RUN_FORMAT): the rig gets the run's median
+        qbar = float(np.median(frame["qbar_pa"].to_numpy(dtype=float)))
+        meta = {**meta, "qbar_pa": qbar}
         self.frame, self.meta, self.cfg, self.model = frame, meta, cfg, model
         self.names = list(model.feature_names_)
         self.kept = kept_mask(frame, bool(fz.get("fuzzy_used_filter", True)))
