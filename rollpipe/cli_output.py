@@ -67,12 +67,12 @@ def _stages_cell(stages: list[tuple[str, str]]) -> str:
 
 def print_summary(report) -> None:
     """The verdict table and where the files are, to stdout."""
-    width = Console().width if sys.stdout.isatty() else 160
+    width = Console().width if sys.stdout.isatty() else 200
     console = Console(file=sys.stdout, width=width)
     table = Table(title="rollpipe verdicts", show_lines=False)
     columns = (
         "run_id", "type", "status", "verdict", "samples", "mean roll", "max |roll|",
-        "fit R^2", "mu r (m)", "ATF tau (s)", "stages",
+        "fit R^2", "mu r (m)", "ATF tau (s)", "cause", "gain %", "stages",
     )  # fmt: skip
     for col in columns:
         table.add_column(col)
@@ -89,6 +89,8 @@ def print_summary(report) -> None:
             _fmt(r.get("fit_r2"), ".3f"),
             _fmt(r.get("friction_coulomb_m"), ".3g"),
             _fmt(r.get("atf_time_constant_s"), ".3g"),
+            _fmt(r.get("cause")),
+            _fmt(r.get("gain_pct"), ".0f"),
             _stages_cell(o.stages),
         )
     console.print(table)
