@@ -179,8 +179,27 @@ def fit_campaign(
         "campaign_heldout": "leave one run out" if blocks is not None else "time blocks",
         "campaign_rms": float(model.rms_),
         "campaign_median": {k: float(np.median(v)) for k, v in cols.items()},
+        # identifiability on the excursions (|beta| above half its largest value): a run
+        # that decays spends most points near wings level, where clbeta alone is
+        # determined, so the median over points hides how the excursions fare
+        "campaign_ident_excursion": _excursion_ident(X, names, cols),
     }
     return CampaignFit(model, names, out_frames, scalars)
+
+
+def _excursion_ident(X: np.ndarray, names: list[str], cols: dict) -> dict[str, float]:
+    """Median identifiability where ``|beta|`` exceeds half its largest value."""
+    if pd_.BETA not in names:
+        return {}
+    b = np.abs(X[:, names.index(pd_.BETA)])
+    far = b > 0.5 * b.max()
+    if far.sum() < 10:
+        return {}
+    return {
+        k: float(np.median(cols[f"{k}_ident"][far]))
+        for k in ("clbeta", "clalpha", "clbeta_alpha")
+        if f"{k}_ident" in cols
+    }
 
 
 def _phi(X: np.ndarray, names: list[str], theta: np.ndarray) -> np.ndarray:

@@ -92,6 +92,12 @@ def run_group(
     )
     if len(thetas) < 2:
         note += "; one sting pitch only: alpha does not separate from beta"
+        far = fit.scalars.get("campaign_ident_excursion") or {}
+        if "clbeta" in far:
+            note += (
+                f", and clbeta only near wings level (ident {far['clbeta']:.2f} on the "
+                f"excursions, |beta| > half its largest value)"
+            )
     from rollpipe.plots.campaign import campaign_figure
 
     figures = {"clbeta": campaign_figure(table, title=f"{campaign_key(metas[0])}: campaign fit")}

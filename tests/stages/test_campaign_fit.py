@@ -43,6 +43,7 @@ def test_campaign_separates_clbeta_and_its_alpha_derivative(campaign):
     med = group.scalars["campaign_median"]
     assert abs(med["clbeta_alpha"] / -1.0 - 1) < 0.20
     assert med["clbeta_ident"] > 0.75 and med["clbeta_alpha_ident"] > 0.75
+    assert group.scalars["campaign_ident_excursion"]["clbeta"] > 0.5  # runs at other theta
     assert group.scalars["campaign_r2_heldout"] > 0.9
     assert (out / "campaigns" / f"{group.path.stem}_clbeta.png").exists()
 
@@ -53,7 +54,10 @@ def test_single_run_campaign_leaves_the_alpha_derivative_undetermined(tmp_path):
     (group,) = report.groups
     med = group.scalars["campaign_median"]
     assert med["clbeta_alpha_ident"] < 0.1 and med["clalpha_ident"] < 0.1
-    assert "one sting pitch only" in group.notes[0]
+    # this run decays from 25 deg: at wings level clbeta alone is determined (median 0.98),
+    # on the excursions it is tied to alpha like the rest
+    assert group.scalars["campaign_ident_excursion"]["clbeta"] < 0.1
+    assert "one sting pitch only" in group.notes[0] and "near wings level" in group.notes[0]
 
 
 def test_campaign_key_groups_by_configuration():
