@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 OUT ?= out
 CONFIG ?= configs/example.yaml
 
-.PHONY: demo test lint format install sample-runs bench clean test-slow
+.PHONY: demo test lint format install sample-runs bench clean test-slow hidden
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -36,6 +36,11 @@ test-slow: $(STAMP)
 sample-runs: $(STAMP)
 	$(BIN)/rollpipe simulate configs/synth/sample_runs.yaml --out sample_runs
 	$(BIN)/rollpipe simulate configs/synth/campaign.yaml --out sample_runs/campaign
+
+# the discrepancy loop on runs with one hidden rig or aerodynamic effect each
+hidden: $(STAMP)
+	$(BIN)/rollpipe simulate configs/synth/hidden_effects.yaml --out $(OUT)/hidden_runs
+	$(BIN)/rollpipe run $(CONFIG) --runs '$(OUT)/hidden_runs/*' --out $(OUT)/hidden
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
