@@ -304,7 +304,7 @@ def _spectral_check(loop: _Loop, model, cls: Mapping[str, Any]) -> dict[str, Any
     text = (
         f"spectral check: model damping_total {mine:+.3f} "
         + ("agrees with" if agree else "disagrees with")
-        + f" the spectrum's {spec:+.3f}"
+        + f" the spectrum's {spec:+.3f} (which includes the bearing's damping)"
     )
     if not agree:
         text += (
