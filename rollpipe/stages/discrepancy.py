@@ -35,6 +35,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -46,7 +47,7 @@ from rollpipe.models.blocks import block_labels
 from rollpipe.models.replay import TabulatedAero, replay_run, replay_windows, window_starts
 from rollpipe.physics import derivatives as pd_
 from rollpipe.physics import motion
-from rollpipe.physics.identity import identity_regression
+from rollpipe.physics.identity import TERMS, identity_regression
 from rollpipe.sim.rig import RigParams, rig_from_metadata
 from rollpipe.stages.base import StageResult, StageSpec
 from rollpipe.stages.filter import fit_fixed
@@ -134,6 +135,8 @@ class _Loop:
         self.t = frame["time_s"].to_numpy(dtype=float)
         self.phi = frame["phi_rad"].to_numpy(dtype=float)
         self.p = frame["p_rad_s"].to_numpy(dtype=float)
+        self.x = frame[self.names].to_numpy(dtype=float)
+        self.y = frame["cl_balance"].to_numpy(dtype=float)
         self.dt = float(np.median(np.diff(self.t)))
         # the motion's own frequency (swings), not the spectrum's peak: a run that drops
         # between wells has its peak at the drift, its swings at the oscillation
@@ -158,6 +161,8 @@ class _Loop:
         self.cn = _normal_force_fit(frame, meta)
         self.base_aero = self.tabulate(model)
         self.base_rig = rig_from_metadata(dict(meta))
+        #: the baseline's replay of every window (the gains of the rig candidates reuse it)
+        self.base_windows = self.windows(self.base_aero, self.base_rig, range(len(self.starts)))
 
     def tabulate(self, model) -> TabulatedAero:  # noqa: ANN001
         return TabulatedAero.from_model(
@@ -168,7 +173,7 @@ class _Loop:
         return identity_regression(
             self.t,
             self.phi,
-            self.frame["cl_balance"].to_numpy(dtype=float),
+            self.y,
             self.scale,
             float(self.meta["ixx_kgm2"]),
             self.load,
@@ -176,30 +181,31 @@ class _Loop:
             use=use,
         )
 
-    def windows(self, aero: TabulatedAero, rig: RigParams, which: list[int]):  # noqa: ANN201
+    def windows(self, aero: TabulatedAero, rig: RigParams, which):  # noqa: ANN001, ANN201
         starts = [self.starts[i] for i in which]
         return replay_windows(aero, rig, self.t, self.phi, self.p, starts, self.length)
 
     def skew_aero(self, tau: float) -> TabulatedAero:
         """The model refitted (same nodes) on the balance moved back by ``tau``."""
-        cl = self.frame["cl_balance"].to_numpy(dtype=float)
-        shifted = np.interp(self.t + tau, self.t, cl)
-        x = self.frame[self.names].to_numpy(dtype=float)[self.kept]
-        refit = fit_fixed(x, shifted[self.kept], self.names, self.nodes)
+        shifted = np.interp(self.t + tau, self.t, self.y)
+        refit = fit_fixed(self.x[self.kept], shifted[self.kept], self.names, self.nodes)
         return self.tabulate(refit)
 
     def fold_models(self, b: int):  # noqa: ANN201
         """Least-squares and IV models (same nodes) fitted without block ``b``."""
-        y = self.frame["cl_balance"].to_numpy(dtype=float)
         train = self.kept & (self.labels != b) if b >= 0 else self.kept
-        x = self.frame[self.names].to_numpy(dtype=float)
-        ls = fit_fixed(x[train], y[train], self.names, self.nodes)
-        iv = iv_refit(ls, self.frame, self.names, y, train, self.cfg.iv_delay_s)
+        ls = fit_fixed(self.x[train], self.y[train], self.names, self.nodes)
+        iv = iv_refit(ls, self.frame, self.names, self.y, train, self.cfg.iv_delay_s)
         return ls, iv
+
+    @cached_property
+    def iv_model(self):  # noqa: ANN201
+        """The IV refit on every kept point (spectral check, turbulence_bias)."""
+        return self.fold_models(-1)[1]
 
     def damping_median(self, model) -> float:  # noqa: ANN001
         """Median ``damping_total`` of a model over the kept points."""
-        x = self.frame[self.names].to_numpy(dtype=float)[self.kept]
+        x = self.x[self.kept]
         phi = self.phi[self.kept]
         theta = (
             self.frame["theta_rad"].to_numpy(dtype=float)[self.kept]
@@ -223,48 +229,27 @@ def _significant(fit, cause: str, t_min: float) -> bool:  # noqa: ANN001
     return max(fit.t_stat[k] for k in CAUSES[cause][0]) >= t_min
 
 
+def _window_sse(window, phi: np.ndarray) -> float:  # noqa: ANN001
+    return float(np.sum((window.phi_sim - phi[window.start : window.stop]) ** 2))
+
+
 def _sse(windows, phi: np.ndarray) -> float:  # noqa: ANN001
-    return float(sum(np.sum((w.phi_sim - phi[w.start : w.stop]) ** 2) for w in windows))
+    return sum(_window_sse(w, phi) for w in windows)
 
 
-def _heldout_gain(loop: _Loop, cause: str) -> dict[str, Any]:
-    """Gain of one candidate over the baseline on held-out blocks (module doc)."""
+def _score(loop: _Loop, cause: str, fold) -> dict[str, Any]:  # noqa: ANN001
+    """Held-out gain of one candidate (module doc).
+
+    ``fold(b, which)`` fits without block ``b`` and returns the candidate's parameter and
+    the baseline's and the extension's replay SSE over the block's windows ``which``.
+    """
     base_sse, ext_sse, per_block, values = [], [], [], []
     for b in range(loop.cfg.n_blocks):
         which = [i for i, bw in enumerate(loop.block_of_window) if bw == b]
         if not which:
             continue
-        fit = loop.identity(use=loop.labels != b)
-        values.append(fit.value[CAUSES[cause][2]])
-        aero, rig = loop.extension(cause, fit.value)
-        sb = _sse(loop.windows(loop.base_aero, loop.base_rig, which), loop.phi)
-        se = _sse(loop.windows(aero, rig, which), loop.phi)
-        base_sse.append(sb)
-        ext_sse.append(se)
-        per_block.append(1.0 - se / sb if sb > 0 else 0.0)
-    gain = 1.0 - sum(ext_sse) / sum(base_sse) if sum(base_sse) > 0 else 0.0
-    g = np.asarray(per_block)
-    se = float(np.std(g, ddof=1) / math.sqrt(g.size)) if g.size > 1 else math.inf
-    return {
-        "cause": cause,
-        "gain_pct": 100.0 * gain,
-        "gain_se_pct": 100.0 * se,
-        "block_gains_pct": [round(100.0 * v, 2) for v in per_block],
-        "block_values": [float(v) for v in values],
-    }
-
-
-def _heldout_turbulence_gain(loop: _Loop) -> dict[str, Any]:
-    """IV consequents against least squares, both fitted without the held-out block."""
-    base_sse, ext_sse, per_block, values = [], [], [], []
-    for b in range(loop.cfg.n_blocks):
-        which = [i for i, bw in enumerate(loop.block_of_window) if bw == b]
-        if not which:
-            continue
-        ls, iv = loop.fold_models(b)
-        values.append(loop.damping_median(iv))
-        sb = _sse(loop.windows(loop.tabulate(ls), loop.base_rig, which), loop.phi)
-        se = _sse(loop.windows(loop.tabulate(iv), loop.base_rig, which), loop.phi)
+        value, sb, se = fold(b, which)
+        values.append(value)
         base_sse.append(sb)
         ext_sse.append(se)
         per_block.append(1.0 - se / sb if sb > 0 else 0.0)
@@ -278,13 +263,38 @@ def _heldout_turbulence_gain(loop: _Loop) -> dict[str, Any]:
         else math.nan
     )
     return {
-        "cause": "turbulence_bias",
+        "cause": cause,
         "gain_pct": 100.0 * gain,
         "gain_se_pct": 100.0 * se,
         "block_gains_pct": [round(100.0 * x, 2) for x in per_block],
         "block_values": [float(x) for x in values],
         "value_se": jack,
     }
+
+
+def _heldout_gain(loop: _Loop, cause: str) -> dict[str, Any]:
+    """A rig candidate: parameter from the identity on the other blocks, same baseline."""
+
+    def fold(b: int, which: list[int]) -> tuple[float, float, float]:
+        fit = loop.identity(use=loop.labels != b)
+        aero, rig = loop.extension(cause, fit.value)
+        sb = sum(_window_sse(loop.base_windows[i], loop.phi) for i in which)
+        se = _sse(loop.windows(aero, rig, which), loop.phi)
+        return fit.value[CAUSES[cause][2]], sb, se
+
+    return _score(loop, cause, fold)
+
+
+def _heldout_turbulence_gain(loop: _Loop) -> dict[str, Any]:
+    """IV consequents against least squares, both fitted without the held-out block."""
+
+    def fold(b: int, which: list[int]) -> tuple[float, float, float]:
+        ls, iv = loop.fold_models(b)
+        sb = _sse(loop.windows(loop.tabulate(ls), loop.base_rig, which), loop.phi)
+        se = _sse(loop.windows(loop.tabulate(iv), loop.base_rig, which), loop.phi)
+        return loop.damping_median(iv), sb, se
+
+    return _score(loop, "turbulence_bias", fold)
 
 
 def _spectral_check(loop: _Loop, model, cls: Mapping[str, Any]) -> dict[str, Any]:  # noqa: ANN001
@@ -298,8 +308,7 @@ def _spectral_check(loop: _Loop, model, cls: Mapping[str, Any]) -> dict[str, Any
     if spec is None:
         return {}
     mine = loop.damping_median(model)
-    _, iv = loop.fold_models(-1)
-    iv_d = loop.damping_median(iv)
+    iv_d = loop.damping_median(loop.iv_model)
     agree = mine < 0 and 0.5 < mine / spec < 2.0
     text = (
         f"spectral check: model damping_total {mine:+.3f} "
@@ -351,11 +360,10 @@ def run(
     loop = _Loop(frame, meta, cfg, model, {**fz, "_f_dominant_hz": f_dom})
 
     # 1. show: baseline windows and the whole run
-    base_windows = loop.windows(loop.base_aero, loop.base_rig, list(range(len(loop.starts))))
     err = np.full(loop.t.size, np.nan)
     phi_win = np.full(loop.t.size, np.nan)
     win_err = []
-    for w in base_windows:
+    for w in loop.base_windows:
         e = math.degrees(w.rms_error(loop.phi))
         err[w.start : w.stop] = e
         phi_win[w.start : w.stop] = w.phi_sim
@@ -393,18 +401,16 @@ def run(
         gain = best["gain_pct"]
         if cause == "turbulence_bias":
             param = "damping_total"
-            _, iv_all = loop.fold_models(-1)
-            value, stderr = loop.damping_median(iv_all), best["value_se"]
+            value, stderr = loop.damping_median(loop.iv_model), best["value_se"]
             ls_damping = loop.damping_median(model)
         else:
             _, param, term = CAUSES[cause]
             value, stderr = fit.value[term], fit.se[term]
-            order = ("inertia", "coulomb", "viscous", "skew")
-            mine = [order.index(k) for k in CAUSES[cause][0]]
+            mine = [TERMS.index(k) for k in CAUSES[cause][0]]
             for other in accepted[1:]:
                 if other["cause"] not in CAUSES:
                     continue
-                theirs = [order.index(k) for k in CAUSES[other["cause"]][0]]
+                theirs = [TERMS.index(k) for k in CAUSES[other["cause"]][0]]
                 if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
                     cause = "confounded"
         evidence = (
@@ -471,7 +477,7 @@ def run(
     }
     if accepted:
         if accepted[0]["cause"] == "turbulence_bias":
-            aero, rig = loop.tabulate(loop.fold_models(-1)[1]), loop.base_rig
+            aero, rig = loop.tabulate(loop.iv_model), loop.base_rig
         else:
             aero, rig = loop.extension(accepted[0]["cause"], fit.value)
         ext_run = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
