@@ -74,6 +74,25 @@ class Swings:
     def n(self) -> int:
         return int(self.t.size)
 
+    @property
+    def amplitude_median(self) -> float:
+        """Median amplitude (0 without swings) [input units]."""
+        return float(np.median(self.amplitude)) if self.n else 0.0
+
+    @property
+    def period_s(self) -> float:
+        """Twice the median half-period (NaN without swings) [s]."""
+        return float(2.0 * np.median(self.half_period)) if self.n else math.nan
+
+    @property
+    def frequency_hz(self) -> float:
+        """``1 / period_s`` (NaN without swings) [Hz]."""
+        return float(1.0 / (2.0 * np.median(self.half_period))) if self.n else math.nan
+
+    def select(self, mask: NDArray[np.bool_]) -> Swings:
+        """The half-cycles where ``mask`` (over this object's swings) holds."""
+        return Swings(self.t[mask], self.amplitude[mask], self.level[mask], self.half_period[mask])
+
 
 def swings(t: NDArray[np.float64], x: NDArray[np.float64], delta: float) -> Swings:
     """Half-cycles of ``x`` between the extrema of :func:`turning_points`."""

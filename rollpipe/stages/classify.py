@@ -111,11 +111,6 @@ class ClassifyConfig:
     )
 
 
-def _second_half(sw: motion.Swings, t_mid: float) -> motion.Swings:
-    keep = sw.t >= t_mid
-    return motion.Swings(sw.t[keep], sw.amplitude[keep], sw.level[keep], sw.half_period[keep])
-
-
 def _cv(x: np.ndarray) -> float:
     m = float(np.mean(x)) if x.size else 0.0
     return float(np.std(x) / m) if m > 0 else math.inf
@@ -142,11 +137,11 @@ def run(
     second = t >= t_mid
 
     sw_all = motion.swings(t, phi, cfg.swing_delta_deg)
-    sw = _second_half(sw_all, t_mid)
+    sw = sw_all.select(sw_all.t >= t_mid)
     growth, growth_se = motion.envelope_growth(sw)
     growth_all, growth_all_se = motion.envelope_growth(sw_all)
-    amp2 = float(np.median(sw.amplitude)) if sw.n else 0.0
-    period = float(2.0 * np.median(sw_all.half_period)) if sw_all.n else math.nan
+    amp2 = sw.amplitude_median
+    period = sw_all.period_s
     window = max(cfg.window_s, 2.0 * period) if math.isfinite(period) else cfg.window_s
     window = min(window, max(cfg.window_s, 0.25 * duration))
     dt = float(np.median(np.diff(t)))
@@ -190,13 +185,7 @@ def run(
     if reached_stop:
         # the growth that took it there: swings before the first contact with the stop
         t_stop = float(t[np.argmax(np.abs(phi) >= stop - cfg.stop_margin_deg)])
-        before = sw_all.t < t_stop
-        grown = motion.Swings(
-            sw_all.t[before],
-            sw_all.amplitude[before],
-            sw_all.level[before],
-            sw_all.half_period[before],
-        )
+        grown = sw_all.select(sw_all.t < t_stop)
         growth_all, growth_all_se = motion.envelope_growth(grown)
     grew = math.isfinite(growth_all) and growth_all > 3.0 * growth_all_se and growth_all > 0
     half = 0.5 * duration
@@ -212,7 +201,7 @@ def run(
         and _cv(sw.half_period) <= cfg.wing_rock_max_cv
         and not (math.isfinite(growth) and math.exp(abs(growth) * half) > cfg.growth_factor)
     )
-    freq = float(1.0 / (2.0 * np.median(sw.half_period))) if sw.n else math.nan
+    freq = sw.frequency_hz
 
     if (reached_stop and (grew or not deps)) or (stop is None and grows_fast):
         verdict = "divergent"

@@ -143,7 +143,7 @@ class _Loop:
         sw = motion.swings(self.t, np.rad2deg(self.phi), 0.5)
         f_dom = float(fz.get("_f_dominant_hz") or 0.0)
         if sw.n >= 4:
-            f_dom = max(f_dom, float(1.0 / (2.0 * np.median(sw.half_period))))
+            f_dom = max(f_dom, sw.frequency_hz)
         self.f_dom = f_dom if f_dom > 0 else 1.0
         window = max(cfg.min_window_s, cfg.window_periods / self.f_dom)
         window = min(window, 0.5 * (self.t[-1] - self.t[0]) / cfg.n_blocks)
@@ -327,8 +327,8 @@ def _motion_summary(t: np.ndarray, phi_deg: np.ndarray) -> dict[str, float]:
     half = t >= t[0] + 0.5 * (t[-1] - t[0])
     sw = motion.swings(t[half], phi_deg[half], 0.5)
     return {
-        "amplitude_deg": float(np.median(sw.amplitude)) if sw.n else 0.0,
-        "frequency_hz": float(1.0 / (2.0 * np.median(sw.half_period))) if sw.n else math.nan,
+        "amplitude_deg": sw.amplitude_median,
+        "frequency_hz": sw.frequency_hz,
         "mean_roll_deg": float(np.mean(phi_deg[half])),
     }
 
