@@ -16,11 +16,13 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "stages"))
+
+from _chain_runs import through_fuzzy_fit  # noqa: E402
 
 from bench._timing import median_time  # noqa: E402
 from rollpipe.sim import load_spec, simulate_run  # noqa: E402
-from rollpipe.stages import discrepancy, friction, fuzzy_fit, ingest  # noqa: E402
-from rollpipe.stages import filter as filter_stage  # noqa: E402
+from rollpipe.stages import discrepancy, fuzzy_fit  # noqa: E402
 
 SPEC = Path(__file__).resolve().parents[1] / "configs" / "synth" / "hidden_effects.yaml"
 
@@ -28,11 +30,8 @@ SPEC = Path(__file__).resolve().parents[1] / "configs" / "synth" / "hidden_effec
 def _prepared(run_id: str):
     (run,) = [r for r in load_spec(SPEC) if r.run_id == run_id]
     frame, meta, _ = simulate_run(run)
-    ing = ingest.run(frame, meta, ingest.IngestConfig())
-    fr = friction.run(ing.frame, meta, friction.FrictionConfig(), {"ingest": ing.scalars})
-    fi = filter_stage.run(fr.frame, meta, filter_stage.FilterConfig(), {})
-    fz = fuzzy_fit.run(fi.frame, meta, fuzzy_fit.FuzzyFitConfig(), {"filter": fi.scalars})
-    return fz.frame, meta, {"ingest": ing.scalars, "fuzzy_fit": fz.scalars}
+    fitted, up = through_fuzzy_fit(frame, meta)
+    return fitted, meta, up
 
 
 def _bench(run_id: str, cfg: discrepancy.DiscrepancyConfig, repeats: int) -> None:

@@ -47,6 +47,21 @@ def sample_run(run_id: str):
     return _prepare(run)
 
 
+def through_filter(frame, meta):
+    """ingest -> friction -> filter on a raw run frame: (frame, upstream scalars)."""
+    ing = ingest.run(frame, meta, ingest.IngestConfig())
+    fr = friction.run(ing.frame, meta, friction.FrictionConfig(), {"ingest": ing.scalars})
+    fi = filter_stage.run(fr.frame, meta, filter_stage.FilterConfig(), {})
+    return fi.frame, {"ingest": ing.scalars, "filter": fi.scalars}
+
+
+def through_fuzzy_fit(frame, meta):
+    """... -> fuzzy_fit (defaults) on a raw run frame: (frame, upstream scalars)."""
+    fi_frame, up = through_filter(frame, meta)
+    fz = fuzzy_fit.run(fi_frame, meta, fuzzy_fit.FuzzyFitConfig(), {"filter": up["filter"]})
+    return fz.frame, {**up, "fuzzy_fit": fz.scalars}
+
+
 def chain(frame, meta, filter_cfg=None, fit_cfg=None, deriv_cfg=None):
     """filter -> fuzzy_fit -> derivatives; returns the three results."""
     r1 = filter_stage.run(frame, meta, filter_cfg or filter_stage.FilterConfig(), {})

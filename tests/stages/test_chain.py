@@ -23,13 +23,13 @@ from rollpipe.stages import REGISTRY, fuzzy_fit  # noqa: E402
 from rollpipe.stages.filter import PAPER_INPUTS  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def campaign_runs():
+def _campaign(prefix: str, aero: dict):
+    """Five runs of one configuration at CAMPAIGN_THETAS, released from 25 deg."""
     out = []
     for i, theta in enumerate(CAMPAIGN_THETAS):
         frame, meta, _ = simulate(
-            f"camp{i}",
-            CAMPAIGN_AERO,
+            f"{prefix}{i}",
+            aero,
             LOW_NOISE,
             100 + i,
             duration_s=20.0,
@@ -38,6 +38,11 @@ def campaign_runs():
         )
         out.append((frame, meta))
     return out
+
+
+@pytest.fixture(scope="module")
+def campaign_runs():
+    return _campaign("camp", CAMPAIGN_AERO)
 
 
 def _true_clbeta(fit):
@@ -67,20 +72,7 @@ def test_single_run_marks_the_alpha_derivative_undetermined(campaign_runs):
 @pytest.fixture(scope="module")
 def sustained_runs():
     """The campaign configuration with little damping: the runs roll +-25 deg throughout."""
-    aero = dict(CAMPAIGN_AERO, cl_p=-0.01)
-    out = []
-    for i, theta in enumerate(CAMPAIGN_THETAS):
-        frame, meta, _ = simulate(
-            f"sust{i}",
-            aero,
-            LOW_NOISE,
-            100 + i,
-            duration_s=20.0,
-            rig={"theta_deg": theta},
-            initial={"phi_deg": 25.0},
-        )
-        out.append((frame, meta))
-    return out
+    return _campaign("sust", dict(CAMPAIGN_AERO, cl_p=-0.01))
 
 
 def test_sustained_campaign_separates_clbeta_and_its_alpha_derivative(sustained_runs):

@@ -4,6 +4,7 @@ configs/synth/hidden_effects.yaml)."""
 
 from __future__ import annotations
 
+import sys
 from functools import cache
 from pathlib import Path
 
@@ -18,8 +19,10 @@ from rollpipe.physics.identity import identity_regression
 from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
 from rollpipe.sim.aero import model_from_spec
 from rollpipe.sim.rig import rig_from_metadata
-from rollpipe.stages import classify, discrepancy, friction, fuzzy_fit, ingest
-from rollpipe.stages import filter as filter_stage
+from rollpipe.stages import classify, discrepancy, ingest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _chain_runs import through_fuzzy_fit  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 HIDDEN = ROOT / "configs" / "synth" / "hidden_effects.yaml"
@@ -31,12 +34,8 @@ NAMES = ("phi_rad", "p_rad_s", "alpha_rad", "beta_rad", "alphadot_rad_s", "betad
 def _chain(run_id: str):
     (run,) = [r for r in load_spec(HIDDEN) if r.run_id == run_id]
     frame, meta, truth = simulate_run(run)
-    ing = ingest.run(frame, meta, ingest.IngestConfig())
-    fr = friction.run(ing.frame, meta, friction.FrictionConfig(), {"ingest": ing.scalars})
-    fi = filter_stage.run(fr.frame, meta, filter_stage.FilterConfig(), {})
-    fz = fuzzy_fit.run(fi.frame, meta, fuzzy_fit.FuzzyFitConfig(), {"filter": fi.scalars})
-    up = {"ingest": ing.scalars, "fuzzy_fit": fz.scalars}
-    return fz.frame, meta, truth, up
+    fitted, up = through_fuzzy_fit(frame, meta)
+    return fitted, meta, truth, up
 
 
 @cache
@@ -138,14 +137,11 @@ def test_discrepancy_needs_the_fuzzy_model_of_the_balance():
 @cache
 def _sample_loop(run_id: str):
     run = read_run(ROOT / "sample_runs" / f"{run_id}.csv")
-    ing = ingest.run(run.frame, run.meta, ingest.IngestConfig())
-    fr = friction.run(ing.frame, run.meta, friction.FrictionConfig(), {"ingest": ing.scalars})
-    fi = filter_stage.run(fr.frame, run.meta, filter_stage.FilterConfig(), {})
-    fz = fuzzy_fit.run(fi.frame, run.meta, fuzzy_fit.FuzzyFitConfig(), {"filter": fi.scalars})
-    cl = classify.run(fz.frame, run.meta, classify.ClassifyConfig(), {})
-    up = {"ingest": ing.scalars, "fuzzy_fit": fz.scalars, "classify": cl.scalars}
+    fitted, up = through_fuzzy_fit(run.frame, run.meta)
+    cl = classify.run(fitted, run.meta, classify.ClassifyConfig(), {})
+    up = {**up, "classify": cl.scalars}
     truth = yaml.safe_load((ROOT / "sample_runs" / f"{run_id}.truth.yaml").read_text())
-    return discrepancy.run(fz.frame, run.meta, discrepancy.DiscrepancyConfig(), up), truth
+    return discrepancy.run(fitted, run.meta, discrepancy.DiscrepancyConfig(), up), truth
 
 
 def test_turbulence_bias_is_named_where_the_iv_refit_replays_better():

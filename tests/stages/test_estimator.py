@@ -3,6 +3,7 @@ squares on the damping (sample runs with the simulator's truth)."""
 
 from __future__ import annotations
 
+import sys
 from functools import cache
 from pathlib import Path
 
@@ -11,8 +12,10 @@ import pytest
 import yaml
 
 from rollpipe.io.runfile import read_run
-from rollpipe.stages import derivatives, friction, fuzzy_fit, ingest
-from rollpipe.stages import filter as filter_stage
+from rollpipe.stages import derivatives, fuzzy_fit
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _chain_runs import through_filter  # noqa: E402
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_runs"
 FAST = derivatives.DerivativesConfig(bootstrap=0, max_structures=0)
@@ -21,11 +24,9 @@ FAST = derivatives.DerivativesConfig(bootstrap=0, max_structures=0)
 @cache
 def _filtered(run_id: str):
     run = read_run(SAMPLES / f"{run_id}.csv")
-    ing = ingest.run(run.frame, run.meta, ingest.IngestConfig())
-    fr = friction.run(ing.frame, run.meta, friction.FrictionConfig(), {"ingest": ing.scalars})
-    fi = filter_stage.run(fr.frame, run.meta, filter_stage.FilterConfig(), {})
+    filtered, _ = through_filter(run.frame, run.meta)
     truth = yaml.safe_load((SAMPLES / f"{run_id}.truth.yaml").read_text())["totals"]
-    return fi.frame, run.meta, truth
+    return filtered, run.meta, truth
 
 
 def _damping(run_id: str, estimator: str):
