@@ -20,12 +20,12 @@ demo: $(STAMP)
 	$(BIN)/rollpipe run $(CONFIG) --out $(OUT)
 
 lint: $(STAMP)
-	$(BIN)/ruff check rollpipe tests bench
-	$(BIN)/ruff format --check rollpipe tests bench
+	$(BIN)/ruff check rollpipe tests bench tools
+	$(BIN)/ruff format --check rollpipe tests bench tools
 
 format: $(STAMP)
-	$(BIN)/ruff format rollpipe tests bench
-	$(BIN)/ruff check --fix rollpipe tests bench
+	$(BIN)/ruff format rollpipe tests bench tools
+	$(BIN)/ruff check --fix rollpipe tests bench tools
 
 test: lint
 	$(BIN)/python -m pytest
