@@ -16,13 +16,11 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "stages"))
-
-from _chain_runs import through_fuzzy_fit  # noqa: E402
 
 from bench._timing import median_time  # noqa: E402
 from rollpipe.sim import load_spec, simulate_run  # noqa: E402
 from rollpipe.stages import discrepancy, fuzzy_fit  # noqa: E402
+from tests.stages._chain_runs import through_fuzzy_fit  # noqa: E402
 
 SPEC = Path(__file__).resolve().parents[1] / "configs" / "synth" / "hidden_effects.yaml"
 

@@ -1,1 +1,3 @@
-__version__ = "0.2.0"
+from rollpipe._version import __version__
+
+__all__ = ["__version__"]

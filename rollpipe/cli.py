@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from rollpipe import __version__
+from rollpipe._version import __version__
 from rollpipe.errors import RollpipeError, one_line
 
 app = typer.Typer(

@@ -1,162 +1,24 @@
 """YAML configuration into frozen dataclasses, with key-path errors.
 
-A misspelt key is an error, never silently ignored (python-control's rule): unknown
-keys get a did-you-mean, wrong types and out-of-range values name the path, e.g.
-``stages.ingest.polyorder: expected an integer in [2, 9], got 12``.
+The option schema (``option``, coercion, ``build``, ``as_dict``) lives in
+:mod:`rollpipe.options`; this module sits above the stages and checks a config
+against their registry.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import types
-import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from rollpipe.errors import ConfigError, did_you_mean
+from rollpipe.errors import ConfigError
+from rollpipe.options import as_dict, build, option
+from rollpipe.stages import REGISTRY, unknown_stage_message, validate_order
 
-
-def option(
-    default: Any,
-    *,
-    lo: float | None = None,
-    hi: float | None = None,
-    lo_open: bool = False,
-    hi_open: bool = False,
-    choices: tuple = (),
-    doc: str = "",
-):
-    """A config field with a default, a range or a set of choices, and a description."""
-    meta = {
-        "lo": lo,
-        "hi": hi,
-        "lo_open": lo_open,
-        "hi_open": hi_open,
-        "choices": choices,
-        "doc": doc,
-    }
-    if isinstance(default, list | dict):
-        return field(default_factory=lambda: type(default)(default), metadata=meta)
-    return field(default=default, metadata=meta)
-
-
-def _range_text(meta: dict) -> str:
-    lo, hi = meta.get("lo"), meta.get("hi")
-    if lo is None and hi is None:
-        return ""
-    left = "(" if meta.get("lo_open") else "["
-    right = ")" if meta.get("hi_open") else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f" in {left}{lo_s}, {hi_s}{right}"
-
-
-def _in_range(value: float, meta: dict) -> bool:
-    lo, hi = meta.get("lo"), meta.get("hi")
-    if lo is not None and (value < lo or (meta.get("lo_open") and value == lo)):
-        return False
-    return not (hi is not None and (value > hi or (meta.get("hi_open") and value == hi)))
-
-
-def _coerce(value: Any, tp: Any, meta: dict, path: str) -> Any:
-    """Check ``value`` against the annotation ``tp`` and the field's range."""
-    origin = typing.get_origin(tp)
-    args = typing.get_args(tp)
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        inner = [a for a in args if a is not type(None)]
-        errors = []
-        for a in inner:
-            try:
-                return _coerce(value, a, meta, path)
-            except ConfigError as exc:
-                errors.append(exc)
-        raise errors[0]
-    if origin is typing.Literal:
-        if value not in args:
-            choices = ", ".join(map(str, args))
-            raise ConfigError(
-                f"{path}: expected one of {choices}, got {value!r}"
-                + did_you_mean(str(value), map(str, args))
-            )
-        return value
-    if origin in (tuple, list):
-        if isinstance(value, str):
-            value = [value]
-        if not isinstance(value, list | tuple):
-            raise ConfigError(f"{path}: expected a list, got {value!r}")
-        item_t = args[0] if args else Any
-        return tuple(_coerce(v, item_t, {}, f"{path}[{i}]") for i, v in enumerate(value))
-    if dataclasses.is_dataclass(tp):
-        return build(tp, value, path)
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{path}: expected true or false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{path}: expected an integer{_range_text(meta)}, got {value!r}")
-        if not _in_range(value, meta):
-            raise ConfigError(f"{path}: expected an integer{_range_text(meta)}, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{path}: expected a number{_range_text(meta)}, got {value!r}")
-        if not _in_range(float(value), meta):
-            raise ConfigError(f"{path}: expected a number{_range_text(meta)}, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{path}: expected a string, got {value!r}")
-        choices = meta.get("choices") or ()
-        if choices and value not in choices:
-            raise ConfigError(
-                f"{path}: expected one of {', '.join(choices)}, got {value!r}"
-                + did_you_mean(value, choices)
-            )
-        return value
-    return value
-
-
-def build(cls: type, data: Any, path: str) -> Any:
-    """Build the frozen dataclass ``cls`` from a mapping; errors name ``path``."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping, got {data!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    for key in data:
-        if key not in fields:
-            raise ConfigError(
-                f"{path}.{key}: unknown key"
-                + did_you_mean(str(key), fields)
-                + f"; known keys: {', '.join(fields)}"
-            )
-    kwargs = {}
-    for name, f in fields.items():
-        if name in data:
-            kwargs[name] = _coerce(data[name], hints[name], dict(f.metadata), f"{path}.{name}")
-    return cls(**kwargs)
-
-
-def as_dict(cfg: Any) -> dict[str, Any]:
-    """Plain-dict view of a config dataclass (tuples as lists), for artifacts."""
-
-    def plain(v: Any) -> Any:
-        if dataclasses.is_dataclass(v):
-            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
-        if isinstance(v, tuple | list):
-            return [plain(x) for x in v]
-        if isinstance(v, dict):
-            return {k: plain(x) for k, x in v.items()}
-        return v
-
-    return plain(cfg)
+__all__ = ["Config", "PipelineConfig", "ReportConfig", "as_dict", "build", "load_config", "option"]
 
 
 @dataclass(frozen=True)
@@ -189,8 +51,6 @@ class Config:
 
     def stage_config(self, name: str) -> Any:
         """The resolved config of stage ``name`` (defaults when not configured)."""
-        from rollpipe.stages import REGISTRY
-
         return self.stages.get(name) or REGISTRY[name].config_cls()
 
     def run_patterns(self) -> list[str]:
@@ -200,8 +60,6 @@ class Config:
 
 def load_config(path: str | Path) -> Config:
     """Load and validate a YAML config file. Raises :class:`ConfigError`."""
-    from rollpipe.stages import REGISTRY, validate_order
-
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -232,8 +90,6 @@ def load_config(path: str | Path) -> Config:
         stages = {}
         for name, settings in stages_raw.items():
             if name not in REGISTRY:
-                from rollpipe.stages import unknown_stage_message
-
                 raise ConfigError(f"stages.{name}: {unknown_stage_message(name)}")
             stages[name] = build(REGISTRY[name].config_cls, settings, f"stages.{name}")
         for test_type in ("free_to_roll", "forced_oscillation"):

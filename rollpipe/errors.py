@@ -28,3 +28,8 @@ def one_line(exc: BaseException) -> str:
     """Collapse an exception message onto one line."""
     text = " ".join(str(exc).split())
     return text or type(exc).__name__
+
+
+class NotFittedError(ValueError, AttributeError):
+    """An estimator was used before ``fit`` (scikit-learn's convention: a programming
+    error, not bad input, so it is not a :class:`RollpipeError`)."""

@@ -21,7 +21,7 @@ from typing import Any
 
 import pandas as pd
 
-from rollpipe import __version__
+from rollpipe._version import __version__
 from rollpipe.config import Config, as_dict
 from rollpipe.errors import ConfigError, RollpipeError, RunDataError, one_line
 from rollpipe.io.artifacts import (

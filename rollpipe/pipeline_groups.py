@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import pandas as pd
 
-from rollpipe import __version__
+from rollpipe._version import __version__
 from rollpipe.config import Config, as_dict
 from rollpipe.errors import RollpipeError, one_line
 from rollpipe.io.artifacts import read_artifact, read_artifact_info, stage_key, write_artifact

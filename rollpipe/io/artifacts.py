@@ -13,7 +13,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from rollpipe import __version__
+from rollpipe._version import __version__
 from rollpipe.io.atomic import atomic_write_with
 
 META_KEY = b"rollpipe"

@@ -29,6 +29,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rollpipe.errors import NotFittedError
 from rollpipe.models._atf_fit import (
     _coloured_cov,
     _fit_freq,
@@ -65,10 +66,6 @@ __all__ = [
     "separated_gain",
     "steady_dynamic_derivative",
 ]
-
-
-class NotFittedError(ValueError, AttributeError):
-    """A model was evaluated before ``fit`` (or ``from_params``)."""
 
 
 # --------------------------------------------------------------------------------------

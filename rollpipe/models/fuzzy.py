@@ -17,7 +17,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from rollpipe.errors import RollpipeError, did_you_mean
+from rollpipe.errors import NotFittedError, RollpipeError, did_you_mean
 from rollpipe.models import _tsk_linalg as la
 from rollpipe.models._fuzzy_grad import gradient_analytic, gradient_central
 from rollpipe.models._fuzzy_io import (
@@ -35,10 +35,6 @@ from rollpipe.models._membership import rule_strides as _strides
 from rollpipe.models.blocks import block_labels
 
 NodeSpec = None | int | Mapping[str, int | ArrayLike] | Sequence[int | ArrayLike]
-
-
-class NotFittedError(RuntimeError):
-    """Raised when ``predict`` / ``gradient`` / ``save`` is called before ``fit``."""
 
 
 class FuzzyModel:

@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.config import option
 from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel, cross_plot_estimate
+from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.stages._series import fr_from_dict, series_id
 from rollpipe.stages.base import GroupMember, GroupResult, StageSpec

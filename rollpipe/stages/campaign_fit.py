@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.config import option
 from rollpipe.models.campaign import CAMPAIGN_COLUMNS, DEFAULT_INPUTS, fit_campaign
+from rollpipe.options import option
 from rollpipe.stages.base import GroupMember, GroupResult, StageSpec
 
 

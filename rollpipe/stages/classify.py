@@ -56,8 +56,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.config import option
 from rollpipe.errors import RunDataError
+from rollpipe.options import option
 from rollpipe.physics import motion, spectral, wingdrop
 from rollpipe.stages.base import StageResult, StageSpec
 

@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 from scipy.signal import savgol_filter
 
-from rollpipe.config import option
 from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel, holdout_time_rms
+from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.stages._series import fr_from_dict, series_id
 from rollpipe.stages.base import GroupMember, GroupResult, StageSpec

@@ -47,9 +47,9 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
-from rollpipe.config import option
 from rollpipe.errors import RunDataError
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.options import option
 from rollpipe.physics import derivatives as pd_
 from rollpipe.physics.identifiability import twin_identifiability
 from rollpipe.stages.base import StageResult, StageSpec

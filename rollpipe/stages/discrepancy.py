@@ -41,10 +41,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.config import option
 from rollpipe.errors import RunDataError
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.replay import TabulatedAero, replay_run, replay_windows, window_starts
+from rollpipe.options import option
 from rollpipe.physics import derivatives as pd_
 from rollpipe.physics import motion
 from rollpipe.physics.identity import TERMS, identity_regression

@@ -38,10 +38,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.config import option
 from rollpipe.errors import ConfigError, RunDataError
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.options import option
 from rollpipe.stages.base import StageResult, StageSpec
 
 COLUMNS = ("kept", "removed_in_pass")

@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.config import option
 from rollpipe.errors import RunDataError
+from rollpipe.options import option
 from rollpipe.physics.oscillation import sine_frequency_response
 from rollpipe.physics.sweep import sweep_frequency_response
 from rollpipe.stages._series import fr_to_dict, series_id

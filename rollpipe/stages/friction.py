@@ -35,8 +35,8 @@ import numpy as np
 import pandas as pd
 from scipy.signal import butter, sosfiltfilt
 
-from rollpipe.config import option
 from rollpipe.errors import RunDataError
+from rollpipe.options import option
 from rollpipe.physics.differentiate import central_difference
 from rollpipe.physics.friction import (
     coulomb_viscous_torque,

@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.config import option
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.options import option
 from rollpipe.stages.base import StageResult, StageSpec
 from rollpipe.stages.filter import (
     STATE_INPUTS,

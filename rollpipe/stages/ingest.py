@@ -15,8 +15,8 @@ import numpy as np
 import pandas as pd
 
 from rollpipe.columns import INGEST_FO, INGEST_FTR
-from rollpipe.config import option
 from rollpipe.errors import RunDataError
+from rollpipe.options import option
 from rollpipe.physics.differentiate import (
     butter_derivatives,
     dominant_frequency,

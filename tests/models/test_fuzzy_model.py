@@ -184,7 +184,7 @@ def test_unfitted_model_raises(call, tmp_path):
     arg = tmp_path / "m.npz" if call == "save" else np.zeros((3, 2))
     with pytest.raises(NotFittedError, match="not fitted"):
         getattr(model, call)(arg)
-    assert issubclass(NotFittedError, RuntimeError)
+    assert issubclass(NotFittedError, ValueError) and issubclass(NotFittedError, AttributeError)
 
 
 def test_save_load_round_trip(tmp_path, trajectory_data):

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _chain_runs import (  # noqa: E402
+from rollpipe.models.campaign import fit_campaign
+from rollpipe.stages import REGISTRY, fuzzy_fit
+from rollpipe.stages.filter import PAPER_INPUTS
+from tests.stages._chain_runs import (
     CAMPAIGN_AERO,
     CAMPAIGN_THETAS,
     LOW_NOISE,
@@ -17,10 +16,6 @@ from _chain_runs import (  # noqa: E402
     chain,
     simulate,
 )
-
-from rollpipe.models.campaign import fit_campaign  # noqa: E402
-from rollpipe.stages import REGISTRY, fuzzy_fit  # noqa: E402
-from rollpipe.stages.filter import PAPER_INPUTS  # noqa: E402
 
 
 def _campaign(prefix: str, aero: dict):

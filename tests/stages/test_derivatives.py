@@ -2,16 +2,11 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _chain_runs import LOW_NOISE, WING_ROCK, chain, sample_run, simulate, truth_series  # noqa: E402
-
-from rollpipe.stages import derivatives  # noqa: E402
+from rollpipe.stages import derivatives
+from tests.stages._chain_runs import LOW_NOISE, WING_ROCK, chain, sample_run, simulate, truth_series
 
 STIFF = {"model": "derivative", "cl_beta": [-0.12], "cl_p": -0.10, "cl_betadot": 0.5}
 

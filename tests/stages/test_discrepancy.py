@@ -4,7 +4,6 @@ configs/synth/hidden_effects.yaml)."""
 
 from __future__ import annotations
 
-import sys
 from functools import cache
 from pathlib import Path
 
@@ -20,9 +19,7 @@ from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
 from rollpipe.sim.aero import model_from_spec
 from rollpipe.sim.rig import rig_from_metadata
 from rollpipe.stages import classify, discrepancy, ingest
-
-sys.path.insert(0, str(Path(__file__).parent))
-from _chain_runs import through_fuzzy_fit  # noqa: E402
+from tests.stages._chain_runs import through_fuzzy_fit
 
 ROOT = Path(__file__).resolve().parents[2]
 HIDDEN = ROOT / "configs" / "synth" / "hidden_effects.yaml"

@@ -3,7 +3,6 @@ squares on the damping (sample runs with the simulator's truth)."""
 
 from __future__ import annotations
 
-import sys
 from functools import cache
 from pathlib import Path
 
@@ -13,9 +12,7 @@ import yaml
 
 from rollpipe.io.runfile import read_run
 from rollpipe.stages import derivatives, fuzzy_fit
-
-sys.path.insert(0, str(Path(__file__).parent))
-from _chain_runs import through_filter  # noqa: E402
+from tests.stages._chain_runs import through_filter
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_runs"
 FAST = derivatives.DerivativesConfig(bootstrap=0, max_structures=0)

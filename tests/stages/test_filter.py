@@ -2,17 +2,12 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _chain_runs import LOW_NOISE, SAMPLE_EFFECTS, WING_ROCK, simulate, spike_rows  # noqa: E402
-
-from rollpipe.errors import ConfigError  # noqa: E402
-from rollpipe.stages import filter as filter_stage  # noqa: E402
+from rollpipe.errors import ConfigError
+from rollpipe.stages import filter as filter_stage
+from tests.stages._chain_runs import LOW_NOISE, SAMPLE_EFFECTS, WING_ROCK, simulate, spike_rows
 
 SPIKY = dict(SAMPLE_EFFECTS, spikes={"rate_per_s": 0.5, "amplitude_cl": 0.004})
 

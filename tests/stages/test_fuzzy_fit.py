@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _chain_runs import LOW_NOISE, WING_ROCK, simulate  # noqa: E402
-
-from rollpipe.errors import ConfigError  # noqa: E402
-from rollpipe.models.fuzzy import FuzzyModel  # noqa: E402
-from rollpipe.stages import fuzzy_fit  # noqa: E402
+from rollpipe.errors import ConfigError
+from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.stages import fuzzy_fit
+from tests.stages._chain_runs import LOW_NOISE, WING_ROCK, simulate
 
 
 @pytest.fixture(scope="module")
