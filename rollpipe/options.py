@@ -16,6 +16,7 @@ from dataclasses import field
 from typing import Any
 
 from rollpipe.errors import ConfigError, did_you_mean
+from rollpipe.plain import plain
 
 
 def option(
@@ -145,14 +146,4 @@ def build(cls: type, data: Any, path: str) -> Any:
 
 def as_dict(cfg: Any) -> dict[str, Any]:
     """Plain-dict view of a config dataclass (tuples as lists), for artifacts."""
-
-    def plain(v: Any) -> Any:
-        if dataclasses.is_dataclass(v):
-            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
-        if isinstance(v, tuple | list):
-            return [plain(x) for x in v]
-        if isinstance(v, dict):
-            return {k: plain(x) for k, x in v.items()}
-        return v
-
     return plain(cfg)

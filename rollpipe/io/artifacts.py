@@ -4,41 +4,24 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
 from rollpipe._version import __version__
 from rollpipe.io.atomic import atomic_write_with
+from rollpipe.plain import plain
 
 META_KEY = b"rollpipe"
 FORMAT_VERSION = 1
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return [_jsonable(v) for v in value.tolist()]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, Path):
-        return str(value)
-    return value
-
-
 def to_json(value: Any) -> str:
     """Deterministic JSON text (sorted keys, NaN as null)."""
-    return json.dumps(_jsonable(value), sort_keys=True, allow_nan=False)
+    return json.dumps(plain(value, nan_as_none=True), sort_keys=True, allow_nan=False)
 
 
 def stage_key(input_hash: str, chain: list[tuple[str, dict[str, Any]]]) -> str:

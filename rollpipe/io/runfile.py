@@ -25,6 +25,7 @@ import yaml
 from rollpipe.errors import RunDataError
 from rollpipe.io.atomic import atomic_write_bytes, atomic_write_with
 from rollpipe.io.metadata import validate_metadata
+from rollpipe.plain import plain
 
 DATA_SUFFIXES = (".csv", ".parquet")
 META_KEY = "rollpipe.run"
@@ -385,19 +386,6 @@ def read_run(ref: RunRef | str | os.PathLike, nan_policy: NanPolicy | None = Non
 
 def _meta_text(meta: dict[str, Any]) -> str:
     return yaml.safe_dump(plain(meta), sort_keys=False, allow_unicode=True)
-
-
-def plain(value: Any) -> Any:
-    """Numpy scalars and arrays (nested) as plain Python, for YAML and JSON."""
-    if isinstance(value, dict):
-        return {str(k): plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [plain(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return value
 
 
 def write_run(

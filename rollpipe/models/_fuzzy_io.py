@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rollpipe.io.atomic import atomic_path
+from rollpipe.plain import plain
 
 if TYPE_CHECKING:
     from rollpipe.models.fuzzy import FuzzyModel
@@ -64,23 +65,10 @@ def check_finite(X: NDArray[np.float64], names: Sequence[str], label: str) -> No
         raise ValueError(f"{label} has non-finite values in columns {cols}")
 
 
-def jsonable(value: Any) -> Any:
-    """Nested containers of NumPy values as plain JSON-serialisable Python."""
-    if isinstance(value, Mapping):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def save_model(model: FuzzyModel, path: str | os.PathLike) -> None:
     """Write a fitted model to ``path`` (npz, no pickles) via temp file + ``os.replace``."""
     params = model.get_params()
-    params["nodes"] = jsonable(params["nodes"])
+    params["nodes"] = plain(params["nodes"])
     report = {k: getattr(model, k) for k in _REPORT}
     report["search_log_"] = model.search_log_
     report["lms_history_"] = model.lms_history_
@@ -98,7 +86,7 @@ def save_model(model: FuzzyModel, path: str | os.PathLike) -> None:
         "node_counts": np.array([t.size for t in node_list], dtype=np.int64),
         "nodes_flat": np.concatenate(node_list) if node_list else np.zeros(0),
         "params": np.array(json.dumps(params)),
-        "report": np.array(json.dumps(jsonable(report))),
+        "report": np.array(json.dumps(plain(report))),
     }
     # write through a file object: np.savez would append ".npz" to a bare name
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:

@@ -19,7 +19,8 @@ import yaml
 
 from rollpipe.errors import ConfigError
 from rollpipe.io.atomic import atomic_write_text
-from rollpipe.io.runfile import plain, write_run
+from rollpipe.io.runfile import write_run
+from rollpipe.plain import plain
 from rollpipe.sim.rig import FtrResult, RigParams, rig_from_metadata, simulate_ftr
 from rollpipe.sim.spec import load_spec, parse_spec
 

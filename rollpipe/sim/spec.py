@@ -16,6 +16,7 @@ from typing import Any
 import yaml
 
 from rollpipe.errors import ConfigError, did_you_mean
+from rollpipe.plain import plain
 from rollpipe.sim.schema import (
     AERO_MODELS,
     CLASSES,
@@ -330,10 +331,4 @@ def load_spec(path: str | Path) -> list[Any]:
 
 def spec_to_dict(obj: Any) -> Any:
     """Plain-Python view of a (nested) spec dataclass, for truth files."""
-    if hasattr(obj, "__dataclass_fields__"):
-        return {k: spec_to_dict(getattr(obj, k)) for k in obj.__dataclass_fields__}
-    if isinstance(obj, tuple | list):
-        return [spec_to_dict(v) for v in obj]
-    if isinstance(obj, dict):
-        return {str(k): spec_to_dict(v) for k, v in obj.items()}
-    return obj
+    return plain(obj)
