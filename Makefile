@@ -22,6 +22,7 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check rollpipe tests bench tools
 	$(BIN)/ruff format --check rollpipe tests bench tools
+	$(BIN)/lint-imports
 
 format: $(STAMP)
 	$(BIN)/ruff format rollpipe tests bench tools

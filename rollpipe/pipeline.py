@@ -34,6 +34,7 @@ from rollpipe.io.artifacts import (
 from rollpipe.io.figures import save_figures
 from rollpipe.io.runfile import NanPolicy, RunRef, discover_runs, input_hash, read_run
 from rollpipe.pipeline_groups import GroupOutcome, process_groups
+from rollpipe.plots import run_figures
 from rollpipe.report import write_report
 from rollpipe.stages import REGISTRY
 from rollpipe.verdicts import verdict_row, write_verdicts
@@ -247,9 +248,9 @@ def process_run(
             scalars.update(stage_scalars)
             frame = result.frame
             outcome.last_artifact, outcome.last_key = path, key
-            if cfg.report.plots and spec.plot is not None:
+            if cfg.report.plots:
                 try:
-                    figures = spec.plot(frame, stage_scalars, meta)
+                    figures = run_figures(name, frame, stage_scalars, meta)
                     save_figures(figures, run_dir, name, cfg.report.dpi)
                 except Exception as exc:  # a figure must not cost the run its results
                     outcome.notes.append(

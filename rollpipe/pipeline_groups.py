@@ -22,6 +22,7 @@ from rollpipe.errors import RollpipeError, one_line
 from rollpipe.io.artifacts import read_artifact, read_artifact_info, stage_key, write_artifact
 from rollpipe.io.figures import save_figures
 from rollpipe.io.metadata import TEST_TYPES
+from rollpipe.plots import group_figures
 from rollpipe.stages import REGISTRY
 from rollpipe.stages.base import GroupMember
 from rollpipe.verdicts import verdict_row
@@ -121,8 +122,10 @@ def _process_group(cfg, gid, members, group_names, out_dir, from_stage, force, n
                     per_run.setdefault(run_id, {}).update(extra)
                 scalars.update(res.scalars)
                 notes += res.notes
-                if cfg.report.plots and res.figures:
-                    save_figures(res.figures, path.parent, path.stem, cfg.report.dpi)
+                if cfg.report.plots and res.plot_data:
+                    save_figures(
+                        group_figures(name, res.plot_data), path.parent, path.stem, cfg.report.dpi
+                    )
                 outcome.stages.append((name, "ran"))
                 note(gid, name, "ran")
             write_artifact(

@@ -27,3 +27,8 @@ def campaign_figure(table: pd.DataFrame, title: str) -> Figure:
         a.grid(alpha=0.3)
     fig.suptitle(title)
     return fig
+
+
+def campaign_figures(plot_data: dict) -> dict[str, Figure]:
+    """The campaign_fit stage's figure from its ``plot_data`` (``table``, ``title``)."""
+    return {"clbeta": campaign_figure(plot_data["table"], title=plot_data["title"])}

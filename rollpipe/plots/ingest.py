@@ -49,3 +49,8 @@ def ingest_figure(frame: pd.DataFrame, title: str) -> Figure:
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     return fig
+
+
+def ingest_figures(frame: pd.DataFrame, scalars: dict, meta: dict) -> dict[str, Figure]:
+    """The ingest stage's report figure (unnamed: ``NN_ingest.png``)."""
+    return {"": ingest_figure(frame, f"{meta['run_id']}: ingest")}

@@ -235,3 +235,16 @@ def cross_plot_figure(
     if models or fr is not None:
         ax.legend(loc="best", fontsize=8)
     return _finish(fig, path, title)
+
+
+def atf_fit_figures(plot_data: dict) -> dict:
+    """The atf_fit stage's Bode, polar and cross-plot figures from its ``plot_data``
+    (``series_id``, ``fr``, ``models`` by label, ``cross_line`` = slope, intercept)."""
+    sid, fr, models = plot_data["series_id"], plot_data["fr"], plot_data["models"]
+    return {
+        "bode": bode_figure(fr, models, title=f"{sid}: Bode"),
+        "polar": polar_figure(fr, models, title=f"{sid}: polar"),
+        "cross": cross_plot_figure(
+            fr, models, line=tuple(plot_data["cross_line"]), title=f"{sid}: cross plot"
+        ),
+    }

@@ -29,3 +29,9 @@ def holdout_figure(t, measured, predictions: dict, title: str) -> Figure:
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     return fig
+
+
+def compare_figures(plot_data: dict) -> dict:
+    """The compare stage's figure: one run's held-out fit (``t``, ``y``, ``preds``, ``title``)."""
+    d = plot_data
+    return {"time": holdout_figure(d["t"], d["y"], d["preds"], title=d["title"])}

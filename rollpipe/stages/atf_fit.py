@@ -61,7 +61,6 @@ def run_group(members: list[GroupMember], cfg: AtfFitConfig, state: dict[str, An
     table = pd.DataFrame({"series_id": sid, "run_id": owners, **fr.columns()})
     scalars: dict[str, Any] = {"series_id": sid, "n_runs": len(members), "n_frequencies": n}
     per_run_common: dict[str, Any] = {"series_id": sid}
-    figures: dict[str, Any] = {}
     state_out: dict[str, Any] = {"fr": fr}
     if n < MIN_FREQUENCIES:
         reason = (
@@ -125,22 +124,20 @@ def run_group(members: list[GroupMember], cfg: AtfFitConfig, state: dict[str, An
     )
     per_run_common.update(summary)
     per_run_common["verdict_evidence"] = evidence
-    from rollpipe.plots.oscillation import bode_figure, cross_plot_figure, polar_figure
-
-    models = {"derivative model": qs, "transfer function": atf}
-    figures["bode"] = bode_figure(fr, models, title=f"{sid}: Bode")
-    figures["polar"] = polar_figure(fr, models, title=f"{sid}: polar")
-    figures["cross"] = cross_plot_figure(
-        fr, models, line=(cross.slope, cross.intercept), title=f"{sid}: cross plot"
-    )
     state_out.update(qs=qs, atf=atf)
+    plot_data = {
+        "series_id": sid,
+        "fr": fr,
+        "models": {"derivative model": qs, "transfer function": atf},
+        "cross_line": (cross.slope, cross.intercept),
+    }
     return GroupResult(
-        table,
-        scalars,
-        {m.run_id: dict(per_run_common) for m in members},
-        figures,
-        state_out,
-        [evidence],
+        table=table,
+        scalars=scalars,
+        per_run={m.run_id: dict(per_run_common) for m in members},
+        plot_data=plot_data,
+        state=state_out,
+        notes=[evidence],
     )
 
 

@@ -51,8 +51,9 @@ class GroupResult:
     scalars: dict[str, Any] = field(default_factory=dict)
     #: scalars added to each member run's verdict row, by run_id
     per_run: dict[str, dict[str, Any]] = field(default_factory=dict)
-    #: matplotlib figures to save beside the group artifact, by name
-    figures: dict[str, Any] = field(default_factory=dict)
+    #: what the stage's report figures need (drawn by :mod:`rollpipe.plots` after the
+    #: stage, never by the stage itself); empty when there is nothing to draw
+    plot_data: dict[str, Any] = field(default_factory=dict)
     #: passed to later group stages of the same group
     state: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
@@ -81,5 +82,3 @@ class StageSpec:
     group_key: Callable[[dict[str, Any]], str] | None = None
     #: folder under <out> for the group artifacts, e.g. "series"
     group_dir: str = "groups"
-    #: ``plot(frame, scalars, meta) -> {name: Figure}`` for the report (run level)
-    plot: Callable[[pd.DataFrame, dict[str, Any], dict[str, Any]], dict[str, Any]] | None = None

@@ -98,10 +98,15 @@ def run_group(
                 f", and clbeta only near wings level (ident {far['clbeta']:.2f} on the "
                 f"excursions, |beta| > half its largest value)"
             )
-    from rollpipe.plots.campaign import campaign_figure
-
-    figures = {"clbeta": campaign_figure(table, title=f"{campaign_key(metas[0])}: campaign fit")}
-    return GroupResult(table, scalars, per_run, figures, {"campaign": fit}, [note])
+    plot_data = {"table": table, "title": f"{campaign_key(metas[0])}: campaign fit"}
+    return GroupResult(
+        table=table,
+        scalars=scalars,
+        per_run=per_run,
+        plot_data=plot_data,
+        state={"campaign": fit},
+        notes=[note],
+    )
 
 
 SPEC = StageSpec(

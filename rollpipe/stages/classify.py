@@ -337,13 +337,6 @@ def _damping_line(frame: pd.DataFrame, phi: np.ndarray, amp: float) -> str:
     return f"; damping_total {small:+.3f} near level, {large:+.3f} at the extremes ({word})"
 
 
-def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:
-    """The report figure of this stage (:mod:`rollpipe.plots.classify`)."""
-    from rollpipe.plots.classify import classify_figure
-
-    return classify_figure(frame, scalars, meta)
-
-
 SPEC = StageSpec(
     name="classify",
     run=run,
@@ -351,5 +344,4 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="the run's verdict (wing rock, wing drop, roll-off, stable, divergent) and events",
-    plot=plot,
 )

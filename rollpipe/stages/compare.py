@@ -152,13 +152,11 @@ def run_group(members: list[GroupMember], cfg: CompareConfig, state: dict[str, A
         "atf_block_rms": block_rms["atf"],
     }
     per_run = {m.run_id: {"qs_rms": rms["qs"], "atf_rms": rms["atf"]} for m in members}
-    figures = {}
+    plot_data = {}
     if example is not None:
-        from rollpipe.plots.oscillation_time import holdout_figure
-
         run_id, t, y, preds = example
-        figures["time"] = holdout_figure(t, y, preds, title=f"{sid}: {run_id}, held-out fit")
-    return GroupResult(None, scalars, per_run, figures, {}, [note])
+        plot_data = {"title": f"{sid}: {run_id}, held-out fit", "t": t, "y": y, "preds": preds}
+    return GroupResult(scalars=scalars, per_run=per_run, plot_data=plot_data, notes=[note])
 
 
 SPEC = StageSpec(

@@ -430,13 +430,6 @@ def run(
     return StageResult(out, scalars, notes)
 
 
-def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:
-    """The report figure of this stage (:mod:`rollpipe.plots.ftr`)."""
-    from rollpipe.plots.ftr import derivatives_figure
-
-    return derivatives_figure(frame, scalars, meta)
-
-
 SPEC = StageSpec(
     name="derivatives",
     run=run,
@@ -444,5 +437,4 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="roll derivatives of the fuzzy model, the path totals and their identifiability",
-    plot=plot,
 )

@@ -489,13 +489,6 @@ def run(
     return StageResult(out, scalars, [])
 
 
-def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:
-    """The report figure of this stage (:mod:`rollpipe.plots.discrepancy`)."""
-    from rollpipe.plots.discrepancy import discrepancy_figure
-
-    return discrepancy_figure(frame, scalars, meta)
-
-
 SPEC = StageSpec(
     name="discrepancy",
     run=run,
@@ -503,5 +496,4 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="replay the identified model, name the rig effect it lacks, score the extension",
-    plot=plot,
 )

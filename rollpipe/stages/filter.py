@@ -274,13 +274,6 @@ def run(
     return StageResult(out, scalars, notes)
 
 
-def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:
-    """The report figure of this stage (:mod:`rollpipe.plots.ftr`)."""
-    from rollpipe.plots.ftr import filter_figure
-
-    return filter_figure(frame, scalars, meta)
-
-
 SPEC = StageSpec(
     name="filter",
     run=run,
@@ -288,5 +281,4 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="model-based filter: passes with a falling threshold (robust MAD scale or the paper's %)",
-    plot=plot,
 )

@@ -280,13 +280,6 @@ def run(
     return StageResult(out, scalars, notes)
 
 
-def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:
-    """The report figure of this stage (:mod:`rollpipe.plots.ftr`)."""
-    from rollpipe.plots.ftr import friction_figure
-
-    return friction_figure(frame, scalars, meta)
-
-
 SPEC = StageSpec(
     name="friction",
     run=run,
@@ -294,5 +287,4 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="bearing friction torque (paper's or inertial method), cl_friction, cl_corr",
-    plot=plot,
 )

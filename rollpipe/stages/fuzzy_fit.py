@@ -231,13 +231,6 @@ def _instrumental(model, frame, x, y, kept, cfg):  # noqa: ANN001, ANN202
     return model, "lstsq", info
 
 
-def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:
-    """The report figure of this stage (:mod:`rollpipe.plots.ftr`)."""
-    from rollpipe.plots.ftr import fit_figure
-
-    return fit_figure(frame, scalars, meta)
-
-
 SPEC = StageSpec(
     name="fuzzy_fit",
     run=run,
@@ -245,5 +238,4 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="Takagi-Sugeno fuzzy model of cl_balance (or cl_corr) on the kept points",
-    plot=plot,
 )

@@ -269,13 +269,6 @@ def run(
     return _ingest_fo(frame, meta, cfg)
 
 
-def plot(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]) -> dict[str, Any]:
-    """The ingest figure of the report (:func:`rollpipe.plots.ingest.ingest_figure`)."""
-    from rollpipe.plots.ingest import ingest_figure
-
-    return {"": ingest_figure(frame, f"{meta['run_id']}: ingest")}
-
-
 SPEC = StageSpec(
     name="ingest",
     run=run,
@@ -283,5 +276,4 @@ SPEC = StageSpec(
     test_types=("free_to_roll", "forced_oscillation"),
     columns={"free_to_roll": INGEST_FTR, "forced_oscillation": INGEST_FO},
     doc="read, validate, convert to SI/radians, kinematics, rates, local frequency/amplitude",
-    plot=plot,
 )

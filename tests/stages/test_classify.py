@@ -13,6 +13,7 @@ import yaml
 
 from rollpipe.io.runfile import read_run
 from rollpipe.physics import motion, wingdrop
+from rollpipe.plots.classify import classify_figure
 from rollpipe.sim import load_spec, simulate_run
 from rollpipe.stages import classify, ingest
 
@@ -189,9 +190,9 @@ def test_stationary_stable_run_reports_its_spectral_damping_and_a_decay_does_not
 
 def test_classify_figure_draws_the_spectrum_of_a_stationary_stable_run():
     result, _ = _sample(str(SAMPLES / "ftr_stable_a6.csv"))
-    figs = classify.plot(result.frame, result.scalars, {"run_id": "ftr_stable_a6"})
+    figs = classify_figure(result.frame, result.scalars, {"run_id": "ftr_stable_a6"})
     (fig,) = figs.values()
     assert len(fig.axes[0].child_axes) == 1  # the spectrum inset (no K panel: ingest only)
     wing_rock, _ = _sample(str(SAMPLES / "ftr_wingrock_a4p85.csv"))
-    (fig2,) = classify.plot(wing_rock.frame, wing_rock.scalars, {"run_id": "w"}).values()
+    (fig2,) = classify_figure(wing_rock.frame, wing_rock.scalars, {"run_id": "w"}).values()
     assert not fig2.axes[0].child_axes
