@@ -1,0 +1,83 @@
+"""Up-to-date logic: stage keys, fresh artifacts, fitted objects saved beside them.
+
+An artifact whose stored ``stage_key`` (input hash, package version, the configs of the
+stage and all before it; for a group, its members' keys and the group stages' configs)
+equals the key of the work about to be done is up to date and is not recomputed.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Any
+
+from rollpipe._version import __version__
+from rollpipe.io.artifacts import artifact_name, read_artifact_info, stage_key
+from rollpipe.io.runfile import RunRef
+
+__all__ = [
+    "artifact_info",
+    "base_info",
+    "is_fresh",
+    "known_test_type",
+    "load_objects",
+    "save_objects",
+    "stage_key",
+]
+
+
+def artifact_info(path: Path) -> dict[str, Any] | None:
+    """The metadata of the artifact at ``path``, or ``None`` if there is none (readable)."""
+    return read_artifact_info(path) if path.exists() else None
+
+
+def is_fresh(info: dict[str, Any] | None, key: str) -> bool:
+    """Whether an artifact's metadata says it was made by exactly this work."""
+    return info is not None and info.get("stage_key") == key
+
+
+def base_info(key: str, scalars: dict[str, Any], notes: list[str], config: Any) -> dict:
+    """The metadata fields every artifact carries (run or group)."""
+    return {
+        "version": __version__,
+        "stage_key": key,
+        "scalars": scalars,
+        "notes": notes,
+        "config": config,
+    }
+
+
+def known_test_type(
+    ref: RunRef, out_dir: Path, digest: str | None
+) -> tuple[str | None, dict | None]:
+    """The test type and metadata recorded by a previous ingest of the same input."""
+    if digest is None:
+        return None, None
+    info = read_artifact_info(out_dir / ref.stem / artifact_name(1, "ingest"))
+    if info and info.get("input_hash") == digest:
+        run_meta = info.get("run") or {}
+        return run_meta.get("test_type"), run_meta
+    return None, None
+
+
+def save_objects(objects: dict[str, Any], stem: Path) -> dict[str, dict[str, str]]:
+    """Save fitted objects (``.save(path)``) beside an artifact; return where and what."""
+    saved = {}
+    for key, obj in objects.items():
+        if obj is None or not hasattr(obj, "save"):
+            continue
+        path = stem.with_name(f"{stem.stem}.{key.lstrip('_')}.npz")
+        obj.save(path)
+        cls = type(obj)
+        saved[key] = {"path": path.name, "class": f"{cls.__module__}:{cls.__qualname__}"}
+    return saved
+
+
+def load_objects(saved: dict[str, dict[str, str]], run_dir: Path) -> dict[str, Any]:
+    """Load the objects :func:`save_objects` recorded in an artifact's metadata."""
+    out = {}
+    for key, entry in (saved or {}).items():
+        module, _, qualname = entry["class"].partition(":")
+        cls = getattr(importlib.import_module(module), qualname)
+        out[key] = cls.load(run_dir / entry["path"])
+    return out

@@ -1,0 +1,117 @@
+"""The one stage loop, for run-level stages and group-level stage chains alike.
+
+A :class:`Step` is a unit of work with one artifact: a run-level stage
+(``<out>/<run_id>/NN_<stage>.parquet``) or a group's chain of group stages
+(``<out>/<group_dir>/<group>.parquet``). For every step the loop reads the artifact's
+metadata once, reuses it when it is up to date (or when the step lies before
+``--from``), otherwise computes, writes the artifact atomically and draws the step's
+figures. Freshness, the artifact metadata and the figures are handled here only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from rollpipe.errors import RunDataError, one_line
+from rollpipe.io.artifacts import write_artifact
+from rollpipe.io.figures import save_figures
+from rollpipe.pipeline.cache import artifact_info, is_fresh
+
+#: ``status(stage, "ran" | "up to date")``
+StatusFn = Callable[[str, str], None]
+
+
+@dataclass
+class Figures:
+    """Figures to draw once a step's artifact is written: ``draw() -> {name: Figure}``
+    saved as ``<directory>/<prefix>[_<name>].png``."""
+
+    draw: Callable[[], dict[str, Any]]
+    directory: Path
+    prefix: str
+    stage: str
+
+
+@dataclass
+class Produced:
+    """What a step's computation gives the loop to write."""
+
+    frame: pd.DataFrame
+    info: dict[str, Any]
+    figures: list[Figures] = field(default_factory=list)
+
+
+@dataclass
+class Step:
+    """One unit of work with its own artifact.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The stage(s) the step runs (one run-level stage, or a group's chain).
+    key : str
+        The stage key the artifact must carry to be up to date.
+    path : Path
+        The artifact.
+    compute : callable
+        ``compute() -> Produced``: run the stage(s).
+    reuse : callable
+        ``reuse(info)``: take an up-to-date artifact's metadata instead.
+    required : bool
+        The step lies before ``--from``: its artifact is reused whatever its key, and
+        a missing one is an error; no status is reported for it.
+    """
+
+    names: tuple[str, ...]
+    key: str
+    path: Path
+    compute: Callable[[], Produced]
+    reuse: Callable[[dict[str, Any]], None]
+    required: bool = False
+
+
+def run_steps(
+    steps: Iterable[Step],
+    *,
+    force: bool,
+    plots: bool,
+    dpi: int,
+    status: StatusFn,
+    figure_failed: Callable[[str], None],
+) -> None:
+    """Run ``steps`` in order (see the module docstring); raises what a stage raises."""
+    for step in steps:
+        info = artifact_info(step.path)
+        if step.required:
+            if info is None:
+                raise RunDataError(
+                    f"{step.path}: artifact: expected an earlier run's output for --from, "
+                    "found none"
+                )
+            step.reuse(info)
+            continue
+        if is_fresh(info, step.key) and not force:
+            step.reuse(info)
+            for name in step.names:
+                status(name, "up to date")
+            continue
+        produced = step.compute()
+        write_artifact(step.path, produced.frame, produced.info)
+        if plots:
+            for fig in produced.figures:
+                draw_figures(fig, dpi, figure_failed)
+        for name in step.names:
+            status(name, "ran")
+
+
+def draw_figures(fig: Figures, dpi: int, figure_failed: Callable[[str], None]) -> None:
+    """Draw and save one stage's figures; a failure is a note, never the run's error."""
+    try:
+        save_figures(fig.draw(), fig.directory, fig.prefix, dpi)
+    except Exception as exc:  # a figure must not cost the run its results
+        figure_failed(f"plot of stage '{fig.stage}' failed: {type(exc).__name__}: {one_line(exc)}")

@@ -1,0 +1,202 @@
+"""Run-level stages over one run: read it, run or reuse each stage, write its artifacts.
+
+Data flow per run: run file -> :func:`read_run` -> ingest frame -> each stage adds
+columns and scalars -> ``<out>/<run_id>/NN_<stage>.parquet`` -> a verdict row.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from rollpipe.config import Config
+from rollpipe.io.artifacts import artifact_name, read_artifact
+from rollpipe.io.runfile import NanPolicy, RunRef, input_hash, read_run
+from rollpipe.options import as_dict
+from rollpipe.pipeline.cache import (
+    base_info,
+    known_test_type,
+    load_objects,
+    save_objects,
+    stage_key,
+)
+from rollpipe.pipeline.failures import classify_failure
+from rollpipe.pipeline.loop import Figures, Produced, Step, run_steps
+from rollpipe.pipeline.outcomes import ProgressFn, RunOutcome
+from rollpipe.plots import run_figures
+from rollpipe.stages import REGISTRY
+from rollpipe.verdicts import verdict_row
+
+
+def nan_policy(cfg: Config) -> NanPolicy:
+    """The ingest stage's missing-value policy, which reading a run applies."""
+    ingest = cfg.stage_config("ingest")
+    return NanPolicy(ingest.max_gap_samples, ingest.max_missing_fraction)
+
+
+def stage_range(
+    names: tuple[str, ...], from_stage: str | None, to_stage: str | None
+) -> tuple[int, int]:
+    """Positions ``[start, stop)`` of ``--from`` / ``--to`` in a stage list."""
+    start = (
+        names.index(from_stage)
+        if from_stage in names
+        else (0 if from_stage is None else len(names))
+    )
+    stop = names.index(to_stage) + 1 if to_stage in names else len(names)
+    return start, stop
+
+
+def run_level(names: tuple[str, ...]) -> tuple[str, ...]:
+    """The run-level prefix of a stage list (group-level stages follow it)."""
+    return tuple(n for n in names if REGISTRY[n].level == "run")
+
+
+class _RunWork:
+    """The state one run's steps share: the frame, the upstream results, saved objects."""
+
+    def __init__(self, ref: RunRef, cfg: Config, out_dir: Path, outcome: RunOutcome) -> None:
+        self.ref, self.cfg, self.outcome = ref, cfg, outcome
+        self.run_dir = out_dir / ref.stem
+        self.current = "read"
+        self.run = None  # the RunData, once read
+        self.meta: dict[str, Any] = {}
+        self.digest = ""
+        self.names: tuple[str, ...] = ()
+        self.frame: pd.DataFrame | None = None
+        self.scalars: dict[str, Any] = {}
+        self.upstream: dict[str, dict] = {}
+        self.saved: dict[str, dict] = {}  # objects saved by each stage (fitted models)
+
+    def read(self) -> None:
+        self.run = read_run(self.ref, nan_policy(self.cfg))
+        self.outcome.notes += self.run.notes
+
+    def reuse(self, i: int, key: str, path: Path, info: dict[str, Any], report: bool) -> None:
+        name = self.names[i]
+        self.current = name
+        self.upstream[name] = info.get("scalars", {})
+        self.saved[name] = info.get("objects", {})
+        if report and self.run is None:
+            self.outcome.notes += info.get("notes", [])
+        self.scalars.update(self.upstream[name])
+        self.frame = None
+        self.outcome.last_artifact, self.outcome.last_key = path, key
+
+    def compute(self, i: int, key: str, path: Path, cfg_dict: dict) -> Produced:
+        name = self.names[i]
+        self.current = name
+        spec, stage_cfg = REGISTRY[name], self.cfg.stage_config(name)
+        frame = self.frame
+        if frame is None:
+            if i == 0:
+                if self.run is None:
+                    self.read()
+                frame = self.run.frame
+            else:
+                frame, _ = read_artifact(self.run_dir / artifact_name(i, self.names[i - 1]))
+        for prev, entry in self.saved.items():  # fitted objects of skipped stages
+            if entry and not any(k in self.upstream[prev] for k in entry):
+                self.upstream[prev] = {**self.upstream[prev], **load_objects(entry, self.run_dir)}
+        result = spec.run(frame, self.meta, stage_cfg, self.upstream)
+        objects = {k: v for k, v in result.scalars.items() if k.startswith("_")}
+        stage_scalars = {k: v for k, v in result.scalars.items() if not k.startswith("_")}
+        first_read = i == 0 and self.run is not None
+        if first_read:
+            stage_scalars["sampling"] = self.run.sampling
+        notes = (self.run.notes if first_read else []) + result.notes
+        self.outcome.notes += result.notes
+        self.saved[name] = save_objects(objects, path)
+        info = {
+            **base_info(key, stage_scalars, notes, cfg_dict),
+            "stage": name,
+            "run": self.meta,
+            "input_hash": self.digest,
+            "input_files": [
+                str(p.resolve()) for p in (self.ref.data_path, self.ref.sidecar_path) if p
+            ],
+            "objects": self.saved[name],
+        }
+        self.upstream[name] = {**stage_scalars, **objects}
+        self.scalars.update(stage_scalars)
+        self.frame = result.frame
+        self.outcome.last_artifact, self.outcome.last_key = path, key
+        meta, out_frame = self.meta, result.frame
+        figures = Figures(
+            lambda: run_figures(name, out_frame, stage_scalars, meta), self.run_dir, name, name
+        )
+        return Produced(result.frame, info, [figures])
+
+
+def process_run(
+    ref: RunRef,
+    cfg: Config,
+    out_dir: Path,
+    from_stage: str | None = None,
+    to_stage: str | None = None,
+    force: bool = False,
+    progress: ProgressFn | None = None,
+) -> RunOutcome:
+    """Run the configured run-level stages over one run; never raises for bad input."""
+    outcome = RunOutcome(ref.stem, ref.label, "", "ok")
+    note = progress or (lambda *_: None)
+    work = _RunWork(ref, cfg, out_dir, outcome)
+    try:
+        digest = input_hash(ref)
+        test_type, meta = known_test_type(ref, out_dir, digest)
+        if test_type is None or force:
+            work.read()
+            meta, test_type, digest = work.run.meta, work.run.meta["test_type"], work.run.input_hash
+        outcome.test_type, outcome.meta = test_type, meta
+        work.meta, work.digest = meta, digest
+        all_names = tuple(getattr(cfg.pipeline, test_type))
+        work.names = names = run_level(all_names)
+        start, stop = stage_range(all_names, from_stage, to_stage)
+        stop, start = min(stop, len(names)), min(start, len(names))
+        chain: list[tuple[str, dict]] = []
+        steps = []
+        for i, name in enumerate(names[:stop]):
+            cfg_dict = as_dict(cfg.stage_config(name))
+            chain.append((name, cfg_dict))
+            key = stage_key(digest, chain)
+            path = work.run_dir / artifact_name(i + 1, name)
+            steps.append(
+                Step(
+                    names=(name,),
+                    key=key,
+                    path=path,
+                    compute=lambda i=i, key=key, path=path, c=cfg_dict: work.compute(
+                        i, key, path, c
+                    ),
+                    reuse=lambda info, i=i, key=key, path=path: work.reuse(
+                        i, key, path, info, report=i >= start
+                    ),
+                    required=i < start,
+                )
+            )
+
+        def status(stage: str, what: str) -> None:
+            outcome.stages.append((stage, what))
+            note(ref.stem, stage, what)
+
+        run_steps(
+            steps,
+            force=force,
+            plots=cfg.report.plots,
+            dpi=cfg.report.dpi,
+            status=status,
+            figure_failed=outcome.notes.append,
+        )
+        outcome.complete = stop == len(names)
+        outcome.scalars = work.scalars
+        outcome.row = verdict_row(ref.stem, test_type, "ok", "", work.scalars, meta)
+    except Exception as exc:  # bad input or a bug: the run's error, the batch goes on
+        failure = classify_failure(exc, ref.label, work.current, str(ref.stem))
+        outcome.status, outcome.error, outcome.error_kind = "error", failure.message, failure.kind
+        outcome.detail = failure.detail
+        outcome.row = verdict_row(ref.stem, outcome.test_type, "error", outcome.error)
+        note(ref.stem, work.current, "error")
+    note(ref.stem, "", "done")
+    return outcome
