@@ -9,6 +9,7 @@ loop (:mod:`rollpipe.pipeline.loop`) whose artifact is
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,7 @@ import pandas as pd
 from rollpipe.config import Config
 from rollpipe.io.artifacts import read_artifact
 from rollpipe.io.metadata import TEST_TYPES
+from rollpipe.io.plotdata import load_plot_data, save_plot_data
 from rollpipe.options import as_dict
 from rollpipe.pipeline.cache import base_info, stage_key
 from rollpipe.pipeline.failures import classify_failure
@@ -82,6 +84,23 @@ class _GroupWork:
         self.outcome = outcome
         self.current = group_names[0]
 
+    def plot_data_path(self, stage: str) -> Path:
+        """Where a group stage's ``plot_data`` is kept: ``<group>.<stage>.plot.npz``."""
+        return self.path.with_name(f"{self.path.stem}.{stage}.plot.npz")
+
+    def _figures(self, stage: str, data: Callable[[], dict[str, Any]]) -> Figures:
+        return Figures(
+            lambda: group_figures(stage, data()), self.path.parent, self.path.stem, stage
+        )
+
+    def redraw(self, info: dict[str, Any]) -> list[Figures]:
+        """The group's figures from the saved plot data (no stage runs)."""
+        return [
+            self._figures(name, lambda p=self.plot_data_path(name): load_plot_data(p))
+            for name in self.group_names
+            if self.plot_data_path(name).exists()
+        ]
+
     def reuse(self, info: dict[str, Any]) -> None:
         self.outcome.per_run = info.get("per_run", {})
         self.outcome.scalars = info.get("scalars", {})
@@ -104,14 +123,8 @@ class _GroupWork:
             scalars.update(res.scalars)
             notes += res.notes
             if res.plot_data:
-                figures.append(
-                    Figures(
-                        lambda name=name, data=res.plot_data: group_figures(name, data),
-                        self.path.parent,
-                        self.path.stem,
-                        name,
-                    )
-                )
+                save_plot_data(self.plot_data_path(name), res.plot_data)
+                figures.append(self._figures(name, lambda data=res.plot_data: data))
         self.outcome.per_run, self.outcome.scalars, self.outcome.notes = per_run, scalars, notes
         info = {
             **base_info(self.key, scalars, notes, dict(self.configs)),
@@ -137,7 +150,7 @@ def _process_group(cfg, gid, members, group_names, out_dir, from_stage, force, n
 
     try:
         run_steps(
-            [Step(group_names, key, path, work.compute, work.reuse)],
+            [Step(group_names, key, path, work.compute, work.reuse, redraw=work.redraw)],
             force=force or (from_stage in group_names),
             plots=cfg.report.plots,
             dpi=cfg.report.dpi,

@@ -19,7 +19,7 @@ import pandas as pd
 
 from rollpipe.errors import RunDataError, one_line
 from rollpipe.io.artifacts import write_artifact
-from rollpipe.io.figures import save_figures
+from rollpipe.io.figures import figures_current, save_figures, write_figure_record
 from rollpipe.pipeline.cache import artifact_info, is_fresh
 
 #: ``status(stage, "ran" | "up to date")``
@@ -65,6 +65,10 @@ class Step:
     required : bool
         The step lies before ``--from``: its artifact is reused whatever its key, and
         a missing one is an error; no status is reported for it.
+    redraw : callable, optional
+        ``redraw(info) -> [Figures]``: the step's figures drawn from its saved outputs,
+        for an up-to-date artifact whose figures are missing or older (plots turned on
+        after a run without them): no stage runs.
     """
 
     names: tuple[str, ...]
@@ -73,6 +77,7 @@ class Step:
     compute: Callable[[], Produced]
     reuse: Callable[[dict[str, Any]], None]
     required: bool = False
+    redraw: Callable[[dict[str, Any]], list[Figures]] | None = None
 
 
 def run_steps(
@@ -97,21 +102,37 @@ def run_steps(
             continue
         if is_fresh(info, step.key) and not force:
             step.reuse(info)
+            if plots and step.redraw is not None and not figures_current(step.path, step.key):
+                _draw(step, step.redraw(info), dpi, figure_failed)
             for name in step.names:
                 status(name, "up to date")
             continue
         produced = step.compute()
         write_artifact(step.path, produced.frame, produced.info)
         if plots:
-            for fig in produced.figures:
-                draw_figures(fig, dpi, figure_failed)
+            _draw(step, produced.figures, dpi, figure_failed)
         for name in step.names:
             status(name, "ran")
 
 
-def draw_figures(fig: Figures, dpi: int, figure_failed: Callable[[str], None]) -> None:
+def _draw(
+    step: Step, figures: list[Figures], dpi: int, figure_failed: Callable[[str], None]
+) -> None:
+    """Draw a step's figures and record them (not recorded if one failed: retried later)."""
+    files: list[str] = []
+    complete = True
+    for fig in figures:
+        written = draw_figures(fig, dpi, figure_failed)
+        complete = complete and written is not None
+        files += written or []
+    if complete:
+        write_figure_record(step.path, step.key, files)
+
+
+def draw_figures(fig: Figures, dpi: int, figure_failed: Callable[[str], None]) -> list[str] | None:
     """Draw and save one stage's figures; a failure is a note, never the run's error."""
     try:
-        save_figures(fig.draw(), fig.directory, fig.prefix, dpi)
+        return save_figures(fig.draw(), fig.directory, fig.prefix, dpi)
     except Exception as exc:  # a figure must not cost the run its results
         figure_failed(f"plot of stage '{fig.stage}' failed: {type(exc).__name__}: {one_line(exc)}")
+        return None

@@ -129,6 +129,15 @@ class _RunWork:
         )
         return Produced(result.frame, info, [figures])
 
+    def redraw(self, name: str, path: Path, info: dict[str, Any]) -> Figures:
+        """The figures of an up-to-date stage, drawn from its artifact (no stage runs)."""
+
+        def draw() -> dict[str, Any]:
+            frame, stored = read_artifact(path)
+            return run_figures(name, frame, stored.get("scalars", {}), stored.get("run", {}))
+
+        return Figures(draw, self.run_dir, name, name)
+
 
 def process_run(
     ref: RunRef,
@@ -174,6 +183,7 @@ def process_run(
                         i, key, path, info, report=i >= start
                     ),
                     required=i < start,
+                    redraw=lambda info, name=name, path=path: [work.redraw(name, path, info)],
                 )
             )
 

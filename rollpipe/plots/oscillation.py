@@ -16,7 +16,9 @@ from matplotlib.figure import Figure
 from numpy.typing import ArrayLike, NDArray
 
 from rollpipe.io.atomic import atomic_path
+from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel
 from rollpipe.physics.oscillation import FrequencyResponse
+from rollpipe.stages._series import fr_from_dict
 
 __all__ = ["bode_figure", "cross_plot_figure", "polar_figure", "save_figure"]
 
@@ -238,9 +240,19 @@ def cross_plot_figure(
 
 
 def atf_fit_figures(plot_data: dict) -> dict:
-    """The atf_fit stage's Bode, polar and cross-plot figures from its ``plot_data``
-    (``series_id``, ``fr``, ``models`` by label, ``cross_line`` = slope, intercept)."""
-    sid, fr, models = plot_data["series_id"], plot_data["fr"], plot_data["models"]
+    """The atf_fit stage's Bode, polar and cross-plot figures from its ``plot_data``:
+    ``series_id``, ``fr`` (:func:`~rollpipe.stages._series.fr_to_dict`), ``models`` by
+    label (the derivative model's ``c_x, c_xdot, bias``; the transfer function's
+    ``c_att, c_sep, time_constant, c_dot, bias``), ``cross_line`` = slope, intercept."""
+    sid, fr = plot_data["series_id"], fr_from_dict(plot_data["fr"])
+    models = {
+        label: (
+            TransferFunctionModel.from_params(**p)
+            if "c_att" in p
+            else QuasiSteadyModel.from_params(**p)
+        )
+        for label, p in plot_data["models"].items()
+    }
     return {
         "bode": bode_figure(fr, models, title=f"{sid}: Bode"),
         "polar": polar_figure(fr, models, title=f"{sid}: polar"),

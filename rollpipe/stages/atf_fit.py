@@ -24,7 +24,7 @@ import pandas as pd
 from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel, cross_plot_estimate
 from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
-from rollpipe.stages._series import fr_from_dict, series_id
+from rollpipe.stages._series import fr_from_dict, fr_to_dict, series_id
 from rollpipe.stages.base import GroupMember, GroupResult, StageSpec
 
 MIN_FREQUENCIES = 3
@@ -125,11 +125,20 @@ def run_group(members: list[GroupMember], cfg: AtfFitConfig, state: dict[str, An
     per_run_common.update(summary)
     per_run_common["verdict_evidence"] = evidence
     state_out.update(qs=qs, atf=atf)
-    plot_data = {
+    plot_data = {  # plain values: the figures are drawn (and redrawn) by rollpipe.plots
         "series_id": sid,
-        "fr": fr,
-        "models": {"derivative model": qs, "transfer function": atf},
-        "cross_line": (cross.slope, cross.intercept),
+        "fr": fr_to_dict(fr),
+        "models": {
+            "derivative model": {"c_x": qs.c_x_, "c_xdot": qs.c_xdot_, "bias": qs.bias_},
+            "transfer function": {
+                "c_att": atf.c_att_,
+                "c_sep": np.asarray(atf.c_sep_, dtype=float),
+                "time_constant": np.asarray(atf.T_, dtype=float),
+                "c_dot": atf.c_dot_,
+                "bias": atf.bias_,
+            },
+        },
+        "cross_line": [cross.slope, cross.intercept],
     }
     return GroupResult(
         table=table,
