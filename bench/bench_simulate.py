@@ -21,10 +21,10 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench._timing import median_time  # noqa: E402
+from rollpipe.physics.rig_integrator import simulate_ftr  # noqa: E402
 from rollpipe.sim import presets, simulate_run, simulate_spec  # noqa: E402
 from rollpipe.sim.aero import model_from_spec  # noqa: E402
 from rollpipe.sim.ftr import output_times, rig_from_spec  # noqa: E402
-from rollpipe.sim.rig import simulate_ftr  # noqa: E402
 from rollpipe.sim.spec import parse_spec  # noqa: E402
 
 RUN = presets.ftr_spec(

@@ -5,8 +5,8 @@ state input of a roll model is a function of ``(phi, p)`` (the kinematics fix al
 beta and their rates at the sting pitch), so the identified fuzzy model *is* a
 function ``Cl(phi, p)`` in the rig: :class:`TabulatedAero` evaluates it once on a
 fine ``(phi, p)`` grid (one batched ``predict``) and interpolates bilinearly inside
-the integrator (:func:`rollpipe.sim.rig.simulate_ftr`, which supplies friction,
-sticking and the roll stop). Inputs that are not states (``k_local``, ``mach``,
+the integrator (:func:`rollpipe.physics.rig_integrator.simulate_ftr`, which supplies
+friction, sticking and the roll stop). Inputs that are not states (``k_local``, ``mach``,
 ``qbar_pa``) are held at their run medians.
 
 - :func:`replay_windows`: restart the simulation from the measured ``(phi, p)`` at
@@ -25,7 +25,8 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from rollpipe.physics import kinematics as kin
-from rollpipe.sim.rig import RigParams, simulate_ftr
+from rollpipe.physics.rig import RigParams
+from rollpipe.physics.rig_integrator import simulate_ftr
 
 #: model inputs the rig's state (phi, p) fixes
 STATE_INPUTS = (
@@ -137,7 +138,11 @@ class TabulatedAero:
         ) * fu
 
     def __call__(self, phi, p, alpha, beta, alphadot, betadot, t, x):  # noqa: ANN001, ANN204
-        """The simulator's ``aero_fn`` interface (:func:`rollpipe.sim.rig.simulate_ftr`)."""
+        """``Cl`` at ``(phi, p)``: the integrator's ``aero_fn`` interface.
+
+        :func:`rollpipe.physics.rig_integrator.simulate_ftr` calls it with angles [rad],
+        rates [rad/s] and time [s]; only ``phi`` and ``p`` matter on the rig.
+        """
         return self.cl(phi, p)
 
 

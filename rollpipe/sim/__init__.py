@@ -5,8 +5,11 @@ Entry points:
 - :func:`simulate_spec` expands a spec file (docs/SIMULATOR.md) into runs and writes
   each run (RUN_FORMAT.md, via :func:`rollpipe.io.runfile.write_run`) plus a
   ``<run_id>.truth.yaml`` beside it.
-- :func:`simulate_ftr` integrates the free-to-roll rig with any aerodynamic model
-  (e.g. an identified one) for closed-loop use.
+- :func:`simulate_run` gives one validated run spec's frame, metadata and truth.
+
+The free-to-roll integrator the simulator uses is physics, not simulation:
+:func:`rollpipe.physics.rig_integrator.simulate_ftr` (with any aerodynamic model,
+e.g. an identified one) and the rig constants :mod:`rollpipe.physics.rig`.
 """
 
 from __future__ import annotations
@@ -21,16 +24,11 @@ from rollpipe.errors import ConfigError
 from rollpipe.io.atomic import atomic_write_text
 from rollpipe.io.runfile import write_run
 from rollpipe.plain import plain
-from rollpipe.sim.rig import FtrResult, RigParams, rig_from_metadata, simulate_ftr
 from rollpipe.sim.spec import load_spec, parse_spec
 
 __all__ = [
-    "FtrResult",
-    "RigParams",
     "load_spec",
     "parse_spec",
-    "rig_from_metadata",
-    "simulate_ftr",
     "simulate_run",
     "simulate_spec",
 ]

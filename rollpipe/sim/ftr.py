@@ -8,18 +8,18 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rollpipe.physics.aero_states import GomanKhrabrovModel, LagModel
 from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_rates
-from rollpipe.sim import effects as fx
-from rollpipe.sim.aero import GomanKhrabrovModel, LagModel, model_from_spec
-from rollpipe.sim.rig import (
+from rollpipe.physics.rig import RigParams, rig_loads
+from rollpipe.physics.rig_integrator import (
     MAX_STEP_S,
     FtrResult,
-    RigParams,
     choose_substeps,
     half_step_grid,
-    rig_loads,
     simulate_ftr,
 )
+from rollpipe.sim import effects as fx
+from rollpipe.sim.aero import model_from_spec
 from rollpipe.sim.spec import spec_to_dict
 from rollpipe.sim.truth import (
     decimate_series,

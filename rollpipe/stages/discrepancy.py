@@ -48,7 +48,7 @@ from rollpipe.options import option
 from rollpipe.physics import derivatives as pd_
 from rollpipe.physics import motion
 from rollpipe.physics.identity import TERMS, identity_regression
-from rollpipe.sim.rig import RigParams, rig_from_metadata
+from rollpipe.physics.rig import RigParams, rig_from_metadata
 from rollpipe.stages.base import StageResult, StageSpec
 from rollpipe.stages.filter import fit_fixed
 from rollpipe.stages.fuzzy_fit import fitted_model, iv_refit, kept_mask, rebuild_model

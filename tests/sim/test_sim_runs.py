@@ -294,8 +294,9 @@ def test_parquet_format_reads_back(tmp_path: Path):
 
 def test_identified_model_replays_the_clean_run_from_metadata(clean):
     """Closed loop: the true model through simulate_ftr on the metadata rig reproduces phi."""
-    from rollpipe.sim import rig_from_metadata, simulate_ftr
-    from rollpipe.sim.aero import DerivativeModel
+    from rollpipe.physics.aero_states import DerivativeModel
+    from rollpipe.physics.rig import rig_from_metadata
+    from rollpipe.physics.rig_integrator import simulate_ftr
 
     frame, meta, truth = clean
     rig = rig_from_metadata(meta, friction=True)

@@ -15,9 +15,9 @@ from rollpipe.errors import RunDataError
 from rollpipe.io.runfile import read_run
 from rollpipe.models.replay import TabulatedAero, replay_run
 from rollpipe.physics.identity import identity_regression
+from rollpipe.physics.rig import rig_from_metadata
 from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
 from rollpipe.sim.aero import model_from_spec
-from rollpipe.sim.rig import rig_from_metadata
 from rollpipe.stages import classify, discrepancy, ingest
 from tests.stages._chain_runs import through_fuzzy_fit
 

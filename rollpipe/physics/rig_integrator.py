@@ -5,7 +5,9 @@ with ``N`` the radial bearing load of RUN_FORMAT.md (aerodynamic normal force an
 weights). The integrator is a tight scalar loop (RK4 on a fine internal grid, the
 output taken every ``substeps`` steps); a sign change of ``phi'`` inside a step is
 located by regula falsi, and the model sticks there when the aerodynamic torque is
-within the static friction limit.
+within the static friction limit. The rig's constants are
+:class:`rollpipe.physics.rig.RigParams`; aerodynamic models with internal states are
+in :mod:`rollpipe.physics.aero_states`.
 """
 
 from __future__ import annotations
@@ -18,48 +20,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_rates
-from rollpipe.physics.rig import friction_torque, radial_load
+from rollpipe.physics.kinematics import ftr_alpha_beta
+from rollpipe.physics.rig import RigParams
 
 #: Default largest internal step [s] (RK4 error ~ (omega h)^5 per step: tiny at 2.5 ms).
 MAX_STEP_S = 0.0025
-
-
-@dataclass(frozen=True)
-class RigParams:
-    """Physical constants of one free-to-roll run (true values, SI units)."""
-
-    theta_rad: float
-    ixx_kgm2: float
-    qbar_pa: float
-    area_m2: float
-    span_m: float
-    velocity_mps: float
-    weight_n: float = 0.0
-    counterweight_n: float = 0.0
-    bearing_radius_m: float = 0.0
-    bearing_mu: float = 0.0
-    viscous_nms: float = 0.0
-    static_friction_factor: float = 1.0
-    cn0: float = 0.0
-    cn_alpha: float = 0.0
-    roll_stop_rad: float | None = None
-    restitution: float = 0.3
-
-    def __post_init__(self) -> None:
-        if not self.ixx_kgm2 > 0:
-            raise ValueError(f"ixx_kgm2: expected a number > 0, found {self.ixx_kgm2!r}")
-        if self.static_friction_factor < 1:
-            raise ValueError("static_friction_factor: expected >= 1")
-
-    @property
-    def moment_scale_nm(self) -> float:
-        """``qbar S b`` [N m per unit Cl]."""
-        return self.qbar_pa * self.area_m2 * self.span_m
-
-    @property
-    def b_over_2v(self) -> float:
-        return self.span_m / (2.0 * self.velocity_mps)
 
 
 @dataclass
@@ -134,7 +99,7 @@ def simulate_ftr(
         ``alpha``, ``beta`` [rad], ``p``, ``alphadot``, ``betadot`` [rad/s] (dimensional;
         divide by ``2V/b`` for hat rates), ``t`` [s], ``x`` the tuple of internal
         (lag) states. A model object (``n_states`` attribute, see
-        :mod:`rollpipe.sim.aero`) returns ``(cl, xdot)``; a plain callable returns
+        :mod:`rollpipe.physics.aero_states`) returns ``(cl, xdot)``; a plain callable returns
         ``cl`` only and gets ``x = ()``. The rig supplies alpha, beta and their rates
         from the kinematics at the sting pitch ``rig.theta_rad``. An identified model
         plugs in here.
@@ -392,64 +357,3 @@ def _integrate(model, t0, h, n_int, phi, p, x, fh, rig):  # noqa: ANN001, ANN202
         k1 = k + 1
         phis[k1], ps[k1], xs[k1], stuck_l[k1] = phi, p, x, stuck
     return phis, ps, xs, stuck_l, impacts
-
-
-def rig_loads(
-    phi_rad: ArrayLike, p_rad_s: ArrayLike, stuck: ArrayLike, rig: RigParams
-) -> dict[str, NDArray]:
-    """Vectorised kinematics, normal force, radial load and friction torque of a motion.
-
-    At rest (``stuck``) the friction torque is reported as NaN-free 0 here; the holding
-    torque equals the aerodynamic moment and is not friction of a sliding bearing.
-    """
-    phi = np.asarray(phi_rad, dtype=float)
-    p = np.asarray(p_rad_s, dtype=float)
-    alpha, beta = ftr_alpha_beta(phi, rig.theta_rad)
-    alphadot, betadot = ftr_rates(phi, rig.theta_rad, p)
-    fn = rig.qbar_pa * rig.area_m2 * (rig.cn0 + rig.cn_alpha * alpha)
-    n = radial_load(
-        alpha,
-        phi,
-        rig.theta_rad,
-        rig.qbar_pa,
-        rig.area_m2,
-        rig.cn0,
-        rig.cn_alpha,
-        rig.weight_n,
-        rig.counterweight_n,
-    )
-    tf = friction_torque(p, n, rig.bearing_mu, rig.bearing_radius_m, rig.viscous_nms)
-    tf = np.where(np.asarray(stuck, dtype=bool), 0.0, tf)
-    return {
-        "alpha": alpha,
-        "beta": beta,
-        "alphadot": alphadot,
-        "betadot": betadot,
-        "normal_force_n": fn,
-        "radial_load_n": n,
-        "friction_nm": tf,
-    }
-
-
-def rig_from_metadata(meta: dict[str, Any], friction: bool = False) -> RigParams:
-    """Rig constants from a free-to-roll run's metadata (RUN_FORMAT.md keys).
-
-    The default is the discrepancy loop's baseline, an ideal rig: the stated inertia
-    and no bearing friction. ``friction=True`` adds the Coulomb part from
-    ``bearing_mu``, ``bearing_radius_m`` and the weights (no normal-force slope: the
-    radial load then uses the weights only, unless the caller replaces ``cn_alpha``).
-    """
-    stop = meta.get("roll_stop_deg")
-    return RigParams(
-        theta_rad=math.radians(float(meta["theta_deg"])),
-        ixx_kgm2=float(meta["ixx_kgm2"]),
-        qbar_pa=float(meta["qbar_pa"]),
-        area_m2=float(meta["area_m2"]),
-        span_m=float(meta["span_m"]),
-        velocity_mps=float(meta["velocity_mps"]),
-        weight_n=float(meta.get("weight_n", 0.0) or 0.0),
-        counterweight_n=float(meta.get("counterweight_n", 0.0) or 0.0),
-        bearing_radius_m=float(meta.get("bearing_radius_m", 0.0) or 0.0) if friction else 0.0,
-        bearing_mu=float(meta.get("bearing_mu", 0.0) or 0.0) if friction else 0.0,
-        roll_stop_rad=math.radians(float(stop)) if stop is not None else None,
-    )

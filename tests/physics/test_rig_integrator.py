@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from scipy.optimize import curve_fit
 
-from rollpipe.sim.aero import DerivativeModel, LagModel, PolynomialModel
-from rollpipe.sim.rig import RigParams, simulate_ftr
+from rollpipe.physics.aero_states import DerivativeModel, LagModel, PolynomialModel
+from rollpipe.physics.rig import RigParams
+from rollpipe.physics.rig_integrator import simulate_ftr
 
 QBAR, AREA, SPAN, V, IXX = 29800.0, 0.465, 1.36, 262.0, 0.9
 
@@ -134,8 +135,9 @@ def test_plain_callable_matches_model_object():
 
 def test_rig_equation_holds_on_the_motion():
     """Ixx phi'' = qbar S b (Cl_aero + forcing) - T_f on a moving, turbulence-driven run."""
+    from rollpipe.physics.rig import rig_loads
+    from rollpipe.physics.rig_integrator import half_step_grid
     from rollpipe.sim.ftr import aero_cl
-    from rollpipe.sim.rig import half_step_grid, rig_loads
 
     theta = math.radians(5.0)
     model = DerivativeModel(K2V, theta, cl_beta=(-0.1,), cl_p=-0.3, cl_betadot=4.0)
@@ -186,7 +188,7 @@ def test_lag_state_follows_first_order_lag():
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_stick_slip_with_strong_forcing_and_roll_stop_stays_physical(seed):
     """Rough forcing, sticky bearing and a roll stop: no crash, bounded, rests honour friction."""
-    from rollpipe.sim.rig import half_step_grid
+    from rollpipe.physics.rig_integrator import half_step_grid
 
     theta = math.radians(8.0)
     model = DerivativeModel(K2V, theta, cl_beta=(0.01,), cl_beta3=-4.0, cl_p=-0.2, cl_betadot=2.5)
