@@ -18,6 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench._timing import median_time  # noqa: E402
+from rollpipe.models.loop import ReplayLoop  # noqa: E402
 from rollpipe.sim import load_spec, simulate_run  # noqa: E402
 from rollpipe.stages import discrepancy, fuzzy_fit  # noqa: E402
 from tests.stages._chain_runs import through_fuzzy_fit  # noqa: E402
@@ -34,9 +35,11 @@ def _prepared(run_id: str):
 
 def _bench(run_id: str, cfg: discrepancy.DiscrepancyConfig, repeats: int) -> None:
     frame, meta, up = _prepared(run_id)
-    model = fuzzy_fit.fitted_model(up["fuzzy_fit"])
-    fz = {**up["fuzzy_fit"], "_f_dominant_hz": up["ingest"]["f_dominant_hz"]}
-    loop = discrepancy._Loop(frame, meta, cfg, model, fz)
+    fz = up["fuzzy_fit"]
+    model = fuzzy_fit.fitted_model(fz)
+    kept = fuzzy_fit.kept_mask(frame, bool(fz.get("fuzzy_used_filter", True)))
+    f_dom = float(up["ingest"]["f_dominant_hz"] or 0.0)
+    loop = ReplayLoop(frame, meta, cfg, model, kept, fz.get("fuzzy_nodes") or {}, f_dom)
     every = list(range(len(loop.starts)))
     tab, _ = median_time(lambda: loop.tabulate(model), repeats)
     rep, _ = median_time(lambda: loop.windows(loop.base_aero, loop.base_rig, every), repeats)

@@ -154,10 +154,17 @@ class Window:
     stop: int
     phi_sim: NDArray[np.float64]
 
+    def residual(self, phi_meas: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Simulated minus measured roll angle over the window [rad]."""
+        return self.phi_sim - phi_meas[self.start : self.stop]
+
     def rms_error(self, phi_meas: NDArray[np.float64]) -> float:
         """RMS of simulated minus measured roll angle over the window [rad]."""
-        d = self.phi_sim - phi_meas[self.start : self.stop]
-        return float(np.sqrt(np.mean(d**2)))
+        return float(np.sqrt(np.mean(self.residual(phi_meas) ** 2)))
+
+    def sse(self, phi_meas: NDArray[np.float64]) -> float:
+        """Sum of squared simulated-minus-measured roll angles over the window [rad^2]."""
+        return float(np.sum(self.residual(phi_meas) ** 2))
 
 
 def window_starts(n: int, dt: float, window_s: float, stride_s: float | None = None) -> list[int]:

@@ -9,6 +9,8 @@ Pure functions on a roll-angle history (degrees here: thresholds are read in deg
   peak-to-valley), mean level and half-period.
 - :func:`envelope_growth`: least-squares slope of ``log(amplitude)`` against time
   [1/s] with its standard error: positive grows, negative decays.
+- :func:`second_half_summary`: swing amplitude, frequency and mean roll of the
+  second half of a record (the settled motion a replay is compared on).
 - :func:`find_wells`: the roll wells the run dwelt in, as modes of the density of
   the roll angle averaged over about two swing periods, and the barriers between them
   (the density's minima). :func:`well_events`: committed moves from one well to
@@ -121,6 +123,35 @@ def envelope_growth(sw: Swings) -> tuple[float, float]:
     dof = max(tt.size - 2, 1)
     se = float(np.sqrt(resid @ resid / dof / np.sum((tt - tt.mean()) ** 2)))
     return float(coef[1]), se
+
+
+def second_half_summary(
+    t: NDArray[np.float64], phi_deg: NDArray[np.float64], delta_deg: float = 0.5
+) -> dict[str, float]:
+    """Swing amplitude, frequency and mean roll over the second half of a record.
+
+    Parameters
+    ----------
+    t : ndarray
+        Time [s], increasing.
+    phi_deg : ndarray
+        Roll angle [deg].
+    delta_deg : float
+        Hysteresis of the extrema (:func:`turning_points`) [deg].
+
+    Returns
+    -------
+    dict
+        ``amplitude_deg`` (median swing amplitude, 0 without swings), ``frequency_hz``
+        (NaN without swings), ``mean_roll_deg``, all over ``t >= (t0 + t_end) / 2``.
+    """
+    half = t >= t[0] + 0.5 * (t[-1] - t[0])
+    sw = swings(t[half], phi_deg[half], delta_deg)
+    return {
+        "amplitude_deg": sw.amplitude_median,
+        "frequency_hz": sw.frequency_hz,
+        "mean_roll_deg": float(np.mean(phi_deg[half])),
+    }
 
 
 def moving_average(x: NDArray[np.float64], n: int) -> NDArray[np.float64]:

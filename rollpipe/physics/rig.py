@@ -93,6 +93,42 @@ def normal_force(
     return qbar_pa * area_m2 * (cn0 + cn_alpha * np.asarray(alpha_rad, dtype=float))
 
 
+def normal_force_coefficients(
+    normal_force_n: ArrayLike, qbar_pa: ArrayLike, area_m2: float, alpha_rad: ArrayLike
+) -> tuple[float, float]:
+    """``(CN0, CN_alpha)`` of a measured normal force: least squares of ``F_N / (qbar S)``.
+
+    Parameters
+    ----------
+    normal_force_n : array_like
+        Balance normal force [N].
+    qbar_pa : array_like
+        Dynamic pressure per sample [Pa].
+    area_m2 : float
+        Reference area [m^2].
+    alpha_rad : array_like
+        Angle of attack per sample [rad].
+
+    Returns
+    -------
+    cn0 : float
+        Normal-force coefficient at zero alpha [-].
+    cn_alpha : float
+        Its slope [1/rad] (the inverse of :func:`normal_force`).
+
+    Notes
+    -----
+    Samples with a non-finite force or ``qbar <= 0`` are left out.
+    """
+    fn = np.asarray(normal_force_n, dtype=float)
+    qs = np.asarray(qbar_pa, dtype=float) * area_m2
+    a = np.asarray(alpha_rad, dtype=float)
+    ok = np.isfinite(fn) & (qs > 0)
+    design = np.column_stack([np.ones(ok.sum()), a[ok]])
+    coef, *_ = np.linalg.lstsq(design, fn[ok] / qs[ok], rcond=None)
+    return float(coef[0]), float(coef[1])
+
+
 def friction_torque(
     p_rad_s: ArrayLike,
     radial_load_n: ArrayLike,
