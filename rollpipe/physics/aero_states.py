@@ -1,9 +1,10 @@
 """Aerodynamic rolling-moment models, with and without internal (lag) states.
 
-The simulator builds its truth models from these (:func:`rollpipe.sim.aero.model_from_spec`);
-aerodynamic candidates of the discrepancy loop can use them too. Every model is a
-callable with the signature of :func:`rollpipe.physics.rig_integrator.simulate_ftr`'s
-``aero_fn``::
+The simulator builds its truth models from these (``model_from_spec`` of a spec's
+``aero`` section); aerodynamic candidates of the discrepancy loop can use them too
+(the lag and Goman-Khrabrov models carry the internal states those candidates need,
+on top of a derivative model). Every model is a callable with the signature of
+:func:`rollpipe.physics.rig_integrator.simulate_ftr`'s ``aero_fn``::
 
     cl, xdot = model(phi, p, alpha, beta, alphadot, betadot, t, x)
 
