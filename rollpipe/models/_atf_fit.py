@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 from scipy.signal import lfilter
 
-from rollpipe.physics.oscillation import hac_covariance, spectral_covariance
+from rollpipe.physics.stats import hac_covariance, spectral_covariance
 
 
 def model_response(om: ArrayLike, c_att: float, c_dot: float, c_sep, T) -> NDArray:
@@ -211,7 +211,7 @@ def _coloured_cov(t: NDArray, J: NDArray, e: NDArray, m: NDArray) -> NDArray:
     dt = np.diff(t)
     if np.allclose(dt, np.median(dt), rtol=0.01):
         return spectral_covariance(J, np.where(m, e, 0.0), mask=m)
-    return hac_covariance(J[m], e[m])
+    return hac_covariance(J[m], e[m], "andrews", small_sample=True, pseudo_inverse=True)
 
 
 def _fit_time(t, x, xh, y, m, n, rate, k, t_bounds, hold, cov: bool) -> dict:

@@ -26,16 +26,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rollpipe.physics.stats import andrews_bandwidth, hac_covariance, spectral_covariance
+
 __all__ = [
     "FrequencyResponse",
     "SineProjection",
-    "andrews_bandwidth",
-    "hac_covariance",
     "oscillation_derivatives",
     "project_sine",
     "reduced_frequency",
     "sine_frequency_response",
-    "spectral_covariance",
 ]
 
 
@@ -69,153 +68,6 @@ def reduced_frequency(
         )
     out = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float) * length_m / (2.0 * velocity_mps)
     return float(out) if out.ndim == 0 else out
-
-
-# --------------------------------------------------------------------------------------
-# Heteroscedasticity- and autocorrelation-consistent (HAC) covariance
-# --------------------------------------------------------------------------------------
-def andrews_bandwidth(scores: ArrayLike) -> float:
-    """Automatic Bartlett-kernel bandwidth of Andrews (1991), AR(1) plug-in.
-
-    Parameters
-    ----------
-    scores : array_like, shape (n,) or (n, p)
-        Score series ``x_t e_t`` (regressor times residual), one column per parameter.
-
-    Returns
-    -------
-    bandwidth : float
-        Lag truncation ``S`` [samples] of the Bartlett kernel ``w_j = 1 - j/(S+1)``.
-
-    Notes
-    -----
-    Each column gets an AR(1) fit ``rho_a, sigma_a``; with equal weights,
-    ``alpha(1) = sum 4 rho^2 sigma^4 / ((1-rho)^6 (1+rho)^2) / sum sigma^4/(1-rho)^4``
-    and ``S = 1.1447 (alpha(1) n)^(1/3)``, capped at ``n/2``.
-    """
-    z = np.asarray(scores, dtype=float)
-    if z.ndim == 1:
-        z = z[:, None]
-    n = z.shape[0]
-    num = den = 0.0
-    for col in z.T:
-        c = col - col.mean()
-        d = float(np.dot(c[:-1], c[:-1]))
-        if d <= 0:
-            continue
-        rho = float(np.clip(np.dot(c[1:], c[:-1]) / d, -0.97, 0.97))
-        s2 = float(np.mean((c[1:] - rho * c[:-1]) ** 2))
-        num += 4 * rho**2 * s2**2 / ((1 - rho) ** 6 * (1 + rho) ** 2)
-        den += s2**2 / (1 - rho) ** 4
-    if den <= 0:
-        return 0.0
-    return float(min(1.1447 * (num / den * n) ** (1.0 / 3.0), n / 2))
-
-
-def hac_covariance(
-    jacobian: ArrayLike, residuals: ArrayLike, bandwidth: float | None = None
-) -> NDArray:
-    """Newey-West (Bartlett kernel) sandwich covariance of least-squares parameters.
-
-    Parameters
-    ----------
-    jacobian : array_like, shape (n, p)
-        Design matrix, or the Jacobian of the model output with respect to the
-        parameters at the solution [units of y per unit parameter].
-    residuals : array_like, shape (n,)
-        Residuals ``y - model`` at the solution, in time order.
-    bandwidth : float, optional
-        Bartlett lag truncation [samples]; default :func:`andrews_bandwidth` of the
-        scores.
-
-    Returns
-    -------
-    cov : ndarray, shape (p, p)
-        ``(J'J)^-1 (sum_j w_j Gamma_j) (J'J)^-1`` with
-        ``Gamma_j = sum_t z_t z_{t-j}'`` (both signs of ``j``), ``z_t = J_t e_t``.
-
-    Notes
-    -----
-    Valid for residuals that are coloured (autocorrelated) and stationary; with
-    ``bandwidth = 0`` it reduces to White's heteroscedasticity-consistent estimator.
-    """
-    J = np.asarray(jacobian, dtype=float)
-    e = np.asarray(residuals, dtype=float)
-    if J.ndim == 1:
-        J = J[:, None]
-    n, p = J.shape
-    z = J * e[:, None]
-    if bandwidth is None:
-        bandwidth = andrews_bandwidth(z)
-    lmax = int(np.floor(bandwidth))
-    S = z.T @ z
-    for j in range(1, min(lmax, n - 1) + 1):
-        w = 1.0 - j / (bandwidth + 1.0)
-        g = z[j:].T @ z[:-j]
-        S += w * (g + g.T)
-    bread = np.linalg.pinv(J.T @ J)
-    cov = bread @ S @ bread
-    # small-sample correction n/(n-p), as in OLS
-    return cov * n / max(n - p, 1)
-
-
-def spectral_covariance(
-    design: ArrayLike,
-    residuals: ArrayLike,
-    half_width: int = 8,
-    mask: ArrayLike | None = None,
-) -> NDArray:
-    """Sandwich covariance of least-squares parameters from the residual spectrum.
-
-    Parameters
-    ----------
-    design : array_like, shape (n, p)
-        Design matrix or Jacobian on a uniform time grid (all ``n`` samples).
-    residuals : array_like, shape (n,)
-        Residuals in time order; only samples in ``mask`` are used.
-    half_width : int
-        Half-width ``m`` [lines] of the Daniell window smoothing the residual
-        periodogram (the centre line is left out).
-    mask : array_like of bool, optional
-        Samples that entered the fit (default all).
-
-    Returns
-    -------
-    cov : ndarray, shape (p, p)
-        ``(J'J)^-1 M (J'J)^-1`` with ``M = (1/n) sum_k Re(Jk Jk^H) f_k``, ``Jk`` the DFT of
-        the (masked) design columns and ``f_k`` the smoothed residual periodogram.
-
-    Notes
-    -----
-    ``var(sum_t J_t e_t) = integral |J(w)|^2 f_e(w) dw`` for stationary, coloured noise
-    ``e``: this is a HAC estimator whose lag window is set in frequency (``m`` lines,
-    i.e. a bandwidth of about ``n / m`` lags) rather than by a parametric plug-in, so it
-    also holds for noise that is a sum of coloured and white parts (where an AR(1)
-    plug-in bandwidth is far too short). For a sinusoid at ``w0``,
-    ``var(a) = var(b) ~ 2 f_e(w0) / n``. Leaving out the centre line avoids the line
-    the fit itself emptied; a small-sample factor ``n/(n-p)`` is applied.
-    """
-    J = np.asarray(design, dtype=float)
-    e = np.asarray(residuals, dtype=float)
-    if J.ndim == 1:
-        J = J[:, None]
-    n, p = J.shape
-    m = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-    Jm = np.where(m[:, None], J, 0.0)
-    em = np.where(m, e, 0.0)
-    n_used = int(m.sum())
-    pgram = np.abs(np.fft.fft(em)) ** 2 / n_used  # two-sided periodogram, per-sample units
-    hw = max(1, int(half_width))
-    ker = np.ones(2 * hw + 1)
-    ker[hw] = 0.0
-    ker /= ker.sum()
-    padded = np.concatenate([pgram[-hw:], pgram, pgram[:hw]])
-    f = np.convolve(padded, ker, mode="valid")
-    Jf = np.fft.fft(Jm, axis=0)
-    M = (Jf.conj().T * f) @ Jf / n
-    M = M.real
-    bread = np.linalg.pinv(Jm.T @ Jm)
-    return bread @ M @ bread * n_used / max(n_used - p, 1)
 
 
 # --------------------------------------------------------------------------------------
@@ -343,8 +195,8 @@ def project_sine(
         else:
             se = "hac"
     if se == "hac":
-        cov = hac_covariance(X, resid, bandwidth)
         bw = andrews_bandwidth(X * resid[:, None]) if bandwidth is None else float(bandwidth)
+        cov = hac_covariance(X, resid, bw, small_sample=True, pseudo_inverse=True)
         method = "newey-west (bartlett, andrews ar1 bandwidth)"
     elif se == "ols":
         s2 = float(resid @ resid) / max(n - p, 1)

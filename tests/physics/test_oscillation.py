@@ -13,8 +13,8 @@ from rollpipe.physics.oscillation import (
     project_sine,
     reduced_frequency,
     sine_frequency_response,
-    spectral_covariance,
 )
+from rollpipe.physics.stats import spectral_covariance
 from rollpipe.physics.sweep import excited_lines, fourier_integral, sweep_frequency_response
 
 
