@@ -20,7 +20,7 @@ import pandas as pd
 
 from rollpipe.errors import RunDataError
 from rollpipe.options import option
-from rollpipe.physics.oscillation import sine_frequency_response
+from rollpipe.physics.sine import sine_frequency_response
 from rollpipe.physics.sweep import sweep_frequency_response
 from rollpipe.stages._series import fr_to_dict, series_id
 from rollpipe.stages.base import StageResult, StageSpec

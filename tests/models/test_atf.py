@@ -22,7 +22,8 @@ from rollpipe.models.atf import (
     separated_gain,
     steady_dynamic_derivative,
 )
-from rollpipe.physics.oscillation import FrequencyResponse, sine_frequency_response
+from rollpipe.physics.oscillation import FrequencyResponse
+from rollpipe.physics.sine import sine_frequency_response
 from rollpipe.physics.sweep import sweep_frequency_response
 
 REPO = Path(__file__).resolve().parents[2]

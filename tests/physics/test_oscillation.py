@@ -10,10 +10,9 @@ from scipy.signal import lfilter
 from rollpipe.physics.oscillation import (
     FrequencyResponse,
     oscillation_derivatives,
-    project_sine,
     reduced_frequency,
-    sine_frequency_response,
 )
+from rollpipe.physics.sine import project_sine, sine_frequency_response
 from rollpipe.physics.stats import spectral_covariance
 from rollpipe.physics.sweep import excited_lines, fourier_integral, sweep_frequency_response
 
