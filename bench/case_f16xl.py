@@ -29,6 +29,7 @@ from rollpipe.models.atf import (  # noqa: E402
     cross_plot_estimate,
     holdout_time_rms,
 )
+from rollpipe.models.blocks import contiguous_blocks  # noqa: E402
 from rollpipe.physics.sweep import sweep_frequency_response  # noqa: E402
 from rollpipe.plots.oscillation import (  # noqa: E402
     bode_figure,
@@ -200,7 +201,7 @@ def main() -> None:
     fig = Figure(figsize=(8.0, 4.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()
-    blocks = np.array_split(np.arange(t.size), 5)
+    blocks = contiguous_blocks(t.size, 5)
     b = blocks[2]
     pq = res5["qs"]["models"][2].simulate(t, x, velocity_mps=V, length_m=L)
     pa = res5["atf"]["models"][2].simulate(t, x, velocity_mps=V, length_m=L)

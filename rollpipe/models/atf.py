@@ -50,6 +50,7 @@ from rollpipe.models.atf_forms import (
     separated_gain,
     steady_dynamic_derivative,
 )
+from rollpipe.models.blocks import contiguous_blocks
 from rollpipe.physics.oscillation import FrequencyResponse
 
 __all__ = [
@@ -514,7 +515,7 @@ class TransferFunctionModel(_Base):
         rows = []
         if len(cands) > 1:
             idx = np.flatnonzero(m)
-            blocks = np.array_split(idx, n_blocks)
+            blocks = [idx[pos] for pos in contiguous_blocks(idx.size, n_blocks)]
             for n, rate in cands:
                 sse = 0.0
                 for b in blocks:
@@ -649,7 +650,7 @@ def holdout_time_rms(
     t = np.asarray(time_s, dtype=float)
     x = np.asarray(motion_rad, dtype=float)
     y = np.asarray(response, dtype=float)
-    blocks = np.array_split(np.arange(t.size), n_blocks)
+    blocks = contiguous_blocks(t.size, n_blocks)
     out: dict[str, dict] = {}
     for name, make in models.items():
         sse, cnt, brms, fitted = 0.0, 0, [], []

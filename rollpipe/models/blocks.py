@@ -38,6 +38,38 @@ def block_labels(n: int, n_blocks: int) -> NDArray[np.intp]:
     return (np.arange(n, dtype=np.intp) * n_blocks) // n
 
 
+def contiguous_blocks(n: int, n_blocks: int) -> list[NDArray[np.intp]]:
+    """Row indices of ``n_blocks`` contiguous blocks of ``n`` time-ordered samples.
+
+    The first ``n % n_blocks`` blocks hold ``n // n_blocks + 1`` samples, the others
+    ``n // n_blocks``: the partition of ``np.array_split(np.arange(n), n_blocks)``
+    (the held-out time blocks of the forced-oscillation fits). It is not the
+    partition of :func:`block_labels`, which spreads the longer blocks evenly
+    (``n = 10``, 4 blocks: sizes 3, 3, 2, 2 here, 3, 2, 3, 2 there).
+
+    Parameters
+    ----------
+    n : int
+        Number of samples, ``>= 0``.
+    n_blocks : int
+        Number of blocks, ``>= 1``; with ``n_blocks > n`` the last blocks are empty.
+
+    Returns
+    -------
+    list of ndarray of int
+        One array of consecutive row indices per block, in time order; together
+        they are ``0 .. n-1``.
+    """
+    if n_blocks < 1:
+        raise ValueError(f"n_blocks must be >= 1, got {n_blocks}")
+    if n < 0:
+        raise ValueError(f"n must be >= 0, got {n}")
+    size, extra = divmod(int(n), int(n_blocks))
+    stops = np.cumsum([size + 1] * extra + [size] * (n_blocks - extra))
+    idx = np.arange(n, dtype=np.intp)
+    return [idx[stop - (size + (b < extra)) : stop] for b, stop in enumerate(stops)]
+
+
 def block_kfold(
     n: int | None = None,
     n_splits: int = 5,
