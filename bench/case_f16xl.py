@@ -23,12 +23,8 @@ from matplotlib.figure import Figure
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from rollpipe.models.atf import (  # noqa: E402
-    QuasiSteadyModel,
-    TransferFunctionModel,
-    cross_plot_estimate,
-    holdout_time_rms,
-)
+from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel  # noqa: E402
+from rollpipe.models.atf_compare import cross_plot_estimate, holdout_time_rms  # noqa: E402
 from rollpipe.models.blocks import contiguous_blocks  # noqa: E402
 from rollpipe.physics.sweep import sweep_frequency_response  # noqa: E402
 from rollpipe.plots.oscillation import (  # noqa: E402

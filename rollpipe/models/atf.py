@@ -14,102 +14,47 @@ either the measured frequency response (static and dynamic derivatives versus
 ``omega_hat``; the series table) or a time history (``fit_time``: the lag states are
 simulated on the measured motion), and both simulate on a measured motion.
 
-Also here: the held-out time-block comparison; the paper's cross-plot estimate and
-normalised form (``0.30 (1 - 3.33 s)/(1 + 4 s)``) live in :mod:`rollpipe.models.atf_forms`
-and are re-exported.
+The fits themselves are in :mod:`rollpipe.models.atf_fit_freq` and
+:mod:`rollpipe.models.atf_fit_time`, the lag simulation in
+:mod:`rollpipe.models.atf_lags`, the paper's closed forms and normalised form
+(``0.30 (1 - 3.33 s)/(1 + 4 s)``) in :mod:`rollpipe.models.atf_forms`, the held-out
+comparison and the cross-plot estimate in :mod:`rollpipe.models.atf_compare`.
 """
 
 from __future__ import annotations
-
-import itertools
-import math
-import warnings
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rollpipe.errors import NotFittedError
-from rollpipe.models._atf_fit import (
-    _coloured_cov,
-    _fit_freq,
-    _fit_time,
-    _info_criterion,
-    _lags_resolved,
-    _lags_significant,
-    _loo_score,
-    _rate_hat,
-    lag_response,
+from rollpipe.models.atf_fit_freq import (
+    fit_quasi_steady_frequency,
+    fit_transfer_function_frequency,
+    frequency_data,
+    order_candidates,
+)
+from rollpipe.models.atf_fit_time import (
+    fit_quasi_steady_time,
+    fit_transfer_function_time,
+    time_data,
 )
 from rollpipe.models.atf_forms import (
-    CrossPlotEstimate,
     NormalisedTransferFunction,
     atf_time_constant_s,
-    cross_plot_estimate,
     normalised_form,
-    separated_gain,
-    steady_dynamic_derivative,
+    transfer_function_response,
 )
-from rollpipe.models.blocks import contiguous_blocks
-from rollpipe.physics.oscillation import FrequencyResponse
+from rollpipe.models.atf_lags import lag_response, rate_hat
 
-__all__ = [
-    "CrossPlotEstimate",
-    "NormalisedTransferFunction",
-    "NotFittedError",
-    "QuasiSteadyModel",
-    "TransferFunctionModel",
-    "atf_time_constant_s",
-    "cross_plot_estimate",
-    "holdout_time_rms",
-    "lag_response",
-    "normalised_form",
-    "separated_gain",
-    "steady_dynamic_derivative",
-]
+__all__ = ["QuasiSteadyModel", "TransferFunctionModel"]
 
 
-# --------------------------------------------------------------------------------------
-# The paper's relations (Eqs. 13, 18b, 25)
-# --------------------------------------------------------------------------------------
 def _check_fitted(model, attr: str) -> None:
     if not hasattr(model, attr):
         raise NotFittedError(
             f"this {type(model).__name__} is not fitted yet: call fit(), fit_time() "
             "or from_params() first"
         )
-
-
-def _wls_arrays(
-    omega_hat, static, dynamic, static_se, dynamic_se
-) -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
-    om = np.asarray(omega_hat, dtype=float)
-    st = np.asarray(static, dtype=float)
-    dy = np.asarray(dynamic, dtype=float)
-    if not (om.shape == st.shape == dy.shape) or om.ndim != 1:
-        raise ValueError(
-            f"omega_hat, static and dynamic must be 1-D of one length, got shapes "
-            f"{om.shape}, {st.shape}, {dy.shape}"
-        )
-    ss = np.ones_like(st) if static_se is None else np.asarray(static_se, dtype=float)
-    ds = np.ones_like(dy) if dynamic_se is None else np.asarray(dynamic_se, dtype=float)
-    if np.any(~(ss > 0)) or np.any(~(ds > 0)):
-        raise ValueError("standard errors must be finite and > 0")
-    return om, st, dy, ss, ds
-
-
-def _unpack_fr(args, kwargs):
-    if len(args) == 1 and isinstance(args[0], FrequencyResponse):
-        fr = args[0]
-        return (fr.omega_hat, fr.static_deriv, fr.dynamic_deriv, fr.static_se, fr.dynamic_se)
-    names = ["omega_hat", "static_deriv", "dynamic_deriv", "static_se", "dynamic_se"]
-    vals = list(args) + [None] * (5 - len(args))
-    for i, n in enumerate(names):
-        if n in kwargs:
-            vals[i] = kwargs[n]
-    if vals[0] is None or vals[1] is None or vals[2] is None:
-        raise TypeError("fit needs omega_hat, static_deriv, dynamic_deriv (or a FrequencyResponse)")
-    return tuple(vals)
 
 
 class _Base:
@@ -178,19 +123,14 @@ class QuasiSteadyModel(_Base):
         ``Re G = C_x`` and ``Im G / omega_hat = C_xdot`` at every frequency, so the fit
         is the weighted mean of each derivative; standard errors scaled by the
         scatter (reduced chi-square), which is what exposes a frequency dependence the
-        model cannot follow.
+        model cannot follow
+        (:func:`~rollpipe.models.atf_fit_freq.fit_quasi_steady_frequency`).
         """
-        om, st, dy, ss, ds = _wls_arrays(*_unpack_fr(args, kwargs))
-        out = []
-        for v, s in ((st, ss), (dy, ds)):
-            w = 1.0 / s**2
-            mean = float(np.sum(w * v) / np.sum(w))
-            chi2 = float(np.sum(w * (v - mean) ** 2))
-            nu = max(v.size - 1, 1)
-            out.append((mean, math.sqrt(chi2 / nu / np.sum(w))))
-        (self.c_x_, self.c_x_se_), (self.c_xdot_, self.c_xdot_se_) = out
+        f = fit_quasi_steady_frequency(*frequency_data(*args, **kwargs)[:5])
+        self.c_x_, self.c_x_se_ = f["c_x"], f["c_x_se"]
+        self.c_xdot_, self.c_xdot_se_ = f["c_xdot"], f["c_xdot_se"]
         self.bias_ = 0.0
-        self.chi2_ = float(np.sum(((st - self.c_x_) / ss) ** 2 + ((dy - self.c_xdot_) / ds) ** 2))
+        self.chi2_ = f["chi2"]
         return self
 
     def fit_time(
@@ -217,14 +157,12 @@ class QuasiSteadyModel(_Base):
         Notes
         -----
         Standard errors allow for coloured residuals (spectral sandwich,
-        :func:`~rollpipe.physics.oscillation.spectral_covariance`).
+        :func:`~rollpipe.models.atf_fit_time.coloured_covariance`).
         """
-        t, x, y, m = _time_arrays(time_s, motion_rad, response, mask)
-        X = np.column_stack([np.ones_like(x), x, _rate_hat(t, x, velocity_mps, length_m)])
-        coef, *_ = np.linalg.lstsq(X[m], y[m], rcond=None)
-        cov = _coloured_cov(t, X, y - X @ coef, m)
-        self.bias_, self.c_x_, self.c_xdot_ = (float(c) for c in coef)
-        self.c_x_se_, self.c_xdot_se_ = (float(np.sqrt(cov[i, i])) for i in (1, 2))
+        t, x, y, m = time_data(time_s, motion_rad, response, mask)
+        f = fit_quasi_steady_time(t, x, y, m, velocity_mps=velocity_mps, length_m=length_m)
+        self.bias_, self.c_x_, self.c_xdot_ = f["bias"], f["c_x"], f["c_xdot"]
+        self.c_x_se_, self.c_xdot_se_ = f["c_x_se"], f["c_xdot_se"]
         return self
 
     def frequency_response(self, omega_hat: ArrayLike) -> NDArray:
@@ -249,29 +187,12 @@ class QuasiSteadyModel(_Base):
         t = np.asarray(time_s, dtype=float)
         x = np.asarray(motion_rad, dtype=float)
         b = self.bias_ if offset is None else offset
-        return b + self.c_x_ * x + self.c_xdot_ * _rate_hat(t, x, velocity_mps, length_m)
+        return b + self.c_x_ * x + self.c_xdot_ * rate_hat(t, x, velocity_mps, length_m)
 
     def normalised(self) -> NormalisedTransferFunction:
         """The paper's normalised form, e.g. ``0.30 (1 - 7.33 s)``."""
         _check_fitted(self, "c_x_")
         return normalised_form(self.c_x_, c_dot=self.c_xdot_)
-
-
-def _time_arrays(time_s, motion_rad, response, mask):
-    t = np.asarray(time_s, dtype=float)
-    x = np.asarray(motion_rad, dtype=float)
-    y = np.asarray(response, dtype=float)
-    if not (t.shape == x.shape == y.shape) or t.ndim != 1:
-        raise ValueError(
-            f"time_s, motion_rad and response must be 1-D of one length, got "
-            f"{t.shape}, {x.shape}, {y.shape}"
-        )
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))):
-        raise ValueError("time_s and motion_rad must be finite (the lag is simulated on them)")
-    m = np.isfinite(y) if mask is None else (np.asarray(mask, dtype=bool) & np.isfinite(y))
-    if m.sum() < 10:
-        raise ValueError(f"need at least 10 usable samples to fit, got {int(m.sum())}")
-    return t, x, y, m
 
 
 # --------------------------------------------------------------------------------------
@@ -403,64 +324,27 @@ class TransferFunctionModel(_Base):
         fixed ``T``: a grid over ``log T`` (variable projection) gives the start, then
         Levenberg-Marquardt on all parameters (``log T``). Covariance
         ``s^2 (J'J)^-1`` with ``J`` the weighted Jacobian and ``s^2`` the reduced
-        chi-square (so mis-stated standard errors or model error widen it).
+        chi-square (so mis-stated standard errors or model error widen it); see
+        :func:`~rollpipe.models.atf_fit_freq.fit_transfer_function_frequency`.
         """
-        vals = _unpack_fr(args, kwargs)
-        known = vals[3] is not None and vals[4] is not None
-        om, st, dy, ss, ds = _wls_arrays(*vals)
-        if om.size < 3:
-            raise ValueError(
-                f"a transfer-function fit needs at least 3 frequencies, got {om.size} "
-                "(a lone sine run gives its derivatives only)"
-            )
-        lo, hi = self._bounds(om)
-        cands = self._candidates()
-        if len(cands) > 1 and 2 * om.size <= 1 + 1 + 4 + 1:
-            warnings.warn(
-                f"only {om.size} frequencies: too few to choose the order; using 1 lag",
-                stacklevel=2,
-            )
-            cands = [c for c in cands if c[0] == 1]
-        rows, fits = [], []
-        for n, rate in cands:
-            res = _fit_freq(om, st, dy, ss, ds, n, rate, lo, hi)
-            fits.append(res)
-            p = res["n_params"]
-            m = 2 * om.size
-            row = {"n_lags": n, "rate_term": rate, "chi2": res["chi2"], "n_params": p}
-            if self.selection == "cv":
-                row["score"] = _loo_score(om, st, dy, ss, ds, n, rate, lo, hi)
-            else:
-                row["score"] = _info_criterion(self.selection, res["chi2"], m, p, known)
-            row["significant"] = _lags_significant(res)
-            row["resolved"] = _lags_resolved(res["T"], om)
-            rows.append(row)
-        eligible = [
-            i
-            for i, r in enumerate(rows)
-            if r["n_lags"] == 1 or (r["significant"] and r["resolved"])
-        ]
-        best = min(eligible, key=lambda i: rows[i]["score"])
-        for i, r in enumerate(rows):
-            r["chosen"] = i == best
-        f = fits[best]
+        om, st, dy, ss, ds, known = frequency_data(*args, **kwargs)
+        f, rows = fit_transfer_function_frequency(
+            om,
+            st,
+            dy,
+            ss,
+            ds,
+            order_candidates(self.n_lags, self.rate_term),
+            selection=self.selection,
+            t_bounds=self.t_bounds,
+            known_scale=known,
+        )
         self._set(f["c_att"], f["c_dot"], f["c_sep"], f["T"], f["rate"], f["cov"], "frequency")
         self.bias_ = 0.0
         self.chi2_ = f["chi2"]
         self.dof_ = 2 * om.size - f["n_params"]
         self.selection_ = rows
         return self
-
-    def _candidates(self) -> list[tuple[int, bool]]:
-        ns = [1, 2] if self.n_lags == "auto" else [int(self.n_lags)]
-        rs = [False, True] if self.rate_term == "auto" else [bool(self.rate_term)]
-        return list(itertools.product(ns, rs))
-
-    def _bounds(self, om: NDArray) -> tuple[float, float]:
-        if self.t_bounds is not None:
-            return float(self.t_bounds[0]), float(self.t_bounds[1])
-        pos = om[om > 0]
-        return 0.05 / pos.max(), 50.0 / pos.min()
 
     # ---------------------------------------------------------------- time fit
     def fit_time(
@@ -491,10 +375,11 @@ class TransferFunctionModel(_Base):
         t_bounds : (float, float), optional
             Range of ``T`` [l/2V]; default ``(2 dt, record length)`` in ``l/2V`` units.
         hold : {"foh", "zoh"}
-            Discretisation of the lag (:func:`lag_response`).
+            Discretisation of the lag (:func:`~rollpipe.models.atf_lags.lag_response`).
         n_blocks : int
-            Contiguous blocks of the fitted samples used to choose "auto" orders by
-            held-out residuals.
+            Contiguous blocks of the fitted samples
+            (:func:`~rollpipe.models.blocks.contiguous_blocks`) used to choose "auto"
+            orders by held-out residuals.
 
         Notes
         -----
@@ -502,52 +387,39 @@ class TransferFunctionModel(_Base):
         ``T_i (l/2V) z_i' + z_i = x``. Variable projection: for given ``T`` the gains and
         the bias are linear least squares; ``log T`` is optimised on top. The covariance
         is the Newey-West sandwich of the full Jacobian (gains and ``T``) on the fitted
-        samples (:func:`~rollpipe.physics.oscillation.spectral_covariance`; Newey-West on
-        a non-uniform grid), so coloured residuals are allowed for.
+        samples (:func:`~rollpipe.physics.stats.spectral_covariance`; Newey-West on
+        a non-uniform grid), so coloured residuals are allowed for; see
+        :func:`~rollpipe.models.atf_fit_time.fit_transfer_function_time`.
         """
-        t, x, y, m = _time_arrays(time_s, motion_rad, response, mask)
-        k = length_m / (2.0 * velocity_mps)
-        if t_bounds is None:
-            dt = float(np.median(np.diff(t)))
-            t_bounds = (2 * dt / k, (t[-1] - t[0]) / k)
-        xh = _rate_hat(t, x, velocity_mps, length_m)
-        cands = self._candidates()
-        rows = []
-        if len(cands) > 1:
-            idx = np.flatnonzero(m)
-            blocks = [idx[pos] for pos in contiguous_blocks(idx.size, n_blocks)]
-            for n, rate in cands:
-                sse = 0.0
-                for b in blocks:
-                    mm = m.copy()
-                    mm[b] = False
-                    fit = _fit_time(t, x, xh, y, mm, n, rate, k, t_bounds, hold, cov=False)
-                    sse += float(np.sum((y[b] - fit["pred"][b]) ** 2))
-                rows.append({"n_lags": n, "rate_term": rate, "score": sse / idx.size})
-            best = int(np.argmin([r["score"] for r in rows]))
-            n, rate = cands[best]
-        else:
-            n, rate = cands[0]
-        f = _fit_time(t, x, xh, y, m, n, rate, k, t_bounds, hold, cov=True)
-        for r in rows:
-            r["chosen"] = (r["n_lags"], r["rate_term"]) == (n, rate)
-        self._set(f["c_att"], f["c_dot"], f["c_sep"], f["T"], rate, f["cov"], "time")
+        t, x, y, m = time_data(time_s, motion_rad, response, mask)
+        f, rows = fit_transfer_function_time(
+            t,
+            x,
+            y,
+            m,
+            order_candidates(self.n_lags, self.rate_term),
+            velocity_mps=velocity_mps,
+            length_m=length_m,
+            t_bounds=t_bounds,
+            hold=hold,
+            n_blocks=n_blocks,
+        )
+        self._set(f["c_att"], f["c_dot"], f["c_sep"], f["T"], f["rate"], f["cov"], "time")
         self.bias_ = f["bias"]
         self.bias_se_ = f["bias_se"]
-        self.residual_rms_ = float(np.sqrt(np.mean((y[m] - f["pred"][m]) ** 2)))
-        self.selection_ = rows or [{"n_lags": n, "rate_term": rate, "chosen": True}]
+        self.residual_rms_ = f["residual_rms"]
+        self.selection_ = rows
         self.hold_ = hold
         return self
 
     # ---------------------------------------------------------------- evaluation
     def frequency_response(self, omega_hat: ArrayLike) -> NDArray:
-        """``G(i omega_hat)`` [per rad]."""
+        """``G(i omega_hat)`` [per rad].
+
+        See :func:`~rollpipe.models.atf_forms.transfer_function_response`.
+        """
         _check_fitted(self, "c_att_")
-        s = 1j * np.asarray(omega_hat, dtype=float)
-        g = self.c_att_ + self.c_dot_ * s
-        for c, T in zip(self.c_sep_, self.T_, strict=True):
-            g = g + c / (1.0 + T * s)
-        return g
+        return transfer_function_response(omega_hat, self.c_att_, self.c_dot_, self.c_sep_, self.T_)
 
     def simulate(
         self,
@@ -569,7 +441,7 @@ class TransferFunctionModel(_Base):
         k = length_m / (2.0 * velocity_mps)
         y = (self.bias_ if offset is None else offset) + self.c_att_ * x
         if self.rate_term_:
-            y = y + self.c_dot_ * _rate_hat(t, x, velocity_mps, length_m)
+            y = y + self.c_dot_ * rate_hat(t, x, velocity_mps, length_m)
         for c, T in zip(self.c_sep_, self.T_, strict=True):
             y = y + c * lag_response(t, x, T * k, hold)
         return y
@@ -608,62 +480,3 @@ class TransferFunctionModel(_Base):
             out["atf_time_constant_s"] = at(np.atleast_1d(ts), 0)
             out["atf_time_constant2_s"] = at(np.atleast_1d(ts), 1)
         return out
-
-
-# --------------------------------------------------------------------------------------
-# Held-out time-domain comparison
-# --------------------------------------------------------------------------------------
-def holdout_time_rms(
-    time_s: ArrayLike,
-    motion_rad: ArrayLike,
-    response: ArrayLike,
-    models: dict[str, Callable[[], QuasiSteadyModel | TransferFunctionModel]],
-    *,
-    velocity_mps: float,
-    length_m: float,
-    n_blocks: int = 5,
-) -> dict[str, dict]:
-    """Residual RMS of time-domain fits on contiguous held-out time blocks.
-
-    Parameters
-    ----------
-    time_s, motion_rad, response : array_like
-        Time [s], motion [rad], response [-].
-    models : dict
-        Name to a factory returning an unfitted model (``fit_time`` is used).
-    velocity_mps, length_m : float
-        ``V`` [m/s], ``l`` [m].
-    n_blocks : int
-        Number of contiguous blocks; each is held out once (block cross-validation).
-
-    Returns
-    -------
-    dict
-        Per model: ``rms`` (over all held-out samples) [-], ``block_rms`` (list), and
-        ``models`` (the fitted models, one per fold).
-
-    Notes
-    -----
-    The motion is known throughout, so each model is simulated over the whole record
-    and only the response samples of the held-out block are hidden from the fit.
-    """
-    t = np.asarray(time_s, dtype=float)
-    x = np.asarray(motion_rad, dtype=float)
-    y = np.asarray(response, dtype=float)
-    blocks = contiguous_blocks(t.size, n_blocks)
-    out: dict[str, dict] = {}
-    for name, make in models.items():
-        sse, cnt, brms, fitted = 0.0, 0, [], []
-        for b in blocks:
-            mask = np.ones(t.size, dtype=bool)
-            mask[b] = False
-            mdl = make().fit_time(t, x, y, velocity_mps=velocity_mps, length_m=length_m, mask=mask)
-            pred = mdl.simulate(t, x, velocity_mps=velocity_mps, length_m=length_m)
-            e = y[b] - pred[b]
-            e = e[np.isfinite(e)]
-            sse += float(e @ e)
-            cnt += e.size
-            brms.append(float(np.sqrt(np.mean(e**2))))
-            fitted.append(mdl)
-        out[name] = {"rms": math.sqrt(sse / max(cnt, 1)), "block_rms": brms, "models": fitted}
-    return out

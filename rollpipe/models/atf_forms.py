@@ -1,14 +1,15 @@
 """The paper's closed forms around the aerodynamic transfer function (second paper).
 
+- :func:`transfer_function_response`: the ATF itself,
+  ``G(i omega_hat) = C_att + C_xdot i omega_hat + sum_i C_sep,i / (1 + i omega_hat T_i)``;
 - :func:`separated_gain`, :func:`steady_dynamic_derivative`,
   :func:`atf_time_constant_s`: the relations between the ATF's parameters and the
-  measured derivatives (its Eqs. 24-25 and the time constant in seconds);
+  measured derivatives (its Eqs. 13, 18b and the time constant in seconds);
 - :class:`NormalisedTransferFunction`, :func:`normalised_form`: the paper's normalised
-  writing ``0.30 (1 - 3.33 s)/(1 + 4 s)``;
-- :class:`CrossPlotEstimate`, :func:`cross_plot_estimate`: the cross plot of dynamic
-  against static derivative, a line of slope ``-T`` for one lag without a rate term.
+  writing ``0.30 (1 - 3.33 s)/(1 + 4 s)`` (Eq. 25).
 
-Re-exported by :mod:`rollpipe.models.atf`.
+The estimators are in :mod:`rollpipe.models.atf`, the cross-plot estimate (Eq. 21) in
+:mod:`rollpipe.models.atf_compare`.
 """
 
 from __future__ import annotations
@@ -17,6 +18,34 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+
+def transfer_function_response(
+    omega_hat: ArrayLike, c_att: float, c_dot: float, c_sep: ArrayLike, time_constant: ArrayLike
+) -> NDArray:
+    """The aerodynamic transfer function on the frequency axis.
+
+    Parameters
+    ----------
+    omega_hat : array_like
+        Reduced frequency ``omega l / 2V`` [-].
+    c_att, c_dot : float
+        Attached-flow gain and rate term ``C_xdot`` [per rad].
+    c_sep, time_constant : array_like
+        Separated-flow gains [per rad] and nondimensional time constants [units of
+        ``l / 2V``], one per lag (empty for none).
+
+    Returns
+    -------
+    ndarray of complex
+        ``G(i omega_hat) = C_att + C_xdot s + sum_i C_sep,i / (1 + T_i s)``,
+        ``s = i omega_hat`` [per rad].
+    """
+    s = 1j * np.asarray(omega_hat, dtype=float)
+    g = c_att + c_dot * s
+    for c, t in zip(np.atleast_1d(c_sep), np.atleast_1d(time_constant), strict=True):
+        g = g + c / (1.0 + t * s)
+    return g
 
 
 def separated_gain(c_static0: float, c_att: float) -> float:
@@ -151,77 +180,4 @@ def normalised_form(
         raise ValueError("the steady-state gain is zero; the normalised form is undefined")
     return NormalisedTransferFunction(
         gain=gain, numerator=tuple(num / gain), denominator=tuple(den)
-    )
-
-
-# --------------------------------------------------------------------------------------
-# Cross plot (the paper's Eq. 21)
-# --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class CrossPlotEstimate:
-    """Line ``dynamic = slope * static + intercept`` and what it implies.
-
-    Attributes
-    ----------
-    time_constant, time_constant_se : float
-        ``T = -slope`` and its standard error [units of l/2V].
-    c_att, c_att_se : float
-        Intercept on the static axis ``C_att = -intercept / slope`` [per rad].
-    slope, intercept : float
-        The fitted line.
-    """
-
-    time_constant: float
-    time_constant_se: float
-    c_att: float
-    c_att_se: float
-    slope: float
-    intercept: float
-
-
-def cross_plot_estimate(
-    static_deriv: ArrayLike, dynamic_deriv: ArrayLike, dynamic_se: ArrayLike | None = None
-) -> CrossPlotEstimate:
-    """The paper's cross-plot estimate of a single lag (no rate term).
-
-    Parameters
-    ----------
-    static_deriv, dynamic_deriv : array_like
-        Measured derivatives at several frequencies [per rad].
-    dynamic_se : array_like, optional
-        Standard errors of the dynamic derivatives (weights ``1/se^2``).
-
-    Returns
-    -------
-    CrossPlotEstimate
-
-    Notes
-    -----
-    First-order lag with ``C_xdot = 0`` (Eq. 21):
-    ``C_xdot,Omega = -T (C_x,Omega - C_att)``, a straight line of slope ``-T`` crossing
-    the static axis at ``C_att``. Weighted least squares of dynamic on static; the
-    standard error of ``C_att`` by the delta method. Errors in the static derivative are
-    ignored (as in the paper's graphical method), so with noisy static derivatives the
-    slope is biased toward zero (attenuation).
-    """
-    x = np.asarray(static_deriv, dtype=float)
-    y = np.asarray(dynamic_deriv, dtype=float)
-    w = np.ones_like(y) if dynamic_se is None else 1.0 / np.asarray(dynamic_se, float) ** 2
-    A = np.column_stack([x, np.ones_like(x)])
-    sw = np.sqrt(w)
-    coef, *_ = np.linalg.lstsq(A * sw[:, None], y * sw, rcond=None)
-    r = (y - A @ coef) * sw
-    dof = max(x.size - 2, 1)
-    cov = np.linalg.pinv((A * sw[:, None]).T @ (A * sw[:, None])) * float(r @ r) / dof
-    b, a = coef
-    T = -b
-    c_att = -a / b
-    grad = np.array([a / b**2, -1.0 / b])
-    return CrossPlotEstimate(
-        time_constant=float(T),
-        time_constant_se=float(np.sqrt(cov[0, 0])),
-        c_att=float(c_att),
-        c_att_se=float(np.sqrt(grad @ cov @ grad)),
-        slope=float(b),
-        intercept=float(a),
     )

@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel, cross_plot_estimate
+from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel
+from rollpipe.models.atf_compare import cross_plot_estimate
 from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.stages._series import fr_from_dict, series_id

@@ -21,7 +21,8 @@ from typing import Any
 import numpy as np
 from scipy.signal import savgol_filter
 
-from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel, holdout_time_rms
+from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel
+from rollpipe.models.atf_compare import holdout_time_rms
 from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.stages._series import fr_from_dict, series_id

@@ -10,18 +10,16 @@ import pytest
 from scipy.linalg import expm
 from scipy.signal import lfilter
 
-from rollpipe.models.atf import (
-    NotFittedError,
-    QuasiSteadyModel,
-    TransferFunctionModel,
+from rollpipe.errors import NotFittedError
+from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel
+from rollpipe.models.atf_compare import cross_plot_estimate, holdout_time_rms
+from rollpipe.models.atf_forms import (
     atf_time_constant_s,
-    cross_plot_estimate,
-    holdout_time_rms,
-    lag_response,
     normalised_form,
     separated_gain,
     steady_dynamic_derivative,
 )
+from rollpipe.models.atf_lags import lag_response
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.physics.sine import sine_frequency_response
 from rollpipe.physics.sweep import sweep_frequency_response

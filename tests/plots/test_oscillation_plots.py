@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel, cross_plot_estimate
+from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel
+from rollpipe.models.atf_compare import cross_plot_estimate
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.plots.oscillation import bode_figure, cross_plot_figure, polar_figure, save_figure
 
