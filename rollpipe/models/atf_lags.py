@@ -13,6 +13,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter
 
+from rollpipe.physics.kinematics import nondim_rate
+
 __all__ = ["lag_response", "rate_hat"]
 
 
@@ -91,7 +93,8 @@ def rate_hat(time_s: ArrayLike, x: ArrayLike, velocity_mps: float, length_m: flo
     Returns
     -------
     ndarray
-        ``xdot l / 2V`` [rad], ``xdot`` by second-order central differences
-        (second-order one-sided at the ends).
+        ``xdot l / 2V`` [rad] (:func:`~rollpipe.physics.kinematics.nondim_rate`),
+        ``xdot`` by second-order central differences (second-order one-sided at the
+        ends).
     """
-    return np.gradient(x, time_s, edge_order=2) * length_m / (2.0 * velocity_mps)
+    return nondim_rate(np.gradient(x, time_s, edge_order=2), length_m, velocity_mps)
