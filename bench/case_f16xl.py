@@ -23,12 +23,9 @@ from matplotlib.figure import Figure
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from rollpipe.models.atf import (  # noqa: E402
-    QuasiSteadyModel,
-    TransferFunctionModel,
-    cross_plot_estimate,
-    holdout_time_rms,
-)
+from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel  # noqa: E402
+from rollpipe.models.atf_compare import cross_plot_estimate, holdout_time_rms  # noqa: E402
+from rollpipe.models.blocks import contiguous_blocks  # noqa: E402
 from rollpipe.physics.sweep import sweep_frequency_response  # noqa: E402
 from rollpipe.plots.oscillation import (  # noqa: E402
     bode_figure,
@@ -200,7 +197,7 @@ def main() -> None:
     fig = Figure(figsize=(8.0, 4.0), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()
-    blocks = np.array_split(np.arange(t.size), 5)
+    blocks = contiguous_blocks(t.size, 5)
     b = blocks[2]
     pq = res5["qs"]["models"][2].simulate(t, x, velocity_mps=V, length_m=L)
     pa = res5["atf"]["models"][2].simulate(t, x, velocity_mps=V, length_m=L)

@@ -1,4 +1,4 @@
-"""Forced oscillation: in-phase/quadrature parts, frequency response, derivatives.
+"""Forced oscillation: reduced frequency, derivatives, the frequency response.
 
 Pure functions on arrays (no I/O). Conventions used throughout:
 
@@ -16,7 +16,11 @@ Pure functions on arrays (no I/O). Conventions used throughout:
 - Reduced frequency ``omega_hat = omega l / (2 V)`` with ``l`` the reference length of
   the nondimensional rate (``span_m`` in the run format).
 
-Sweeps (many frequencies in one run) are in :mod:`rollpipe.physics.sweep`.
+Here: :func:`reduced_frequency`, :func:`oscillation_derivatives` (Eq. 7) and the
+:class:`FrequencyResponse` table. Sine runs (least-squares projection at the forcing
+frequency) are in :mod:`rollpipe.physics.sine`, sweeps (many frequencies in one run) in
+:mod:`rollpipe.physics.sweep`; the coloured-noise covariances in
+:mod:`rollpipe.physics.stats`.
 """
 
 from __future__ import annotations
@@ -28,14 +32,8 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "FrequencyResponse",
-    "SineProjection",
-    "andrews_bandwidth",
-    "hac_covariance",
     "oscillation_derivatives",
-    "project_sine",
     "reduced_frequency",
-    "sine_frequency_response",
-    "spectral_covariance",
 ]
 
 
@@ -69,301 +67,6 @@ def reduced_frequency(
         )
     out = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float) * length_m / (2.0 * velocity_mps)
     return float(out) if out.ndim == 0 else out
-
-
-# --------------------------------------------------------------------------------------
-# Heteroscedasticity- and autocorrelation-consistent (HAC) covariance
-# --------------------------------------------------------------------------------------
-def andrews_bandwidth(scores: ArrayLike) -> float:
-    """Automatic Bartlett-kernel bandwidth of Andrews (1991), AR(1) plug-in.
-
-    Parameters
-    ----------
-    scores : array_like, shape (n,) or (n, p)
-        Score series ``x_t e_t`` (regressor times residual), one column per parameter.
-
-    Returns
-    -------
-    bandwidth : float
-        Lag truncation ``S`` [samples] of the Bartlett kernel ``w_j = 1 - j/(S+1)``.
-
-    Notes
-    -----
-    Each column gets an AR(1) fit ``rho_a, sigma_a``; with equal weights,
-    ``alpha(1) = sum 4 rho^2 sigma^4 / ((1-rho)^6 (1+rho)^2) / sum sigma^4/(1-rho)^4``
-    and ``S = 1.1447 (alpha(1) n)^(1/3)``, capped at ``n/2``.
-    """
-    z = np.asarray(scores, dtype=float)
-    if z.ndim == 1:
-        z = z[:, None]
-    n = z.shape[0]
-    num = den = 0.0
-    for col in z.T:
-        c = col - col.mean()
-        d = float(np.dot(c[:-1], c[:-1]))
-        if d <= 0:
-            continue
-        rho = float(np.clip(np.dot(c[1:], c[:-1]) / d, -0.97, 0.97))
-        s2 = float(np.mean((c[1:] - rho * c[:-1]) ** 2))
-        num += 4 * rho**2 * s2**2 / ((1 - rho) ** 6 * (1 + rho) ** 2)
-        den += s2**2 / (1 - rho) ** 4
-    if den <= 0:
-        return 0.0
-    return float(min(1.1447 * (num / den * n) ** (1.0 / 3.0), n / 2))
-
-
-def hac_covariance(
-    jacobian: ArrayLike, residuals: ArrayLike, bandwidth: float | None = None
-) -> NDArray:
-    """Newey-West (Bartlett kernel) sandwich covariance of least-squares parameters.
-
-    Parameters
-    ----------
-    jacobian : array_like, shape (n, p)
-        Design matrix, or the Jacobian of the model output with respect to the
-        parameters at the solution [units of y per unit parameter].
-    residuals : array_like, shape (n,)
-        Residuals ``y - model`` at the solution, in time order.
-    bandwidth : float, optional
-        Bartlett lag truncation [samples]; default :func:`andrews_bandwidth` of the
-        scores.
-
-    Returns
-    -------
-    cov : ndarray, shape (p, p)
-        ``(J'J)^-1 (sum_j w_j Gamma_j) (J'J)^-1`` with
-        ``Gamma_j = sum_t z_t z_{t-j}'`` (both signs of ``j``), ``z_t = J_t e_t``.
-
-    Notes
-    -----
-    Valid for residuals that are coloured (autocorrelated) and stationary; with
-    ``bandwidth = 0`` it reduces to White's heteroscedasticity-consistent estimator.
-    """
-    J = np.asarray(jacobian, dtype=float)
-    e = np.asarray(residuals, dtype=float)
-    if J.ndim == 1:
-        J = J[:, None]
-    n, p = J.shape
-    z = J * e[:, None]
-    if bandwidth is None:
-        bandwidth = andrews_bandwidth(z)
-    lmax = int(np.floor(bandwidth))
-    S = z.T @ z
-    for j in range(1, min(lmax, n - 1) + 1):
-        w = 1.0 - j / (bandwidth + 1.0)
-        g = z[j:].T @ z[:-j]
-        S += w * (g + g.T)
-    bread = np.linalg.pinv(J.T @ J)
-    cov = bread @ S @ bread
-    # small-sample correction n/(n-p), as in OLS
-    return cov * n / max(n - p, 1)
-
-
-def spectral_covariance(
-    design: ArrayLike,
-    residuals: ArrayLike,
-    half_width: int = 8,
-    mask: ArrayLike | None = None,
-) -> NDArray:
-    """Sandwich covariance of least-squares parameters from the residual spectrum.
-
-    Parameters
-    ----------
-    design : array_like, shape (n, p)
-        Design matrix or Jacobian on a uniform time grid (all ``n`` samples).
-    residuals : array_like, shape (n,)
-        Residuals in time order; only samples in ``mask`` are used.
-    half_width : int
-        Half-width ``m`` [lines] of the Daniell window smoothing the residual
-        periodogram (the centre line is left out).
-    mask : array_like of bool, optional
-        Samples that entered the fit (default all).
-
-    Returns
-    -------
-    cov : ndarray, shape (p, p)
-        ``(J'J)^-1 M (J'J)^-1`` with ``M = (1/n) sum_k Re(Jk Jk^H) f_k``, ``Jk`` the DFT of
-        the (masked) design columns and ``f_k`` the smoothed residual periodogram.
-
-    Notes
-    -----
-    ``var(sum_t J_t e_t) = integral |J(w)|^2 f_e(w) dw`` for stationary, coloured noise
-    ``e``: this is a HAC estimator whose lag window is set in frequency (``m`` lines,
-    i.e. a bandwidth of about ``n / m`` lags) rather than by a parametric plug-in, so it
-    also holds for noise that is a sum of coloured and white parts (where an AR(1)
-    plug-in bandwidth is far too short). For a sinusoid at ``w0``,
-    ``var(a) = var(b) ~ 2 f_e(w0) / n``. Leaving out the centre line avoids the line
-    the fit itself emptied; a small-sample factor ``n/(n-p)`` is applied.
-    """
-    J = np.asarray(design, dtype=float)
-    e = np.asarray(residuals, dtype=float)
-    if J.ndim == 1:
-        J = J[:, None]
-    n, p = J.shape
-    m = np.ones(n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
-    Jm = np.where(m[:, None], J, 0.0)
-    em = np.where(m, e, 0.0)
-    n_used = int(m.sum())
-    pgram = np.abs(np.fft.fft(em)) ** 2 / n_used  # two-sided periodogram, per-sample units
-    hw = max(1, int(half_width))
-    ker = np.ones(2 * hw + 1)
-    ker[hw] = 0.0
-    ker /= ker.sum()
-    padded = np.concatenate([pgram[-hw:], pgram, pgram[:hw]])
-    f = np.convolve(padded, ker, mode="valid")
-    Jf = np.fft.fft(Jm, axis=0)
-    M = (Jf.conj().T * f) @ Jf / n
-    M = M.real
-    bread = np.linalg.pinv(Jm.T @ Jm)
-    return bread @ M @ bread * n_used / max(n_used - p, 1)
-
-
-# --------------------------------------------------------------------------------------
-# Sine runs: least-squares projection at a known frequency
-# --------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class SineProjection:
-    """Least-squares fit ``y = c0 + c1 (t - tm) + a sin(w t) + b cos(w t) + e``.
-
-    Attributes
-    ----------
-    frequency_hz : float
-        Projection frequency [Hz].
-    in_phase, quadrature : float
-        ``a`` and ``b`` [units of y].
-    cov : ndarray, shape (2, 2)
-        Covariance of ``(a, b)`` [units of y squared] (HAC, see ``se_method``).
-    mean, trend : float
-        ``c0`` [y] and ``c1`` [y/s].
-    residual_rms : float
-        RMS of ``e`` [y].
-    bandwidth : float
-        Bartlett lag truncation used [samples].
-    se_method : str
-        How ``cov`` was estimated.
-    """
-
-    frequency_hz: float
-    in_phase: float
-    quadrature: float
-    cov: NDArray
-    mean: float
-    trend: float
-    residual_rms: float
-    bandwidth: float
-    se_method: str
-
-    @property
-    def phasor(self) -> complex:
-        """Complex phasor ``a + i b`` [y]."""
-        return complex(self.in_phase, self.quadrature)
-
-    @property
-    def in_phase_se(self) -> float:
-        """Standard error of ``a`` [y]."""
-        return float(np.sqrt(self.cov[0, 0]))
-
-    @property
-    def quadrature_se(self) -> float:
-        """Standard error of ``b`` [y]."""
-        return float(np.sqrt(self.cov[1, 1]))
-
-    @property
-    def amplitude(self) -> float:
-        """``sqrt(a^2 + b^2)`` [y]."""
-        return float(np.hypot(self.in_phase, self.quadrature))
-
-
-def project_sine(
-    time_s: ArrayLike,
-    y: ArrayLike,
-    frequency_hz: float,
-    *,
-    detrend: bool = True,
-    se: str = "spectral",
-    bandwidth: float | None = None,
-    half_width: int = 8,
-) -> SineProjection:
-    """In-phase and quadrature parts of a signal at a known frequency.
-
-    Parameters
-    ----------
-    time_s : array_like
-        Sample times [s] (need not be uniform).
-    y : array_like
-        Signal [any unit]; NaNs are dropped.
-    frequency_hz : float
-        Known forcing frequency [Hz].
-    detrend : bool
-        Fit a mean and a linear trend together with the sinusoid (default) or a mean
-        only.
-    se : {"spectral", "hac", "ols"}
-        ``"spectral"`` (default): sandwich covariance from the residual periodogram
-        smoothed over ``half_width`` lines each side of the forcing line
-        (:func:`spectral_covariance`), valid for coloured residuals, needs a uniform grid
-        (falls back to ``"hac"`` otherwise); ``"hac"``: Newey-West with Andrews' AR(1)
-        bandwidth (too short a bandwidth when white noise rides on coloured noise);
-        ``"ols"``: classical, white-noise covariance.
-    bandwidth : float, optional
-        Override the Newey-West lag truncation [samples] (``se="hac"``).
-    half_width : int
-        Daniell half-width [lines] for ``se="spectral"``.
-
-    Returns
-    -------
-    SineProjection
-
-    Notes
-    -----
-    Ordinary least squares on the regressors ``[1, t - tm, sin(w t), cos(w t)]``,
-    ``w = 2 pi f``, ``tm`` the mean time. The fit is exact (to rounding) for a
-    noise-free sinusoid plus mean and linear trend at any record length, not only
-    over whole cycles.
-    """
-    t = np.asarray(time_s, dtype=float)
-    yy = np.asarray(y, dtype=float)
-    ok = np.isfinite(t) & np.isfinite(yy)
-    t, yy = t[ok], yy[ok]
-    if t.size < 8:
-        raise ValueError(f"project_sine needs at least 8 finite samples, got {t.size}")
-    w = 2.0 * np.pi * float(frequency_hz)
-    cols = [np.sin(w * t), np.cos(w * t), np.ones_like(t)]
-    if detrend:
-        cols.append(t - t.mean())
-    X = np.column_stack(cols)
-    coef, *_ = np.linalg.lstsq(X, yy, rcond=None)
-    resid = yy - X @ coef
-    n, p = X.shape
-    if se == "spectral":
-        dtv = np.diff(t)
-        if np.allclose(dtv, np.median(dtv), rtol=0.01):
-            cov = spectral_covariance(X, resid, half_width)
-            bw = float(half_width)
-            method = f"spectral sandwich (daniell, +-{half_width} lines)"
-        else:
-            se = "hac"
-    if se == "hac":
-        cov = hac_covariance(X, resid, bandwidth)
-        bw = andrews_bandwidth(X * resid[:, None]) if bandwidth is None else float(bandwidth)
-        method = "newey-west (bartlett, andrews ar1 bandwidth)"
-    elif se == "ols":
-        s2 = float(resid @ resid) / max(n - p, 1)
-        cov = s2 * np.linalg.pinv(X.T @ X)
-        bw = 0.0
-        method = "ols (white residuals)"
-    elif se != "spectral":
-        raise ValueError(f"se must be 'spectral', 'hac' or 'ols', got {se!r}")
-    return SineProjection(
-        frequency_hz=float(frequency_hz),
-        in_phase=float(coef[0]),
-        quadrature=float(coef[1]),
-        cov=np.asarray(cov[:2, :2]),
-        mean=float(coef[2]),
-        trend=float(coef[3]) if detrend else 0.0,
-        residual_rms=float(np.sqrt(np.mean(resid**2))),
-        bandwidth=float(bw),
-        se_method=method,
-    )
 
 
 def oscillation_derivatives(
@@ -434,23 +137,23 @@ class FrequencyResponse:
 
     @property
     def static_deriv(self) -> NDArray:
-        """In-phase derivative ``Re G`` [per rad]."""
-        return self.g.real
+        """In-phase derivative ``Re G`` [per rad] (:func:`oscillation_derivatives`)."""
+        return oscillation_derivatives(self.g, self.omega_hat)[0]
 
     @property
     def dynamic_deriv(self) -> NDArray:
         """Quadrature derivative ``Im G / omega_hat`` [per rad]."""
-        return self.g.imag / self.omega_hat
+        return oscillation_derivatives(self.g, self.omega_hat)[1]
 
     @property
     def static_se(self) -> NDArray:
         """Standard error of :attr:`static_deriv` [per rad]."""
-        return np.sqrt(self.g_cov[:, 0, 0])
+        return oscillation_derivatives(self.g, self.omega_hat, self.g_cov)[2]
 
     @property
     def dynamic_se(self) -> NDArray:
         """Standard error of :attr:`dynamic_deriv` [per rad]."""
-        return np.sqrt(self.g_cov[:, 1, 1]) / np.abs(self.omega_hat)
+        return oscillation_derivatives(self.g, self.omega_hat, self.g_cov)[3]
 
     @property
     def in_phase(self) -> NDArray:
@@ -488,63 +191,3 @@ class FrequencyResponse:
             amplitude_rad=np.concatenate([p.amplitude_rad for p in parts])[order],
             method="; ".join(sorted({p.method for p in parts})),
         )
-
-
-def sine_frequency_response(
-    time_s: ArrayLike,
-    motion_rad: ArrayLike,
-    response: ArrayLike,
-    frequency_hz: float,
-    *,
-    velocity_mps: float,
-    length_m: float,
-    detrend: bool = True,
-    se: str = "spectral",
-) -> FrequencyResponse:
-    """Transfer function of one sine run at its forcing frequency.
-
-    Parameters
-    ----------
-    time_s : array_like
-        [s].
-    motion_rad : array_like
-        Measured motion [rad] (its phase is the reference).
-    response : array_like
-        Response coefficient [-].
-    frequency_hz : float
-        Forcing frequency [Hz].
-    velocity_mps, length_m : float
-        ``V`` [m/s] and ``l`` [m] for ``omega_hat``.
-    detrend : bool
-        Remove mean and linear trend (default).
-    se : {"spectral", "hac", "ols"}
-        Standard-error method of the response's projection (:func:`project_sine`).
-
-    Returns
-    -------
-    FrequencyResponse
-        One frequency.
-
-    Notes
-    -----
-    Both signals are projected on ``sin, cos`` at ``w``; ``G = Y / X``. The covariance
-    of ``(Re G, Im G)`` propagates the response's (coloured-noise) covariance through the linear map
-    ``[Re G, Im G]' = M [a, b]'``, ``M = [[xr, xi], [-xi, xr]] / |X|^2``; the motion's
-    own noise is neglected (it is usually far smaller than the balance noise).
-    """
-    px = project_sine(time_s, motion_rad, frequency_hz, detrend=detrend, se="ols")
-    py = project_sine(time_s, response, frequency_hz, detrend=detrend, se=se)
-    X, Y = px.phasor, py.phasor
-    g = Y / X
-    xr, xi = X.real, X.imag
-    M = np.array([[xr, xi], [-xi, xr]]) / abs(X) ** 2
-    cov = M @ py.cov @ M.T
-    return FrequencyResponse(
-        frequency_hz=np.array([float(frequency_hz)]),
-        omega_hat=np.atleast_1d(reduced_frequency(frequency_hz, velocity_mps, length_m)),
-        g=np.array([g]),
-        g_cov=cov[None],
-        amplitude_rad=np.array([abs(X)]),
-        method="sine projection, " + py.se_method,
-        info={"bandwidth": py.bandwidth, "residual_rms": py.residual_rms},
-    )
