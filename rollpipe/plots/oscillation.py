@@ -191,7 +191,7 @@ def cross_plot_figure(
         point.
     line : (slope, intercept), optional
         A fitted cross-plot line (e.g. from
-        :func:`rollpipe.models.atf.cross_plot_estimate`) drawn across the points.
+        :func:`rollpipe.models.atf_compare.cross_plot_estimate`) drawn across the points.
     omega_hat, title, path
         As in :func:`bode_figure`.
 

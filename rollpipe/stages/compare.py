@@ -4,7 +4,7 @@ Both models are simulated on the measured motion and scored on data their fit di
 see (DOMAIN.md):
 
 - a sweep run: contiguous time blocks held out in turn, each model re-fitted in the
-  time domain on the rest (:func:`rollpipe.models.atf.holdout_time_rms`);
+  time domain on the rest (:func:`rollpipe.models.atf_compare.holdout_time_rms`);
 - the sine runs of a series: each run held out in turn, both models re-fitted over
   frequency on the other runs and simulated on the held-out run's motion (mean and
   linear trend removed from measurement and prediction alike).

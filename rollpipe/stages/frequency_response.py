@@ -2,7 +2,7 @@
 
 Sine runs: in-phase and quadrature parts at the forcing frequency by least-squares
 projection (mean and trend removed), standard errors that allow for coloured noise
-(:func:`rollpipe.physics.oscillation.sine_frequency_response`). Sweeps (multi-sine,
+(:func:`rollpipe.physics.sine.sine_frequency_response`). Sweeps (multi-sine,
 Schroeder, chirp): the frequency response at the excited lines of the band by a
 Fourier integral (:func:`~rollpipe.physics.sweep.sweep_frequency_response`).
 Static derivative = in-phase / amplitude, dynamic = quadrature / (amplitude x
