@@ -9,9 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass, make_dataclass
 from typing import Any
 
+from rollpipe.physics.verdict import VERDICTS
+
 REQUIRED = object()
 TEST_TYPES = ("free_to_roll", "forced_oscillation")
-VERDICTS = ("wing_rock", "wing_drop", "roll_off", "stable", "divergent")
 AERO_MODELS = ("derivative", "polynomial", "lag", "goman_khrabrov")
 
 

@@ -74,8 +74,8 @@ def test_base_spec_is_valid():
         ),
         (
             lambda d: d["runs"][0].update(verdict="wingrock"),
-            "spec.yaml: runs[0].verdict: expected one of wing_rock, wing_drop, roll_off, "
-            "stable, divergent, found 'wingrock'",
+            "spec.yaml: runs[0].verdict: expected one of divergent, wing_drop, wing_rock, "
+            "roll_off, stable, found 'wingrock'",
         ),
         (
             lambda d: d["runs"][1].update(run_id="a"),
