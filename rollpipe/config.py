@@ -16,7 +16,7 @@ import yaml
 
 from rollpipe.errors import ConfigError
 from rollpipe.options import as_dict, build, option
-from rollpipe.stages import REGISTRY, unknown_stage_message, validate_order
+from rollpipe.stages import REGISTRY, check_contracts, unknown_stage_message, validate_order
 
 __all__ = ["Config", "PipelineConfig", "ReportConfig", "as_dict", "build", "load_config", "option"]
 
@@ -93,7 +93,14 @@ def load_config(path: str | Path) -> Config:
                 raise ConfigError(f"stages.{name}: {unknown_stage_message(name)}")
             stages[name] = build(REGISTRY[name].config_cls, settings, f"stages.{name}")
         for test_type in ("free_to_roll", "forced_oscillation"):
-            validate_order(getattr(top.pipeline, test_type), f"pipeline.{test_type}", test_type)
+            names = getattr(top.pipeline, test_type)
+            validate_order(names, f"pipeline.{test_type}", test_type)
+            check_contracts(
+                names,
+                f"pipeline.{test_type}",
+                test_type,
+                lambda n: stages.get(n) or REGISTRY[n].config_cls(),
+            )
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
     return dataclasses.replace(top, stages=stages, base_dir=path.resolve().parent)

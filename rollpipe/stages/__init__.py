@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from rollpipe.errors import ConfigError, did_you_mean
 from rollpipe.stages import (
     atf_fit,
@@ -16,9 +19,17 @@ from rollpipe.stages import (
     ingest,
 )
 from rollpipe.stages import filter as filter_stage
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 
-__all__ = ["REGISTRY", "CANONICAL_ORDER", "StageResult", "StageSpec", "validate_order"]
+__all__ = [
+    "REGISTRY",
+    "CANONICAL_ORDER",
+    "Contract",
+    "StageResult",
+    "StageSpec",
+    "check_contracts",
+    "validate_order",
+]
 
 REGISTRY: dict[str, StageSpec] = {
     spec.name: spec
@@ -97,6 +108,50 @@ def validate_order(names: tuple[str, ...], path: str, test_type: str) -> None:
         last = pos
     if names[0] != order[0]:
         raise ConfigError(f"{path}[0]: expected '{order[0]}' first, got '{names[0]}'")
+
+
+def _describe(lack: Contract, test_type: str, before: tuple[str, ...]) -> str:
+    """``column 'cl_corr' (from friction), the fitted model 'x' (from y)``."""
+
+    def source(kind: str, item: str) -> str:
+        givers = [
+            n
+            for n in CANONICAL_ORDER[test_type]
+            if item in getattr(REGISTRY[n].gives(REGISTRY[n].config_cls(), test_type), kind)
+        ]
+        if not givers:
+            return ""
+        listed = [g for g in givers if g in before]
+        if listed:
+            return f" (from {listed[0]}, whose configuration here does not give it)"
+        return f" (from {' or '.join(givers)})"
+
+    parts = [f"column '{c}'{source('columns', c)}" for c in lack.columns]
+    parts += [f"scalar '{c}'{source('scalars', c)}" for c in lack.scalars]
+    parts += [f"the fitted model '{c}'{source('models', c)}" for c in lack.models]
+    return ", ".join(parts)
+
+
+def check_contracts(
+    names: tuple[str, ...], path: str, test_type: str, stage_config: Callable[[str], Any]
+) -> None:
+    """Refuse a stage list in which a stage lacks what it needs from the stages before it.
+
+    Each stage's ``requires`` (under its configuration ``stage_config(name)``) must be
+    given by the ``columns`` / ``provides`` of the stages listed before it; the error
+    names the stage, what it lacks and which stage would give it.
+    """
+    available = Contract()
+    for i, name in enumerate(names):
+        spec = REGISTRY[name]
+        cfg = stage_config(name)
+        lack = spec.needs(cfg, test_type).missing(available)
+        if lack:
+            raise ConfigError(
+                f"{path}[{i}]: stage '{name}' needs {_describe(lack, test_type, names[:i])}, "
+                "which no stage before it gives"
+            )
+        available = available | spec.gives(cfg, test_type)
 
 
 def check_stage_name(name: str, cfg, flag: str) -> None:

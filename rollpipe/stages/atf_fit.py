@@ -26,7 +26,7 @@ from rollpipe.models.atf_compare import cross_plot_estimate
 from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.stages._series import fr_from_dict, fr_to_dict, series_id
-from rollpipe.stages.base import GroupMember, GroupResult, StageSpec
+from rollpipe.stages.base import Contract, GroupMember, GroupResult, StageSpec
 
 MIN_FREQUENCIES = 3
 
@@ -161,4 +161,6 @@ SPEC = StageSpec(
     run_group=run_group,
     group_key=series_id,
     group_dir="series",
+    requires=Contract(scalars=("fr",)),
+    provides=Contract(models=("atf", "qs")),
 )

@@ -20,6 +20,45 @@ from typing import Any
 import pandas as pd
 
 
+@dataclass(frozen=True)
+class Contract:
+    """What a stage needs from the stages before it, or gives the stages after it.
+
+    ``columns`` are artifact columns (the frame a stage receives), ``scalars`` scalar
+    results by name, ``models`` fitted models by name (e.g. ``fuzzy_model`` and
+    ``fuzzy_model:cl_balance``, the fuzzy model of the balance coefficient).
+    """
+
+    columns: tuple[str, ...] = ()
+    scalars: tuple[str, ...] = ()
+    models: tuple[str, ...] = ()
+
+    def missing(self, available: Contract) -> Contract:
+        """What of this contract ``available`` lacks."""
+        return Contract(
+            tuple(c for c in self.columns if c not in available.columns),
+            tuple(c for c in self.scalars if c not in available.scalars),
+            tuple(c for c in self.models if c not in available.models),
+        )
+
+    def __or__(self, other: Contract) -> Contract:
+        def union(a: tuple[str, ...], b: tuple[str, ...]) -> tuple[str, ...]:
+            return a + tuple(x for x in b if x not in a)
+
+        return Contract(
+            union(self.columns, other.columns),
+            union(self.scalars, other.scalars),
+            union(self.models, other.models),
+        )
+
+    def __bool__(self) -> bool:
+        return bool(self.columns or self.scalars or self.models)
+
+
+#: ``contract(stage_config, test_type) -> Contract``, or a fixed :class:`Contract`
+ContractFn = Callable[[Any, str], Contract]
+
+
 @dataclass
 class StageResult:
     """A stage's output: the run's frame with the stage's columns, and scalars."""
@@ -82,3 +121,16 @@ class StageSpec:
     group_key: Callable[[dict[str, Any]], str] | None = None
     #: folder under <out> for the group artifacts, e.g. "series"
     group_dir: str = "groups"
+    #: what the stage needs from the stages before it (checked when the config loads)
+    requires: Contract | ContractFn = Contract()
+    #: what it gives the stages after it, beyond ``columns`` (which it always gives)
+    provides: Contract | ContractFn = Contract()
+
+    def needs(self, cfg: Any, test_type: str) -> Contract:
+        """The stage's requirements under config ``cfg`` for ``test_type`` runs."""
+        return self.requires(cfg, test_type) if callable(self.requires) else self.requires
+
+    def gives(self, cfg: Any, test_type: str) -> Contract:
+        """What the stage gives under ``cfg``: its ``provides`` and its ``columns``."""
+        extra = self.provides(cfg, test_type) if callable(self.provides) else self.provides
+        return Contract(columns=tuple(self.columns.get(test_type, ()))) | extra

@@ -21,7 +21,7 @@ import pandas as pd
 
 from rollpipe.models.campaign import CAMPAIGN_COLUMNS, DEFAULT_INPUTS, fit_campaign
 from rollpipe.options import option
-from rollpipe.stages.base import GroupMember, GroupResult, StageSpec
+from rollpipe.stages.base import Contract, GroupMember, GroupResult, StageSpec
 
 
 @dataclass(frozen=True)
@@ -119,4 +119,5 @@ SPEC = StageSpec(
     run_group=run_group,
     group_key=campaign_key,
     group_dir="campaigns",
+    requires=lambda cfg, test_type: Contract(columns=(*cfg.inputs, cfg.target)),
 )

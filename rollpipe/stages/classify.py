@@ -59,7 +59,7 @@ import pandas as pd
 from rollpipe.errors import RunDataError
 from rollpipe.options import option
 from rollpipe.physics.verdict import Diagnosis, diagnose
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 
 COLUMNS = ("wing_drop_event",)
 
@@ -234,4 +234,6 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="the run's verdict (wing rock, wing drop, roll-off, stable, divergent) and events",
+    requires=Contract(columns=("time_s", "phi_rad")),
+    provides=Contract(scalars=("verdict", "verdict_evidence")),
 )

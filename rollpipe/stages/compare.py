@@ -26,7 +26,7 @@ from rollpipe.models.atf_compare import holdout_time_rms
 from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.stages._series import fr_from_dict, series_id
-from rollpipe.stages.base import GroupMember, GroupResult, StageSpec
+from rollpipe.stages.base import Contract, GroupMember, GroupResult, StageSpec
 
 
 @dataclass(frozen=True)
@@ -170,4 +170,5 @@ SPEC = StageSpec(
     run_group=run_group,
     group_key=series_id,
     group_dir="series",
+    requires=Contract(scalars=("fr",), models=("atf",)),
 )

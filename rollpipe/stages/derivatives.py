@@ -52,7 +52,7 @@ from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.options import option
 from rollpipe.physics import derivatives as pd_
 from rollpipe.physics.identifiability import twin_identifiability
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 from rollpipe.stages.fuzzy_fit import fitted_model, kept_mask, rebuild_model
 
 PARTIALS = ("clp", "clbeta", "clbetadot", "clphi", "cl_alpha_phi")
@@ -437,4 +437,5 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="roll derivatives of the fuzzy model, the path totals and their identifiability",
+    requires=Contract(columns=("theta_rad",), models=("fuzzy_model",)),
 )

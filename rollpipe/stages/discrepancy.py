@@ -50,7 +50,7 @@ from rollpipe.models.replay import replay_run
 from rollpipe.options import option
 from rollpipe.physics.identity import TERMS
 from rollpipe.physics.motion import second_half_summary
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 from rollpipe.stages.fuzzy_fit import fitted_model, kept_mask, rebuild_model
 
 COLUMNS = ("phi_replay_rad", "phi_window_rad", "window_error_deg")
@@ -249,4 +249,9 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="replay the identified model, name the rig effect it lacks, score the extension",
+    requires=Contract(
+        columns=("time_s", "phi_rad", "p_rad_s", "cl_balance", "qbar_pa", "theta_rad"),
+        models=("fuzzy_model:cl_balance",),
+    ),
+    provides=Contract(scalars=("cause", "gain_pct")),
 )

@@ -42,7 +42,7 @@ from rollpipe.errors import ConfigError, RunDataError
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.options import option
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 
 COLUMNS = ("kept", "removed_in_pass")
 
@@ -281,4 +281,6 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="model-based filter: passes with a falling threshold (robust MAD scale or the paper's %)",
+    requires=lambda cfg, test_type: Contract(columns=(*cfg.inputs, cfg.target)),
+    provides=Contract(scalars=("n_kept",)),
 )

@@ -23,7 +23,7 @@ from rollpipe.options import option
 from rollpipe.physics.sine import sine_frequency_response
 from rollpipe.physics.sweep import sweep_frequency_response
 from rollpipe.stages._series import fr_to_dict, series_id
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 
 
 @dataclass(frozen=True)
@@ -110,4 +110,6 @@ SPEC = StageSpec(
     config_cls=FrequencyResponseConfig,
     test_types=("forced_oscillation",),
     doc="in-phase / quadrature parts -> static and dynamic derivatives per frequency",
+    requires=Contract(columns=("time_s", "motion_rad", "response")),
+    provides=Contract(scalars=("fr", "series_id")),
 )

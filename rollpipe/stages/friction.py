@@ -45,7 +45,7 @@ from rollpipe.physics.friction import (
 )
 from rollpipe.physics.kinematics import bearing_radial_load
 from rollpipe.physics.stats import acf_bandwidth, hac_covariance, huber_fit
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 
 COLUMNS = ("radial_load_n", "friction_torque_nm", "cl_friction", "cl_corr")
 
@@ -287,4 +287,8 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="bearing friction torque (paper's or inertial method), cl_friction, cl_corr",
+    requires=Contract(
+        columns=("time_s", "phi_rad", "p_rad_s", "theta_rad", "qbar_pa", "cl_balance")
+    ),
+    provides=Contract(scalars=("friction_coulomb_m", "friction_viscous_nms")),
 )

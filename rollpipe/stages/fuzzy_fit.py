@@ -44,7 +44,7 @@ import pandas as pd
 
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.options import option
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 from rollpipe.stages.filter import (
     STATE_INPUTS,
     check_nodes,
@@ -238,4 +238,9 @@ SPEC = StageSpec(
     test_types=("free_to_roll",),
     columns={"free_to_roll": COLUMNS},
     doc="Takagi-Sugeno fuzzy model of cl_balance (or cl_corr) on the kept points",
+    requires=lambda cfg, test_type: Contract(columns=(*cfg.inputs, cfg.target)),
+    provides=lambda cfg, test_type: Contract(
+        scalars=("fuzzy_inputs", "fuzzy_target", "fuzzy_nodes", "fit_r2"),
+        models=("fuzzy_model", f"fuzzy_model:{cfg.target}"),
+    ),
 )

@@ -26,7 +26,7 @@ from rollpipe.physics.differentiate import (
 )
 from rollpipe.physics.harmonic import local_frequency_amplitude
 from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_rates, nondim_rate
-from rollpipe.stages.base import StageResult, StageSpec
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 
 FALLBACK_FREQ_HZ = 1.0
 
@@ -276,4 +276,11 @@ SPEC = StageSpec(
     test_types=("free_to_roll", "forced_oscillation"),
     columns={"free_to_roll": INGEST_FTR, "forced_oscillation": INGEST_FO},
     doc="read, validate, convert to SI/radians, kinematics, rates, local frequency/amplitude",
+    provides=lambda cfg, test_type: Contract(
+        columns=("theta_rad", "freq_local_hz", "mach", "qbar_pa")
+        if test_type == "free_to_roll"
+        else (),
+        scalars=("n_samples", "diff_window_samples", "differentiator")
+        + (("f_dominant_hz",) if test_type == "free_to_roll" else ()),
+    ),
 )
