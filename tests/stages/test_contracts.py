@@ -117,6 +117,7 @@ def test_declared_provisions_are_in_the_artifacts(demo_outputs):
         ("ftr_wingrock_a4p85", "free_to_roll"),
         ("fo_sway_a25_f1.0hz", "forced_oscillation"),
     ):
+        received: set[str] = set()
         for i, name in enumerate(n for n in pipeline[test_type] if REGISTRY[n].level == "run"):
             spec = REGISTRY[name]
             path = out / run_id / f"{i + 1:02d}_{name}.parquet"
