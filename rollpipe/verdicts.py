@@ -80,8 +80,8 @@ def verdict_row(
 ) -> dict[str, Any]:
     """One verdict row; values a stage has not computed stay null.
 
-    ``scalars`` is the merged dict of every stage's scalar results; keys named like
-    a verdict column fill it.
+    ``scalars`` maps verdict columns to values, each from the stage that declares the
+    column (``StageSpec.verdict``; the pipeline collects them).
     """
     scalars = dict(scalars or {})
     meta = meta or {}

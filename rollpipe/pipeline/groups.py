@@ -169,8 +169,11 @@ def _process_group(cfg, gid, members, group_names, out_dir, from_stage, force, n
             o.status, o.error, o.error_kind = "error", outcome.error, outcome.error_kind
             o.row = verdict_row(o.run_id, o.test_type, "error", o.error)
         else:
-            o.scalars = {**o.scalars, **outcome.per_run.get(o.run_id, {})}
-            o.row = verdict_row(o.run_id, o.test_type, "ok", "", o.scalars, o.meta)
+            given = outcome.per_run.get(o.run_id, {})
+            o.scalars = {**o.scalars, **given}
+            declared = {c for n in group_names for c in REGISTRY[n].verdict}
+            o.verdict_fields.update({c: v for c, v in given.items() if c in declared})
+            o.row = verdict_row(o.run_id, o.test_type, "ok", "", o.verdict_fields, o.meta)
             o.stages += outcome.stages
     return outcome
 

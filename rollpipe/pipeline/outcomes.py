@@ -26,7 +26,10 @@ class RunOutcome:
     notes: list[str] = field(default_factory=list)
     detail: str = ""  # traceback of an internal error
     meta: dict[str, Any] = field(default_factory=dict)
+    #: every run-level stage's scalars (what group stages see of the run)
     scalars: dict[str, Any] = field(default_factory=dict)
+    #: the verdict-table values, each from the stage that declares its column
+    verdict_fields: dict[str, Any] = field(default_factory=dict)
     last_artifact: Path | None = None
     last_key: str = ""
     complete: bool = False  # every run-level stage of its list ran or is up to date

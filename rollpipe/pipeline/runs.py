@@ -70,6 +70,11 @@ class _RunWork:
         self.upstream: dict[str, dict] = {}
         self.saved: dict[str, dict] = {}  # objects saved by each stage (fitted models)
 
+    def declare(self, name: str, scalars: dict[str, Any]) -> None:
+        """Take the verdict columns stage ``name`` declares from its scalars."""
+        fields = self.outcome.verdict_fields
+        fields.update({c: scalars[c] for c in REGISTRY[name].verdict if c in scalars})
+
     def read(self) -> None:
         self.run = read_run(self.ref, nan_policy(self.cfg))
         self.outcome.notes += self.run.notes
@@ -82,6 +87,7 @@ class _RunWork:
         if report and self.run is None:
             self.outcome.notes += info.get("notes", [])
         self.scalars.update(self.upstream[name])
+        self.declare(name, self.upstream[name])
         self.frame = None
         self.outcome.last_artifact, self.outcome.last_key = path, key
 
@@ -121,6 +127,7 @@ class _RunWork:
         }
         self.upstream[name] = {**stage_scalars, **objects}
         self.scalars.update(stage_scalars)
+        self.declare(name, stage_scalars)
         self.frame = result.frame
         self.outcome.last_artifact, self.outcome.last_key = path, key
         meta, out_frame = self.meta, result.frame
@@ -201,7 +208,7 @@ def process_run(
         )
         outcome.complete = stop == len(names)
         outcome.scalars = work.scalars
-        outcome.row = verdict_row(ref.stem, test_type, "ok", "", work.scalars, meta)
+        outcome.row = verdict_row(ref.stem, test_type, "ok", "", outcome.verdict_fields, meta)
     except Exception as exc:  # bad input or a bug: the run's error, the batch goes on
         failure = classify_failure(exc, ref.label, work.current, str(ref.stem))
         outcome.status, outcome.error, outcome.error_kind = "error", failure.message, failure.kind

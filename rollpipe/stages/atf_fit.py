@@ -163,4 +163,18 @@ SPEC = StageSpec(
     group_dir="series",
     requires=Contract(scalars=("fr",)),
     provides=Contract(models=("atf", "qs")),
+    verdict=(
+        "verdict_evidence",
+        "atf_order",
+        "atf_T",
+        "atf_T2",
+        "atf_time_constant_s",
+        "atf_time_constant2_s",
+        "atf_c_att",
+        "atf_c_sep",
+        "atf_c_sep2",
+        "atf_c_dot",
+        "atf_T_se",
+        "atf_c_att_se",
+    ),
 )

@@ -125,6 +125,10 @@ class StageSpec:
     requires: Contract | ContractFn = Contract()
     #: what it gives the stages after it, beyond ``columns`` (which it always gives)
     provides: Contract | ContractFn = Contract()
+    #: verdict-table columns (rollpipe.verdicts.SCHEMA) this stage fills from its scalars
+    #: (group stages: from the scalars they give each member run); one stage per column
+    #: and test type
+    verdict: tuple[str, ...] = ()
 
     def needs(self, cfg: Any, test_type: str) -> Contract:
         """The stage's requirements under config ``cfg`` for ``test_type`` runs."""

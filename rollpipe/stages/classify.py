@@ -236,4 +236,12 @@ SPEC = StageSpec(
     doc="the run's verdict (wing rock, wing drop, roll-off, stable, divergent) and events",
     requires=Contract(columns=("time_s", "phi_rad")),
     provides=Contract(scalars=("verdict", "verdict_evidence")),
+    verdict=(
+        "verdict",
+        "verdict_evidence",
+        "wing_drop_times_s",
+        "wing_drop_times_paper_s",
+        "lco_amplitude_deg",
+        "lco_frequency_hz",
+    ),
 )

@@ -171,4 +171,5 @@ SPEC = StageSpec(
     group_key=series_id,
     group_dir="series",
     requires=Contract(scalars=("fr",), models=("atf",)),
+    verdict=("qs_rms", "atf_rms"),
 )

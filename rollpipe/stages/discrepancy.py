@@ -254,4 +254,12 @@ SPEC = StageSpec(
         models=("fuzzy_model:cl_balance",),
     ),
     provides=Contract(scalars=("cause", "gain_pct")),
+    verdict=(
+        "cause",
+        "cause_parameter",
+        "cause_value",
+        "cause_stderr",
+        "gain_pct",
+        "cause_evidence",
+    ),
 )

@@ -283,4 +283,5 @@ SPEC = StageSpec(
     doc="model-based filter: passes with a falling threshold (robust MAD scale or the paper's %)",
     requires=lambda cfg, test_type: Contract(columns=(*cfg.inputs, cfg.target)),
     provides=Contract(scalars=("n_kept",)),
+    verdict=("n_kept",),
 )

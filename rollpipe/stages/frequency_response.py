@@ -112,4 +112,5 @@ SPEC = StageSpec(
     doc="in-phase / quadrature parts -> static and dynamic derivatives per frequency",
     requires=Contract(columns=("time_s", "motion_rad", "response")),
     provides=Contract(scalars=("fr", "series_id")),
+    verdict=("series_id",),
 )

@@ -291,4 +291,5 @@ SPEC = StageSpec(
         columns=("time_s", "phi_rad", "p_rad_s", "theta_rad", "qbar_pa", "cl_balance")
     ),
     provides=Contract(scalars=("friction_coulomb_m", "friction_viscous_nms")),
+    verdict=("friction_coulomb_m", "friction_viscous_nms"),
 )

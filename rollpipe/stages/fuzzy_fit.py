@@ -243,4 +243,5 @@ SPEC = StageSpec(
         scalars=("fuzzy_inputs", "fuzzy_target", "fuzzy_nodes", "fit_r2"),
         models=("fuzzy_model", f"fuzzy_model:{cfg.target}"),
     ),
+    verdict=("fit_r2", "fit_r2_filtered"),
 )

@@ -283,4 +283,5 @@ SPEC = StageSpec(
         scalars=("n_samples", "diff_window_samples", "differentiator")
         + (("f_dominant_hz",) if test_type == "free_to_roll" else ()),
     ),
+    verdict=("n_samples", "mean_roll_deg", "max_abs_roll_deg"),
 )

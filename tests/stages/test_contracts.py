@@ -134,3 +134,19 @@ def test_declared_provisions_are_in_the_artifacts(demo_outputs):
             received = columns
     verdicts = pd.read_parquet(out / "verdicts.parquet")
     assert (verdicts["status"] == "ok").all()
+
+
+def test_each_verdict_column_has_one_declared_source():
+    """The verdict row is filled from declared fields: one stage per column and test type."""
+    from rollpipe.verdicts import SCHEMA
+
+    for test_type, order in CANONICAL_ORDER.items():
+        seen: dict[str, str] = {}
+        for name in order:
+            for column in REGISTRY[name].verdict:
+                assert column in SCHEMA, (name, column)
+                assert column not in seen, f"{column}: declared by {seen.get(column)} and {name}"
+                seen[column] = name
+    declared = {c for spec in REGISTRY.values() for c in spec.verdict}
+    # what no stage declares is filled by the pipeline itself (or left null)
+    assert set(SCHEMA) - declared == {"run_id", "test_type", "status", "error"}
