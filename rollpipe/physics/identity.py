@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
 
 from rollpipe.physics.differentiate import central_difference
-from rollpipe.physics.stats import acf_bandwidth, hac_covariance, huber_fit
+from rollpipe.physics.stats import acf_bandwidth, hac_covariance, huber_fit, r2_score
 
 TERMS = ("inertia", "coulomb", "viscous", "skew")
 
@@ -169,6 +169,4 @@ def identity_regression(
         else:
             value[name], err[name] = c, s
     y = resid_nm[ok]
-    ss = float(np.sum((y - np.average(y, weights=w)) ** 2 * w))
-    r2 = 1.0 - float(np.sum(w * res**2)) / ss if ss > 0 else float("nan")
-    return IdentityFit(value, err, tstat, corr, r2, int(ok.sum()), resid_nm)
+    return IdentityFit(value, err, tstat, corr, r2_score(y, y - res, w), int(ok.sum()), resid_nm)

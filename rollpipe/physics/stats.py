@@ -91,3 +91,30 @@ def huber_fit(
         if done:
             break
     return coef, yv - x @ coef, w
+
+
+def r2_score(y: ArrayLike, pred: ArrayLike, weight: ArrayLike | None = None) -> float:
+    """Coefficient of determination ``1 - SS_res / SS_tot`` (NaN for a constant ``y``).
+
+    Parameters
+    ----------
+    y, pred : array_like, shape (n,)
+        Observations and predictions [any one unit].
+    weight : array_like, shape (n,), optional
+        Non-negative row weights: ``SS = sum w (.)^2`` about the weighted mean.
+        Without weights every row counts once (the plain sums, not unit weights).
+
+    Returns
+    -------
+    float
+        ``R^2`` [-]; NaN when ``SS_tot`` is not positive.
+    """
+    yv = np.asarray(y, dtype=float)
+    pv = np.asarray(pred, dtype=float)
+    if weight is None:
+        ss = float(np.sum((yv - yv.mean()) ** 2))
+        return 1.0 - float(np.sum((yv - pv) ** 2)) / ss if ss > 0 else float("nan")
+    w = np.asarray(weight, dtype=float)
+    mean = float(np.sum(w * yv) / np.sum(w))
+    ss = float(np.sum(w * (yv - mean) ** 2))
+    return 1.0 - float(np.sum(w * (yv - pv) ** 2)) / ss if ss > 0 else float("nan")

@@ -44,7 +44,7 @@ from rollpipe.physics.friction import (
     inertial_residual_torque,
 )
 from rollpipe.physics.kinematics import bearing_radial_load
-from rollpipe.physics.stats import acf_bandwidth, hac_covariance, huber_fit
+from rollpipe.physics.stats import acf_bandwidth, hac_covariance, huber_fit, r2_score
 from rollpipe.stages.base import StageResult, StageSpec
 
 COLUMNS = ("radial_load_n", "friction_torque_nm", "cl_friction", "cl_corr")
@@ -150,7 +150,6 @@ def inertial_estimate(
     se = np.sqrt(np.diag(cov))
     corr_est = cov[0, 1] / (se[0] * se[1]) if se[0] > 0 and se[1] > 0 else float("nan")
     corr_reg = float(np.corrcoef(xu[:, 0], xu[:, 1])[0, 1])
-    ss_tot = float(np.sum((yu - yu.mean()) ** 2))
     return {
         "coulomb": float(coef[0]),
         "coulomb_se": float(se[0]),
@@ -160,7 +159,7 @@ def inertial_estimate(
         "offset_se": float(se[2]),
         "corr_estimates": float(corr_est),
         "corr_regressors": corr_reg,
-        "r2": 1.0 - float(np.sum(resid**2)) / ss_tot if ss_tot > 0 else float("nan"),
+        "r2": r2_score(yu, xu @ coef),
         "n_used": int(use.sum()),
         "stick_fraction": float(np.mean(np.abs(p) < np.deg2rad(cfg.stick_rate_deg_s))),
         "hac_bandwidth": int(bw),
