@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from rollpipe.errors import NotFittedError
 from rollpipe.models.blocks import block_kfold, block_labels, holdout_split, moving_block_bootstrap
-from rollpipe.models.fuzzy import FuzzyModel, NotFittedError
+from rollpipe.models.fuzzy import FuzzyModel
 
 __all__ = [
     "FuzzyModel",

@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rollpipe.errors import RollpipeError, did_you_mean
 from rollpipe.models._membership import place_nodes
-
-if TYPE_CHECKING:
-    from rollpipe.models.fuzzy import FuzzyModel
 
 
 def resolve_nodes(
@@ -60,18 +57,36 @@ def resolve_nodes(
 
 
 def greedy_search(
-    model: FuzzyModel,
     xa: NDArray[np.float64],
-    ys: NDArray[np.float64],
-    labels: NDArray[np.intp],
+    names: Sequence[str],
+    score: Callable[[list[NDArray[np.float64]]], float],
+    placement: str,
+    min_gain: float,
+    max_nodes: int,
+    max_rules: int,
 ) -> tuple[list[NDArray[np.float64]], list[dict[str, Any]]]:
     """Choose node counts per input by held-out RMS over time blocks.
 
     Start from one node per input (a global affine model). Each step scores every
-    move "one more node on input j" (and "two more" while j is linear-only) by its
-    k-fold held-out RMS over the blocks ``labels`` and takes the best, until the best
-    lowers the held-out RMS by less than ``model.min_gain`` (relative), or no move
-    fits ``model.max_nodes`` / ``model.max_rules``.
+    move "one more node on input j" (and "two more" while j is linear-only) by
+    ``score`` and takes the best, until the best lowers the held-out RMS by less than
+    ``min_gain`` (relative), or no move fits ``max_nodes`` / ``max_rules``.
+
+    Parameters
+    ----------
+    xa : ndarray, shape (n, n_active)
+        Active inputs [input units] (node ranges and placement).
+    names : sequence of str
+        Their names (the log's keys).
+    score : callable
+        Node positions per active input -> k-fold held-out RMS over the time blocks
+        (standardised output units).
+    placement : {"uniform", "quantile"}
+        Node placement for the counts tried.
+    min_gain : float
+        Smallest relative held-out RMS gain that accepts a move.
+    max_nodes, max_rules : int
+        Most nodes per input, most rules (product of the node counts).
 
     Returns
     -------
@@ -82,19 +97,15 @@ def greedy_search(
         held-out RMS in standardised output units), ``best``, ``gain``, ``accepted``
         and, when accepted, the new ``structure``.
     """
-    names = model.active_features_
     counts = [1] * xa.shape[1]
 
     def nodes_for(c: list[int]) -> list[NDArray[np.float64]]:
-        return [place_nodes(xa[:, a], m, model.placement) for a, m in enumerate(c)]
+        return [place_nodes(xa[:, a], m, placement) for a, m in enumerate(c)]
 
     def named(c: list[int]) -> dict[str, int]:
         return dict(zip(names, (int(m) for m in c), strict=True))
 
-    def score(c: list[int]) -> float:
-        return model._fit_structure(nodes_for(c), xa, ys, labels, cv=True, full=False)["cv_rms"]
-
-    current = score(counts)
+    current = score(nodes_for(counts))
     log: list[dict[str, Any]] = [{"step": 0, "structure": named(counts), "cv_rms": current}]
     step = 0
     while True:
@@ -108,16 +119,16 @@ def greedy_search(
             for add in (1, 2) if counts[a] == 1 else (1,):
                 cand = counts.copy()
                 cand[a] += add
-                if cand[a] > model.max_nodes or int(np.prod(cand)) > model.max_rules:
+                if cand[a] > max_nodes or int(np.prod(cand)) > max_rules:
                     break
                 label = f"{names[a]}+{add}"
-                trial[label] = score(cand)
+                trial[label] = score(nodes_for(cand))
                 moves[label] = (a, add)
         if not trial:
             break
         best = min(trial, key=trial.__getitem__)
         gain = (current - trial[best]) / current if current > 0 else 0.0
-        accepted = gain >= model.min_gain
+        accepted = gain >= min_gain
         log.append(
             {"step": step, "candidates": trial, "best": best, "gain": gain, "accepted": accepted}
         )

@@ -38,6 +38,34 @@ def block_labels(n: int, n_blocks: int) -> NDArray[np.intp]:
     return (np.arange(n, dtype=np.intp) * n_blocks) // n
 
 
+def fold_labels(n: int, n_blocks: int, blocks: ArrayLike | None = None) -> NDArray[np.intp]:
+    """Held-out fold of each of ``n`` time-ordered samples, ``0..k-1``.
+
+    Parameters
+    ----------
+    n : int
+        Number of samples.
+    n_blocks : int
+        Contiguous blocks (:func:`block_labels`) when ``blocks`` is not given; below
+        2, every sample is in fold 0 (no held-out folds).
+    blocks : array_like, shape (n,), optional
+        Explicit block of each sample (e.g. the run id in a campaign fit); each
+        distinct value is one fold, numbered in sorted order.
+
+    Returns
+    -------
+    ndarray of int, shape (n,)
+    """
+    if blocks is not None:
+        labels = np.unique(np.asarray(blocks).ravel(), return_inverse=True)[1]
+        if labels.size != n:
+            raise ValueError(f"blocks has {labels.size} labels, X has {n} rows")
+        return labels.astype(np.intp)
+    if n_blocks >= 2:
+        return block_labels(n, n_blocks)
+    return np.zeros(n, dtype=np.intp)
+
+
 def block_kfold(
     n: int | None = None,
     n_splits: int = 5,

@@ -14,25 +14,19 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
 from rollpipe.errors import NotFittedError, RollpipeError, did_you_mean
-from rollpipe.models import _tsk_linalg as la
+from rollpipe.models import _fuzzy_solvers as solve
+from rollpipe.models._fuzzy_basis import RuleBasis, Scalings, scalings
 from rollpipe.models._fuzzy_grad import gradient_analytic, gradient_central
-from rollpipe.models._fuzzy_io import (
-    as_2d,
-    check_finite,
-    is_frame,
-    load_model,
-    r2,
-    rms,
-    save_model,
-)
+from rollpipe.models._fuzzy_inputs import as_2d, check_finite, fitted_columns
+from rollpipe.models._fuzzy_io import REPORT, read_model, save_model
 from rollpipe.models._fuzzy_search import greedy_search, resolve_nodes
-from rollpipe.models._membership import PLACEMENTS, cell_widths, corners, hat_cells
-from rollpipe.models._membership import rule_strides as _strides
-from rollpipe.models.blocks import block_labels
+from rollpipe.models._membership import PLACEMENTS
+from rollpipe.models._tsk_linalg import evaluate
+from rollpipe.models.blocks import fold_labels
+from rollpipe.physics.stats import r2_score
 
 NodeSpec = None | int | Mapping[str, int | ArrayLike] | Sequence[int | ArrayLike]
 
@@ -264,62 +258,60 @@ class FuzzyModel:
                 raise ValueError(
                     f"sample_weight must be {n} finite values >= 0 with a positive sum"
                 )
-        self._fit_weight = sw
-        xa, ys = self._standardise(X, y, names, sw)
-        labels = self._block_labels(blocks, n)
+        self._set_scalings(names, scalings(X, y, sw, self.const_tol, self.standardize))
+        xa, ys = X[:, self.active_], (y - self.y_mean_) / self.y_scale_
+        labels = fold_labels(n, self.cv_blocks, blocks)
         has_cv = np.unique(labels).size >= 2
+
+        penalty = (self.ridge, self.ridge_affine)
+
+        def heldout_rms(node_list: list[NDArray[np.float64]]) -> float:
+            basis = RuleBasis(node_list, self.x_mean_, self.x_scale_)
+            return solve.fit_structure(basis, xa, ys, labels, *penalty, sw, full=False)["cv_rms"]
 
         self.search_log_: list[dict[str, Any]] = []
         if self.nodes is None:
             if not has_cv:
                 raise RollpipeError("FuzzyModel: structure search needs cv_blocks >= 2 or blocks")
-            node_list, self.search_log_ = greedy_search(self, xa, ys, labels)
+            node_list, self.search_log_ = greedy_search(
+                xa,
+                self.active_features_,
+                heldout_rms,
+                self.placement,
+                self.min_gain,
+                self.max_nodes,
+                self.max_rules,
+            )
         else:
             node_list = resolve_nodes(
                 self.nodes, self.feature_names_, self.active_features_, xa, self.placement
             )
+        self._set_structure(node_list)
+        basis = self._basis
         self.n_iter_, self.lms_history_ = 0, []
         cv_pred = None
-        if self.mode == "lstsq":
-            result = self._fit_structure(node_list, xa, ys, labels, cv=has_cv)
+        self.condition_ = float("nan")
+        if self.mode == "lms":
+            stop = (self.lms_max_iter, self.lms_patience, self.lms_tol, self.lms_target_r2)
+            self.coef_, self.lms_history_, self.n_iter_ = solve.lms_coefficients(
+                basis, xa, ys, *stop, sw
+            )
+        else:
+            result = solve.fit_structure(basis, xa, ys, labels, *penalty, sw, cv=has_cv)
             self.coef_, self.condition_ = result["coef"], result["cond"]
             cv_pred = result["cv_pred"]
-        else:
-            self._set_structure(node_list)
-            self.condition_ = float("nan")
-        if self.solver == "lsmr" or self.mode == "lms":
-            zt, rules, weights = self._basis_std(xa)
-            root = np.ones(n) if sw is None else np.sqrt(sw)
-            count = float(n if sw is None else sw.sum())
-            augmented = self.mode == "lstsq"
-            design = la.design_matrix(zt, rules, weights, self.n_rules_, augmented=augmented)
-            design = sp.diags(root) @ design if sw is not None else design
-        if self.solver == "lsmr" and self.mode == "lstsq":
-            pen = la.penalty_diagonal(zt.shape[1], self.n_rules_, self.ridge, self.ridge_affine)
-            coef = la.solve_lsmr(design.tocsr(), root * ys, pen, count)
-            self.coef_ = la.combine(coef, zt.shape[1])
-        if self.mode == "lms":
-            coef, hist, it = la.lms_iterate(
-                design.tocsr(),
-                root * ys,
-                self.lms_max_iter,
-                self.lms_patience,
-                self.lms_tol,
-                self.lms_target_r2,
-            )
-            self.coef_ = coef.reshape(self.n_rules_, zt.shape[1])
-            self.n_iter_, self.lms_history_ = it, hist
+            if self.solver == "lsmr":
+                self.coef_ = solve.lsmr_coefficients(basis, xa, ys, *penalty, sw)
         fitted = self._predict_active(xa)
-        self.rms_ = rms(y - fitted, sw)
-        self.r2_ = r2(y, fitted, sw)
+        self.rms_ = solve.rms(y - fitted, sw)
+        self.r2_ = r2_score(y, fitted, sw)
         if cv_pred is None:
             self.cv_pred_ = None
             self.cv_r2_ = self.cv_rms_ = float("nan")
         else:
             self.cv_pred_ = self.y_mean_ + self.y_scale_ * cv_pred
-            self.cv_rms_ = rms(y - self.cv_pred_, sw)
-            self.cv_r2_ = r2(y, self.cv_pred_, sw)
-        del self._fit_weight
+            self.cv_rms_ = solve.rms(y - self.cv_pred_, sw)
+            self.cv_r2_ = r2_score(y, self.cv_pred_, sw)
         return self
 
     def refit_iv(self, X: ArrayLike, y: ArrayLike, Z: ArrayLike) -> FuzzyModel:
@@ -346,131 +338,39 @@ class FuzzyModel:
         if y.size != xa.shape[0] or za.shape[0] != xa.shape[0]:
             raise ValueError("refit_iv: X, Z and y must have the same number of rows")
         ys = (y - self.y_mean_) / self.y_scale_
-        zt, rules, weights = self._basis_std(xa)
-        design = la.design_matrix(zt, rules, weights, self.n_rules_, augmented=True)
-        zt_i, rules_i, weights_i = self._basis_std(za)
-        inst = la.design_matrix(zt_i, rules_i, weights_i, self.n_rules_, augmented=True)
-        n = float(xa.shape[0])
-        mat = (inst.T @ design).toarray() / n
-        pen = la.penalty_diagonal(zt.shape[1], self.n_rules_, self.ridge, self.ridge_affine)
-        mat[np.diag_indices_from(mat)] += pen
-        coef = np.linalg.solve(mat, inst.T @ ys / n)
-        self.coef_ = la.combine(coef, zt.shape[1])
+        self.coef_ = solve.iv_coefficients(self._basis, xa, za, ys, self.ridge, self.ridge_affine)
         fitted = self._predict_active(xa)
-        self.rms_ = rms(y - fitted, None)
-        self.r2_ = r2(y, fitted, None)
+        self.rms_ = solve.rms(y - fitted, None)
+        self.r2_ = r2_score(y, fitted, None)
         self.cv_pred_ = None
         self.cv_r2_ = self.cv_rms_ = float("nan")
         self.estimator_ = "iv"
         return self
 
-    def _standardise(
-        self,
-        X: NDArray[np.float64],
-        y: NDArray[np.float64],
-        names: list[str],
-        sw: NDArray[np.float64] | None,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Drop constant inputs; set the input and output scalings (fitted state)."""
-        d = X.shape[1]
-        span = X.max(axis=0) - X.min(axis=0)
-        scale = np.maximum(1.0, np.abs(X).max(axis=0))
-        active = np.flatnonzero(span > self.const_tol * scale)
+    def _set_scalings(self, names: list[str], sc: Scalings) -> None:
+        """Install the feature names and the input and output scalings (fitted state)."""
         self.feature_names_ = names
-        self.n_features_in_ = d
-        self.active_ = active
-        self.active_features_ = [names[j] for j in active]
-        self.dropped_features_ = [names[j] for j in range(d) if j not in set(active)]
-        xa = X[:, active]
-        if self.standardize and active.size:
-            self.x_mean_, self.x_scale_ = xa.mean(axis=0), xa.std(axis=0)
-        else:
-            self.x_mean_, self.x_scale_ = np.zeros(active.size), np.ones(active.size)
-        self.x_min_, self.x_max_ = xa.min(axis=0), xa.max(axis=0)
-        w = np.ones_like(y) if sw is None else sw
-        self.y_mean_ = float(np.sum(w * y) / np.sum(w))
-        self.y_scale_ = float(np.sqrt(np.sum(w * (y - self.y_mean_) ** 2) / np.sum(w))) or 1.0
-        return xa, (y - self.y_mean_) / self.y_scale_
-
-    def _block_labels(self, blocks: ArrayLike | None, n: int) -> NDArray[np.intp]:
-        if blocks is not None:
-            labels = np.unique(np.asarray(blocks).ravel(), return_inverse=True)[1]
-            if labels.size != n:
-                raise ValueError(f"blocks has {labels.size} labels, X has {n} rows")
-            return labels.astype(np.intp)
-        if self.cv_blocks >= 2:
-            return block_labels(n, self.cv_blocks)
-        return np.zeros(n, dtype=np.intp)
-
-    def _fit_structure(
-        self,
-        node_list: list[NDArray[np.float64]],
-        xa: NDArray[np.float64],
-        ys: NDArray[np.float64],
-        labels: NDArray[np.intp],
-        cv: bool,
-        full: bool = True,
-    ) -> dict[str, Any]:
-        """Held-out predictions (``cv``) and the all-data solution (``full``)."""
-        self._set_structure(node_list)
-        zt, rules, weights = self._basis_std(xa)
-        q = zt.shape[1]
-        pen = la.penalty_diagonal(q, self.n_rules_, self.ridge, self.ridge_affine)
-        sw = getattr(self, "_fit_weight", None)
-        acc = la.GramAccumulator(zt, rules, weights, ys, self.n_rules_, labels, sw)
-        parts = [acc.block(b) for b in range(acc.block_ids.size)]
-        gram = parts[0][0].copy()
-        rhs = parts[0][1].copy()
-        for g_b, r_b, _ in parts[1:]:
-            gram += g_b
-            rhs += r_b
-        total = float(sum(p[2] for p in parts))
-        out: dict[str, Any] = {"cv_pred": None}
-        if cv:
-            pred = np.empty_like(ys)
-            for b, (g_b, r_b, n_b) in enumerate(parts):
-                if total - n_b <= 0:
-                    raise ValueError("a held-out fold leaves no rows with positive weight")
-                coef_aug, _ = la.solve_normal(
-                    gram - g_b, rhs - r_b, total - n_b, pen, want_cond=False
-                )
-                rows = labels == acc.block_ids[b]
-                coef = la.combine(coef_aug, q)
-                pred[rows] = la.evaluate(coef, zt[rows], rules[rows], weights[rows])
-            out["cv_pred"] = pred
-            out["cv_rms"] = rms(ys - pred, sw)
-        if full:
-            coef_aug, cond = la.solve_normal(gram, rhs, total, pen)
-            out["coef"], out["cond"] = la.combine(coef_aug, q), cond
-        return out
+        self.n_features_in_ = len(names)
+        self.active_ = sc.active
+        self.active_features_ = [names[j] for j in sc.active]
+        self.dropped_features_ = [n for j, n in enumerate(names) if j not in set(sc.active)]
+        self.x_mean_, self.x_scale_ = sc.x_mean, sc.x_scale
+        self.x_min_, self.x_max_ = sc.x_min, sc.x_max
+        self.y_mean_, self.y_scale_ = sc.y_mean, sc.y_scale
 
     def _set_structure(self, node_list: list[NDArray[np.float64]]) -> None:
-        self._node_list = [np.asarray(t, dtype=float) for t in node_list]
-        self._premise = [a for a, t in enumerate(self._node_list) if t.size >= 2]
-        counts = [self._node_list[a].size for a in self._premise]
-        self._strides = _strides(counts)
-        self.n_rules_ = int(np.prod(counts)) if counts else 1
+        """Install the rule basis of ``node_list`` and its structure attributes."""
+        self._basis = basis = RuleBasis(node_list, self.x_mean_, self.x_scale_)
         names = self.feature_names_
-        self.nodes_ = {names[j]: t for j, t in zip(self.active_, self._node_list, strict=True)}
+        self.nodes_ = {names[j]: t for j, t in zip(self.active_, basis.nodes, strict=True)}
         self.structure_ = {name: len(self.nodes_.get(name, ())) for name in names}
-        self.premise_features_ = [self.active_features_[a] for a in self._premise]
-        self.n_coef_ = self.n_rules_ * (1 + len(self._node_list))
+        self.premise_features_ = [self.active_features_[a] for a in basis.premise]
+        self.n_rules_, self.n_coef_ = basis.n_rules, basis.n_coef
 
     # ----------------------------------------------------------------- predict
-    def _basis_std(
-        self, xa: NDArray[np.float64], derivative_of: int | None = None
-    ) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
-        n = xa.shape[0]
-        zt = np.empty((n, 1 + xa.shape[1]))
-        zt[:, 0] = 1.0
-        zt[:, 1:] = (xa - self.x_mean_) / self.x_scale_
-        cells = [hat_cells(xa[:, a], self._node_list[a]) for a in self._premise]
-        rules, weights = corners(cells, self._strides, n, derivative_of)
-        return zt, rules, weights
-
     def _predict_active(self, xa: NDArray[np.float64]) -> NDArray[np.float64]:
-        zt, rules, weights = self._basis_std(xa)
-        return self.y_mean_ + self.y_scale_ * la.evaluate(self.coef_, zt, rules, weights)
+        zt, rules, weights = self._basis.regressors(xa)
+        return self.y_mean_ + self.y_scale_ * evaluate(self.coef_, zt, rules, weights)
 
     def _check_fitted(self, what: str) -> None:
         if not hasattr(self, "coef_"):
@@ -480,21 +380,7 @@ class FuzzyModel:
 
     def _prepare(self, X: ArrayLike, what: str) -> NDArray[np.float64]:
         self._check_fitted(what)
-        if is_frame(X):
-            missing = [c for c in self.feature_names_ if c not in X.columns]
-            if missing:
-                raise ValueError(f"{what}: X lacks the fitted feature columns {missing}")
-            X = X[self.feature_names_]
-        arr = np.asarray(X, dtype=float)
-        if arr.ndim == 1:
-            arr = arr.reshape(1, -1)
-        if arr.ndim != 2 or arr.shape[1] != self.n_features_in_:
-            raise ValueError(
-                f"{what}: X has shape {arr.shape}, expected (n, {self.n_features_in_}) "
-                f"with columns {self.feature_names_}"
-            )
-        check_finite(arr, self.feature_names_, "X")
-        return arr
+        return fitted_columns(X, self.feature_names_, what)
 
     def predict(self, X: ArrayLike) -> NDArray[np.float64]:
         """Model output at each row of ``X`` (shape (n, n_features_in_)) [output units]."""
@@ -529,11 +415,12 @@ class FuzzyModel:
         xa = arr[:, self.active_]
         out = np.zeros(arr.shape)
         if method == "analytic":
-            grad = gradient_analytic(self, xa)
+            grad = gradient_analytic(self._basis, self.coef_, self.y_scale_, xa)
         elif method == "central":
             if not rel_step > 0:
                 raise ValueError(f"rel_step must be > 0, got {rel_step}")
-            grad = gradient_central(self, xa, rel_step)
+            widths = self._basis.local_widths(xa, self.x_max_ - self.x_min_)
+            grad = gradient_central(self._predict_active, self._basis, widths, xa, rel_step)
         else:
             raise ValueError(f"method must be 'analytic' or 'central', got {method!r}")
         out[:, self.active_] = grad
@@ -548,12 +435,9 @@ class FuzzyModel:
         """
         arr = self._prepare(X, "local_cell_widths")
         out = np.full(arr.shape, np.nan)
-        for a, j in enumerate(self.active_):
-            t = self._node_list[a]
-            if t.size >= 2:
-                out[:, j] = cell_widths(arr[:, j], t)
-            else:
-                out[:, j] = self.x_max_[a] - self.x_min_[a]
+        out[:, self.active_] = self._basis.local_widths(
+            arr[:, self.active_], self.x_max_ - self.x_min_
+        )
         return out
 
     def summary(self) -> dict[str, Any]:
@@ -585,4 +469,14 @@ class FuzzyModel:
     @classmethod
     def load(cls, path: str | os.PathLike) -> FuzzyModel:
         """Read a model written by :meth:`save`."""
-        return load_model(cls, path)
+        params, state = read_model(path)
+        model = cls(**params)
+        model._set_scalings(state["feature_names"], state["scalings"])
+        model._set_structure(state["nodes"])
+        model.coef_ = state["coef"]
+        report = state["report"]
+        for key in REPORT:
+            setattr(model, key, report[key])
+        model.search_log_ = report["search_log_"]
+        model.lms_history_ = [tuple(h) for h in report["lms_history_"]]
+        return model
