@@ -21,10 +21,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "stages")
 from _chain_runs import SAMPLE_EFFECTS, WING_ROCK, simulate  # noqa: E402
 
 from bench._timing import median_time  # noqa: E402
+from rollpipe.columns import PAPER_INPUTS  # noqa: E402
 from rollpipe.models.fuzzy import FuzzyModel  # noqa: E402
 from rollpipe.stages import classify, derivatives, fuzzy_fit  # noqa: E402
 from rollpipe.stages import filter as filter_stage  # noqa: E402
-from rollpipe.stages.filter import PAPER_INPUTS  # noqa: E402
 
 
 def _median_s(fn, repeats: int) -> float:

@@ -45,3 +45,36 @@ INGEST_FTR = (
     "cl_balance",
 )
 INGEST_FO = ("time_s", "motion_rad", "motion_rate_rad_s", "motion_rate_hat", "response")
+
+#: the first paper's eight motion variables, as rollpipe columns
+PAPER_INPUTS = (
+    "alpha_rad",
+    "beta_rad",
+    "phi_rad",
+    "p_hat",
+    "k_local",
+    "mach",
+    "alphadot_hat",
+    "betadot_hat",
+)
+#: the default inputs of a roll model: the instantaneous state and hat rates. ``k_local``
+#: (a property of the motion's recent history, ill-defined when the model sits still)
+#: and ``mach`` are left out: on a simulated free decay the search used ``k_local`` as
+#: an amplitude proxy and the total damping came out with the wrong sign (RMS error 2.5x
+#: the truth's RMS, 0.21x without it). List PAPER_INPUTS in the config to reproduce the
+#: paper.
+STATE_INPUTS = ("alpha_rad", "beta_rad", "phi_rad", "p_hat", "alphadot_hat", "betadot_hat")
+#: every model input the rig's state (phi, p) fixes at a given sting pitch (the keys of
+#: :func:`rollpipe.models.replay.rig_inputs`): the angles and all their rates, in rad/s
+#: and as hat rates
+RIG_STATE_COLUMNS = (
+    "phi_rad",
+    "alpha_rad",
+    "beta_rad",
+    "p_hat",
+    "alphadot_hat",
+    "betadot_hat",
+    "p_rad_s",
+    "alphadot_rad_s",
+    "betadot_rad_s",
+)

@@ -27,19 +27,6 @@ from numpy.typing import NDArray
 from rollpipe.physics import kinematics as kin
 from rollpipe.sim.rig import RigParams, simulate_ftr
 
-#: model inputs the rig's state (phi, p) fixes
-STATE_INPUTS = (
-    "phi_rad",
-    "alpha_rad",
-    "beta_rad",
-    "p_hat",
-    "alphadot_hat",
-    "betadot_hat",
-    "p_rad_s",
-    "alphadot_rad_s",
-    "betadot_rad_s",
-)
-
 
 def rig_inputs(
     phi: NDArray[np.float64],

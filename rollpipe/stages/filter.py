@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rollpipe.columns import STATE_INPUTS
 from rollpipe.errors import ConfigError, RunDataError
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.fuzzy import FuzzyModel
@@ -46,23 +47,6 @@ from rollpipe.stages.base import StageResult, StageSpec
 
 COLUMNS = ("kept", "removed_in_pass")
 
-#: the first paper's eight motion variables, as rollpipe columns
-PAPER_INPUTS = (
-    "alpha_rad",
-    "beta_rad",
-    "phi_rad",
-    "p_hat",
-    "k_local",
-    "mach",
-    "alphadot_hat",
-    "betadot_hat",
-)
-#: rollpipe's default: the instantaneous state and rates. ``k_local`` (a property of the
-#: motion's recent history, ill-defined when the model sits still) and ``mach`` are
-#: left out: on a simulated free decay the search used ``k_local`` as an amplitude proxy
-#: and the total damping came out with the wrong sign (RMS error 2.5x the truth's RMS,
-#: 0.21x without it). List PAPER_INPUTS in the config to reproduce the paper.
-STATE_INPUTS = ("alpha_rad", "beta_rad", "phi_rad", "p_hat", "alphadot_hat", "betadot_hat")
 MAD_TO_SD = 1.4826
 
 

@@ -42,11 +42,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rollpipe.columns import STATE_INPUTS
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.options import option
 from rollpipe.stages.base import StageResult, StageSpec
 from rollpipe.stages.filter import (
-    STATE_INPUTS,
     check_nodes,
     fit_fixed,
     fixed_structure,

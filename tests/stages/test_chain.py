@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from rollpipe.columns import PAPER_INPUTS
 from rollpipe.models.campaign import fit_campaign
 from rollpipe.stages import REGISTRY, fuzzy_fit
-from rollpipe.stages.filter import PAPER_INPUTS
 from tests.stages._chain_runs import (
     CAMPAIGN_AERO,
     CAMPAIGN_THETAS,
