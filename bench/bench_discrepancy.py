@@ -18,8 +18,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench._timing import median_time  # noqa: E402
+from rollpipe.models.fuzzy_fitting import fitted_model  # noqa: E402
 from rollpipe.sim import load_spec, simulate_run  # noqa: E402
-from rollpipe.stages import discrepancy, fuzzy_fit  # noqa: E402
+from rollpipe.stages import discrepancy  # noqa: E402
 from tests.stages._chain_runs import through_fuzzy_fit  # noqa: E402
 
 SPEC = Path(__file__).resolve().parents[1] / "configs" / "synth" / "hidden_effects.yaml"
@@ -34,7 +35,7 @@ def _prepared(run_id: str):
 
 def _bench(run_id: str, cfg: discrepancy.DiscrepancyConfig, repeats: int) -> None:
     frame, meta, up = _prepared(run_id)
-    model = fuzzy_fit.fitted_model(up["fuzzy_fit"])
+    model = fitted_model(up["fuzzy_fit"])
     fz = {**up["fuzzy_fit"], "_f_dominant_hz": up["ingest"]["f_dominant_hz"]}
     loop = discrepancy._Loop(frame, meta, cfg, model, fz)
     every = list(range(len(loop.starts)))

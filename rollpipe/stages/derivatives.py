@@ -49,11 +49,17 @@ from scipy.spatial import cKDTree
 
 from rollpipe.errors import RunDataError
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.fuzzy_fitting import (
+    fit_fixed,
+    fitted_model,
+    fixed_structure,
+    kept_mask,
+    rebuild_model,
+)
 from rollpipe.options import option
 from rollpipe.physics import derivatives as pd_
 from rollpipe.physics.identifiability import twin_identifiability
 from rollpipe.stages.base import StageResult, StageSpec
-from rollpipe.stages.fuzzy_fit import fitted_model, kept_mask, rebuild_model
 
 PARTIALS = ("clp", "clbeta", "clbetadot", "clphi", "cl_alpha_phi")
 EXTRA_PARTIALS = ("clalpha", "clalphadot")
@@ -279,7 +285,6 @@ def bootstrap_totals(
     """
     from rollpipe.models.blocks import moving_block_bootstrap
     from rollpipe.physics.stats import acf_bandwidth
-    from rollpipe.stages.filter import fit_fixed, fixed_structure
 
     nodes = fixed_structure(model)
     resid = y - model.predict(X)

@@ -43,6 +43,13 @@ import pandas as pd
 
 from rollpipe.errors import RunDataError
 from rollpipe.models.blocks import block_labels
+from rollpipe.models.fuzzy_fitting import (
+    fit_fixed,
+    fitted_model,
+    iv_refit,
+    kept_mask,
+    rebuild_model,
+)
 from rollpipe.models.replay import TabulatedAero, replay_run, replay_windows, window_starts
 from rollpipe.options import option
 from rollpipe.physics import derivatives as pd_
@@ -50,8 +57,6 @@ from rollpipe.physics import motion
 from rollpipe.physics.identity import TERMS, identity_regression
 from rollpipe.sim.rig import RigParams, rig_from_metadata
 from rollpipe.stages.base import StageResult, StageSpec
-from rollpipe.stages.filter import fit_fixed
-from rollpipe.stages.fuzzy_fit import fitted_model, iv_refit, kept_mask, rebuild_model
 
 COLUMNS = ("phi_replay_rad", "phi_window_rad", "window_error_deg")
 #: cause -> (identity terms it needs significant, parameter name, identity term of it)

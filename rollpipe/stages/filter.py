@@ -40,13 +40,13 @@ import pandas as pd
 
 from rollpipe.columns import STATE_INPUTS
 from rollpipe.errors import ConfigError, RunDataError
-from rollpipe.models.blocks import block_labels
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.fuzzy_fitting import fit_fixed, fixed_structure, heldout_r2_all
 from rollpipe.options import option
+from rollpipe.physics.stats import r2_score
 from rollpipe.stages.base import StageResult, StageSpec
 
 COLUMNS = ("kept", "removed_in_pass")
-
 MAD_TO_SD = 1.4826
 
 
@@ -127,40 +127,6 @@ def check_nodes(nodes: Any, inputs: list[str], where: str) -> dict | None:
                 f"{where}.{key}: expected a node count >= 1 or positions, got {value!r}"
             )
     return dict(nodes)
-
-
-def r2_score(y: np.ndarray, pred: np.ndarray) -> float:
-    """Coefficient of determination ``1 - SS_res / SS_tot`` (NaN for a constant ``y``)."""
-    ss = float(np.sum((y - y.mean()) ** 2))
-    return 1.0 - float(np.sum((y - pred) ** 2)) / ss if ss > 0 else float("nan")
-
-
-def fixed_structure(model: FuzzyModel) -> dict[str, list[float]]:
-    """The fitted node positions of every active input, as plain lists [input units]."""
-    return {name: [float(v) for v in t] for name, t in model.nodes_.items()}
-
-
-def fit_fixed(
-    x: np.ndarray, y: np.ndarray, names: list[str], nodes: dict, cv_blocks: int = 0
-) -> FuzzyModel:
-    """Fuzzy model with the given node positions (no search)."""
-    usable = {k: v for k, v in nodes.items() if k in names}
-    return FuzzyModel(nodes=usable, cv_blocks=cv_blocks).fit(x, y, names)
-
-
-def heldout_r2_all(
-    x: np.ndarray, y: np.ndarray, names: list[str], nodes: dict, kept: np.ndarray, n_blocks: int
-) -> float:
-    """R^2 over all points, each block predicted by a model fitted on the others' kept points."""
-    labels = block_labels(y.size, n_blocks)
-    pred = np.empty_like(y)
-    for b in range(n_blocks):
-        test = labels == b
-        train = ~test & kept
-        if train.sum() < 10:
-            return float("nan")
-        pred[test] = fit_fixed(x[train], y[train], names, nodes).predict(x[test])
-    return r2_score(y, pred)
 
 
 def run(

@@ -26,14 +26,13 @@ truth -0.027). IV costs stiffness accuracy on the six-drop run (K 0.0013 against
 0.0022, truth 0.0022).
 
 The fitted :class:`~rollpipe.models.fuzzy.FuzzyModel` itself travels in the private
-scalar ``_model`` (read it with :func:`fitted_model`): the pipeline pops keys that
-start with ``_`` before writing the artifact metadata and saves ``_model`` with
-``FuzzyModel.save`` as ``NN_fuzzy_fit.model.npz``.
+scalar ``_model`` (read it with :func:`rollpipe.models.fuzzy_fitting.fitted_model`):
+the pipeline pops keys that start with ``_`` before writing the artifact metadata and
+saves ``_model`` with ``FuzzyModel.save`` as ``NN_fuzzy_fit.model.npz``.
 """
 
 from __future__ import annotations
 
-import copy
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -44,19 +43,13 @@ import pandas as pd
 
 from rollpipe.columns import STATE_INPUTS
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.fuzzy_fitting import MODEL_KEY, fixed_structure, iv_refit, iv_rows, kept_mask
 from rollpipe.options import option
+from rollpipe.physics.stats import r2_score
 from rollpipe.stages.base import StageResult, StageSpec
-from rollpipe.stages.filter import (
-    check_nodes,
-    fit_fixed,
-    fixed_structure,
-    model_inputs,
-    r2_score,
-    target_values,
-)
+from rollpipe.stages.filter import check_nodes, model_inputs, target_values
 
 COLUMNS = ("cl_model",)
-MODEL_KEY = "_model"
 
 
 @dataclass(frozen=True)
@@ -89,36 +82,6 @@ class FuzzyFitConfig:
     iv_max_mse_increase: float = option(
         0.25, lo=0.0, doc="auto: keep iv if its mean square residual is at most this much higher"
     )
-
-
-def fitted_model(result: StageResult | Mapping[str, Any]) -> FuzzyModel | None:
-    """The fitted model of a fuzzy_fit result (or of its scalars dict), if there is one."""
-    scalars = result.scalars if isinstance(result, StageResult) else result
-    model = scalars.get(MODEL_KEY)
-    return model if isinstance(model, FuzzyModel) else None
-
-
-def kept_mask(frame: pd.DataFrame, use_filter: bool = True) -> np.ndarray:
-    """The filter's ``kept`` column, or all points."""
-    if use_filter and "kept" in frame.columns:
-        return frame["kept"].to_numpy(dtype=bool)
-    return np.ones(len(frame), dtype=bool)
-
-
-def rebuild_model(frame: pd.DataFrame, scalars: Mapping[str, Any]) -> FuzzyModel:
-    """Refit the fuzzy_fit model from its frame and scalars (fixed node positions).
-
-    Used when the in-memory model is not at hand (e.g. an up-to-date artifact):
-    the same inputs, target, kept points and nodes give the same least-squares fit.
-    """
-    names = list(scalars["fuzzy_inputs"])
-    kept = kept_mask(frame, bool(scalars.get("fuzzy_used_filter", True)))
-    x = frame[names].to_numpy(dtype=float)[kept]
-    y_all = frame[scalars["fuzzy_target"]].to_numpy(dtype=float)
-    model = fit_fixed(x, y_all[kept], names, dict(scalars["fuzzy_nodes"]))
-    if scalars.get("fuzzy_estimator") == "iv":
-        model = iv_refit(model, frame, names, y_all, kept, float(scalars["fuzzy_iv_delay_s"]))
-    return model
 
 
 def run(
@@ -188,39 +151,10 @@ def run(
     return StageResult(out, scalars, notes)
 
 
-def _iv_rows(frame: pd.DataFrame, kept: np.ndarray, delay_s: float) -> tuple[np.ndarray, int]:
-    """Rows usable with instruments ``delay_s`` earlier, and the delay in samples."""
-    t = frame["time_s"].to_numpy(dtype=float)
-    d = max(1, int(round(delay_s / float(np.median(np.diff(t))))))
-    rows = kept.copy()
-    rows[:d] = False
-    return rows, d
-
-
-def iv_refit(
-    model: FuzzyModel,
-    frame: pd.DataFrame,
-    names: list[str],
-    y: np.ndarray,
-    kept: np.ndarray,
-    delay_s: float,
-) -> FuzzyModel:
-    """A copy of ``model`` with its consequents re-estimated by instrumental variables.
-
-    Instruments: the model inputs ``delay_s`` earlier, beyond the correlation time of
-    the turbulence that is both in ``cl_balance`` and in the motion it drove
-    (:meth:`FuzzyModel.refit_iv`).
-    """
-    x = frame[names].to_numpy(dtype=float)
-    rows, d = _iv_rows(frame, kept, delay_s)
-    z = np.roll(x, d, axis=0)
-    return copy.deepcopy(model).refit_iv(x[rows], y[rows], z[rows])
-
-
 def _instrumental(model, frame, x, y, kept, cfg):  # noqa: ANN001, ANN202
     """IV consequents, and whether they are kept (``auto``: unless they fit much worse)."""
     names = list(model.feature_names_)
-    rows, _ = _iv_rows(frame, kept, cfg.iv_delay_s)
+    rows, _ = iv_rows(frame, kept, cfg.iv_delay_s)
     iv = iv_refit(model, frame, names, y, kept, cfg.iv_delay_s)
     mse_ls = float(np.mean((y[rows] - model.predict(x[rows])) ** 2))
     mse_iv = float(np.mean((y[rows] - iv.predict(x[rows])) ** 2))

@@ -7,6 +7,7 @@ import pytest
 
 from rollpipe.columns import PAPER_INPUTS
 from rollpipe.models.campaign import fit_campaign
+from rollpipe.models.fuzzy_fitting import MODEL_KEY, fitted_model
 from rollpipe.stages import REGISTRY, fuzzy_fit
 from tests.stages._chain_runs import (
     CAMPAIGN_AERO,
@@ -107,8 +108,8 @@ def test_chain_is_registered_and_fuzzy_model_travels_privately():
         assert name in REGISTRY
     frame, meta, _ = simulate("chain", WING_ROCK, LOW_NOISE, 21, duration_s=20.0)
     r1, r2, r3 = chain(frame, meta)
-    model = fuzzy_fit.fitted_model(r2)
-    assert model is not None and fuzzy_fit.MODEL_KEY in r2.scalars
+    model = fitted_model(r2.scalars)
+    assert model is not None and MODEL_KEY in r2.scalars
     np.testing.assert_allclose(model.predict(frame[model.feature_names_]), r2.frame["cl_model"])
     public = {k for k in r2.scalars if not k.startswith("_")}
     assert {"fit_r2", "fit_r2_filtered", "fit_r2_heldout", "fit_rms"} <= public

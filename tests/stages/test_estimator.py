@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from rollpipe.io.runfile import read_run
+from rollpipe.models.fuzzy_fitting import fitted_model, rebuild_model
 from rollpipe.stages import derivatives, fuzzy_fit
 from tests.stages._chain_runs import through_filter
 
@@ -60,7 +61,7 @@ def test_auto_keeps_least_squares_where_the_instruments_are_weak():
 def test_rebuilt_model_repeats_the_iv_fit(estimator):
     frame, meta, _ = _filtered("ftr_stable_a6")
     fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), {})
-    model = fuzzy_fit.fitted_model(fz)
-    rebuilt = fuzzy_fit.rebuild_model(fz.frame, fz.scalars)
+    model = fitted_model(fz.scalars)
+    rebuilt = rebuild_model(fz.frame, fz.scalars)
     x = fz.frame[model.feature_names_]
     np.testing.assert_allclose(rebuilt.predict(x), model.predict(x), rtol=1e-9, atol=1e-12)

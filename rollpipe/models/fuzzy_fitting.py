@@ -1,0 +1,132 @@
+"""Fitting the fuzzy model the way the free-to-roll stages do: fixed nodes, kept points, IV.
+
+The filter, fuzzy_fit, derivatives and discrepancy stages share these: a model
+refitted with the node positions of another (:func:`fit_fixed`,
+:func:`fixed_structure`), the filter's held-out score (:func:`heldout_r2_all`), the
+fuzzy_fit result's model (:func:`fitted_model`, or :func:`rebuild_model` from its
+frame and scalars) and the instrumental-variable refit (:func:`iv_refit`).
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rollpipe.models.blocks import block_labels
+from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.physics.stats import r2_score
+
+#: scalar key under which the fuzzy_fit stage passes its fitted model (private: the
+#: pipeline saves keys starting with ``_`` as files, not as metadata)
+MODEL_KEY = "_model"
+
+
+def fixed_structure(model: FuzzyModel) -> dict[str, list[float]]:
+    """The fitted node positions of every active input, as plain lists [input units]."""
+    return {name: [float(v) for v in t] for name, t in model.nodes_.items()}
+
+
+def fit_fixed(
+    x: np.ndarray, y: np.ndarray, names: list[str], nodes: dict, cv_blocks: int = 0
+) -> FuzzyModel:
+    """Fuzzy model with the given node positions (no search).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n, len(names))
+        Inputs [input units].
+    y : ndarray, shape (n,)
+        Target [output units].
+    names : list of str
+        Input names.
+    nodes : dict
+        Input name -> node positions or count (:func:`fixed_structure`); names not
+        in ``names`` are ignored.
+    cv_blocks : int
+        Held-out time blocks for the model's ``cv_*`` scores (0: none).
+    """
+    usable = {k: v for k, v in nodes.items() if k in names}
+    return FuzzyModel(nodes=usable, cv_blocks=cv_blocks).fit(x, y, names)
+
+
+def heldout_r2_all(
+    x: np.ndarray, y: np.ndarray, names: list[str], nodes: dict, kept: np.ndarray, n_blocks: int
+) -> float:
+    """R^2 over all points, each block predicted by a model fitted on the others' kept points.
+
+    ``n_blocks`` contiguous time blocks; NaN when a block's training set has fewer
+    than 10 kept points.
+    """
+    labels = block_labels(y.size, n_blocks)
+    pred = np.empty_like(y)
+    for b in range(n_blocks):
+        test = labels == b
+        train = ~test & kept
+        if train.sum() < 10:
+            return float("nan")
+        pred[test] = fit_fixed(x[train], y[train], names, nodes).predict(x[test])
+    return r2_score(y, pred)
+
+
+def fitted_model(scalars: Mapping[str, Any]) -> FuzzyModel | None:
+    """The fitted model in a fuzzy_fit result's scalars (``MODEL_KEY``), if there is one."""
+    model = scalars.get(MODEL_KEY)
+    return model if isinstance(model, FuzzyModel) else None
+
+
+def kept_mask(frame: pd.DataFrame, use_filter: bool = True) -> np.ndarray:
+    """The filter's ``kept`` column, or all points."""
+    if use_filter and "kept" in frame.columns:
+        return frame["kept"].to_numpy(dtype=bool)
+    return np.ones(len(frame), dtype=bool)
+
+
+def rebuild_model(frame: pd.DataFrame, scalars: Mapping[str, Any]) -> FuzzyModel:
+    """Refit the fuzzy_fit model from its frame and scalars (fixed node positions).
+
+    Used when the in-memory model is not at hand (e.g. an up-to-date artifact):
+    the same inputs, target, kept points and nodes give the same least-squares fit.
+    Reads the scalars ``fuzzy_inputs``, ``fuzzy_used_filter``, ``fuzzy_target``,
+    ``fuzzy_nodes``, ``fuzzy_estimator`` and ``fuzzy_iv_delay_s`` [s].
+    """
+    names = list(scalars["fuzzy_inputs"])
+    kept = kept_mask(frame, bool(scalars.get("fuzzy_used_filter", True)))
+    x = frame[names].to_numpy(dtype=float)[kept]
+    y_all = frame[scalars["fuzzy_target"]].to_numpy(dtype=float)
+    model = fit_fixed(x, y_all[kept], names, dict(scalars["fuzzy_nodes"]))
+    if scalars.get("fuzzy_estimator") == "iv":
+        model = iv_refit(model, frame, names, y_all, kept, float(scalars["fuzzy_iv_delay_s"]))
+    return model
+
+
+def iv_rows(frame: pd.DataFrame, kept: np.ndarray, delay_s: float) -> tuple[np.ndarray, int]:
+    """Rows usable with instruments ``delay_s`` [s] earlier, and the delay in samples."""
+    t = frame["time_s"].to_numpy(dtype=float)
+    d = max(1, int(round(delay_s / float(np.median(np.diff(t))))))
+    rows = kept.copy()
+    rows[:d] = False
+    return rows, d
+
+
+def iv_refit(
+    model: FuzzyModel,
+    frame: pd.DataFrame,
+    names: list[str],
+    y: np.ndarray,
+    kept: np.ndarray,
+    delay_s: float,
+) -> FuzzyModel:
+    """A copy of ``model`` with its consequents re-estimated by instrumental variables.
+
+    Instruments: the model inputs ``delay_s`` [s] earlier, beyond the correlation
+    time of the turbulence that is both in ``cl_balance`` and in the motion it drove
+    (:meth:`FuzzyModel.refit_iv`). ``y`` and ``kept`` cover every row of ``frame``.
+    """
+    x = frame[names].to_numpy(dtype=float)
+    rows, d = iv_rows(frame, kept, delay_s)
+    z = np.roll(x, d, axis=0)
+    return copy.deepcopy(model).refit_iv(x[rows], y[rows], z[rows])
