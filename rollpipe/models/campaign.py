@@ -31,9 +31,10 @@ import numpy as np
 import pandas as pd
 
 from rollpipe.errors import RunDataError
+from rollpipe.models import model_derivatives as md
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.fuzzy_fitting import kept_mask
 from rollpipe.physics import derivatives as pd_
-from rollpipe.stages.derivatives import DerivativesConfig, identifiability_columns
 
 DEFAULT_INPUTS = ("alpha_rad", "beta_rad", "p_hat")
 CAMPAIGN_COLUMNS = ("clbeta", "clalpha", "clp", "clbeta_alpha", "dcl_dphi_total", "damping_total")
@@ -61,7 +62,12 @@ def fit_campaign(
     nodes: dict | int | None = None,
     use_filter: bool = True,
     max_rules: int = 64,
-    cfg: DerivativesConfig | None = None,
+    *,
+    rel_step: float = 0.05,
+    ident_queries: int = 100,
+    ident_bandwidth: float = 0.5,
+    ident_max_width: float = 1.0,
+    ident_max_data: int = 3000,
 ) -> CampaignFit:
     """Fit one fuzzy model over several runs and evaluate its derivatives per run.
 
@@ -82,9 +88,15 @@ def fit_campaign(
         Fit on the filter's kept points.
     max_rules : int
         Rule budget of the search.
-    cfg : DerivativesConfig, optional
-        Step and identifiability settings (default: neighbourhoods up to one input
-        standard deviation wide, so that they reach across the runs' theta).
+    rel_step : float
+        Central-difference step as a fraction of the local cell width.
+    ident_queries, ident_bandwidth, ident_max_width, ident_max_data
+        Identifiability settings
+        (:func:`~rollpipe.models.model_derivatives.identifiability_columns`: query
+        points, neighbourhood width in cell widths, its cap in input standard
+        deviations, data points). The cap defaults to one standard deviation (the
+        derivatives stage's is 0.3), so that the neighbourhoods reach across the
+        runs' theta.
 
     Returns
     -------
@@ -92,54 +104,41 @@ def fit_campaign(
     """
     if len(frames) != len(metas) or not frames:
         raise RunDataError("fit_campaign: expected as many metadata dicts as frames, at least one")
-    # runs sit apart in alpha: the neighbourhood must reach the next run's theta
-    cfg = cfg or DerivativesConfig(ident_max_width=1.0)
     names = list(inputs)
     xs, ys, labels, masks, thetas = [], [], [], [], []
     for i, (f, meta) in enumerate(zip(frames, metas, strict=True)):
-        missing = [c for c in [*names, target] if c not in f.columns]
+        missing = [c for c in [*names, target, "theta_rad"] if c not in f.columns]
         if missing:
             raise RunDataError(
                 f"fit_campaign: run {meta.get('run_id', i)}: missing columns {missing}"
             )
-        keep = (
-            f["kept"].to_numpy(dtype=bool)
-            if use_filter and "kept" in f.columns
-            else np.ones(len(f), dtype=bool)
-        )
+        keep = kept_mask(f, use_filter)
         masks.append(keep)
         xs.append(f[names].to_numpy(dtype=float)[keep])
         ys.append(f[target].to_numpy(dtype=float)[keep])
         labels.append(np.full(int(keep.sum()), i))
-        th = (
-            f["theta_rad"].to_numpy(dtype=float)
-            if "theta_rad" in f.columns
-            else np.full(len(f), np.deg2rad(float(meta["theta_deg"])))
-        )
-        thetas.append(th[keep])
+        thetas.append(f["theta_rad"].to_numpy(dtype=float)[keep])
     X, y = np.vstack(xs), np.concatenate(ys)
     blocks = np.concatenate(labels) if len(frames) >= 2 else None
     model = FuzzyModel(nodes=nodes, max_rules=max_rules).fit(X, y, names, blocks=blocks)
     b2v = [float(m["span_m"]) / (2.0 * float(m["velocity_mps"])) for m in metas]
-    widths = pd_.local_widths(model, X)
+    widths = md.local_widths(model, X)
     theta = np.concatenate(thetas)
     n = X.shape[0]
-    grad = model.gradient(X, method="central", rel_step=cfg.rel_step)
+    grad = model.gradient(X, method="central", rel_step=rel_step)
 
     def partial(name: str) -> np.ndarray:
         return grad[:, names.index(name)] if name in names else np.zeros(n)
 
-    phi = _phi(X, names, theta)
+    phi = pd_.roll_angle(X, names, theta)
     stiff_dir, damp_dir = pd_.path_directions(names, phi, theta)
     cols = {
         "clbeta": partial(pd_.BETA),
         "clalpha": partial(pd_.ALPHA),
         "clp": partial(pd_.P_HAT),
-        "clbeta_alpha": pd_.cross_partial(
-            model, X, names, pd_.BETA, pd_.ALPHA, widths, cfg.rel_step
-        ),
-        "dcl_dphi_total": pd_.directional_derivative(model, X, stiff_dir, widths, cfg.rel_step),
-        "damping_total": pd_.directional_derivative(model, X, damp_dir, widths, cfg.rel_step),
+        "clbeta_alpha": md.cross_partial(model, X, names, pd_.BETA, pd_.ALPHA, widths, rel_step),
+        "dcl_dphi_total": md.directional_derivative(model, X, stiff_dir, widths, rel_step),
+        "damping_total": md.directional_derivative(model, X, damp_dir, widths, rel_step),
     }
     directions = {
         "clbeta": pd_.axis(names, pd_.BETA, n),
@@ -155,7 +154,17 @@ def fit_campaign(
             key = "clbetadot" if extra == pd_.BETADOT else "clalphadot"
             cols[key] = partial(extra)
             directions[key] = pd_.axis(names, extra, n)
-    ident = identifiability_columns(model, X, X, directions, cfg)
+    # runs sit apart in alpha: the neighbourhood must reach the next run's theta
+    ident = md.identifiability_columns(
+        model,
+        X,
+        X,
+        directions,
+        queries=ident_queries,
+        bandwidth=ident_bandwidth,
+        max_width=ident_max_width,
+        max_data=ident_max_data,
+    )
     for key, values in ident.items():
         cols[f"{key}_ident"] = values
     cols["clbeta_alpha_ident"] = np.minimum(ident["clbeta"], ident["clalpha"])
@@ -200,13 +209,3 @@ def _excursion_ident(X: np.ndarray, names: list[str], cols: dict) -> dict[str, f
         for k in ("clbeta", "clalpha", "clbeta_alpha")
         if f"{k}_ident" in cols
     }
-
-
-def _phi(X: np.ndarray, names: list[str], theta: np.ndarray) -> np.ndarray:
-    """Roll angle: the input if present, else from beta (``sin b = sin phi sin theta``)."""
-    if pd_.PHI in names:
-        return X[:, names.index(pd_.PHI)]
-    if pd_.BETA not in names:
-        return np.zeros(X.shape[0])
-    s = np.sin(X[:, names.index(pd_.BETA)]) / np.maximum(np.sin(np.abs(theta)), 1e-12)
-    return np.arcsin(np.clip(s, -1.0, 1.0))

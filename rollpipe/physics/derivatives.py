@@ -1,4 +1,4 @@
-"""Roll derivatives of a fitted model by central differences, and the paper's combinations.
+"""Roll-derivative conventions: input names, the rig's path directions, the paper's combinations.
 
 Conventions (the first paper's, Eqs. 3, 4, 8-10; angles in rad, rates as hat rates
 ``r b/2V``):
@@ -24,75 +24,23 @@ The totals along the rig's path, which one run does determine (DOMAIN.md):
   derivative along ``p_hat`` with ``betadot_hat`` and ``alphadot_hat`` following it.
   Derivative sign: negative is damped (stable), positive destabilising.
 
-Steps are a fraction ``rel_step`` of the model's local cell width of each input
-(its fitted range for a linear-only input): the paper's central-difference scheme.
+Everything here is kinematics on the model's input names; the derivatives of a
+fitted model along these directions are in :mod:`rollpipe.models.model_derivatives`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from rollpipe.models._membership import cell_widths
+from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_path_slopes, roll_from_sideslip
 
 ALPHA, BETA, PHI = "alpha_rad", "beta_rad", "phi_rad"
 P_HAT, ALPHADOT, BETADOT = "p_hat", "alphadot_hat", "betadot_hat"
-
-
-def local_widths(model: Any, X: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Width of the model cell holding each row, per input [input units].
-
-    A linear-only input gets its fitted range; an input the model does not use
-    (dropped as constant) gets NaN.
-    """
-    out = np.full(X.shape, np.nan)
-    for j, name in enumerate(model.feature_names_):
-        t = model.nodes_.get(name)
-        if t is None:
-            continue
-        a = list(model.active_features_).index(name)
-        if t.size >= 2:
-            out[:, j] = cell_widths(X[:, j], t)
-        else:
-            out[:, j] = float(model.x_max_[a] - model.x_min_[a])
-    return out
-
-
-def directional_derivative(
-    model: Any,
-    X: NDArray[np.float64],
-    direction: NDArray[np.float64],
-    widths: NDArray[np.float64],
-    rel_step: float = 0.05,
-) -> NDArray[np.float64]:
-    """``(f(x + h c) - f(x - h c)) / 2h`` per row, ``h`` tied to the cell widths.
-
-    Parameters
-    ----------
-    model : fitted model with ``predict``
-    X : ndarray, shape (n, d)
-        Points [input units].
-    direction : ndarray, shape (n, d)
-        Direction ``c`` per row [input units per unit of the derivative's variable].
-    widths : ndarray, shape (n, d)
-        Local cell widths (:func:`local_widths`); NaN columns are ignored.
-    rel_step : float
-        No input moves by more than ``rel_step`` times its cell width.
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        Derivative of the model output along ``c`` [output units per unit].
-    """
-    used = np.isfinite(widths) & (direction != 0)
-    ratio = np.where(used, widths / np.where(used, np.abs(direction), 1.0), np.inf)
-    h = rel_step * np.min(ratio, axis=1)
-    h = np.where(np.isfinite(h), h, 1.0)
-    step = direction * h[:, None]
-    return (model.predict(X + step) - model.predict(X - step)) / (2.0 * h)
+#: inputs whose products with each other may form a kinematic relation
+ANGLE_INPUTS = frozenset({ALPHA, BETA, PHI, "theta_rad"})
 
 
 def axis(names: Sequence[str], name: str, n: int) -> NDArray[np.float64]:
@@ -103,31 +51,21 @@ def axis(names: Sequence[str], name: str, n: int) -> NDArray[np.float64]:
     return out
 
 
-def cross_partial(
-    model: Any,
-    X: NDArray[np.float64],
-    names: Sequence[str],
-    first: str,
-    second: str,
-    widths: NDArray[np.float64],
-    rel_step: float = 0.05,
+def roll_angle(
+    X: NDArray[np.float64], names: Sequence[str], theta_rad: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """``d2f / dx_first dx_second`` by the four-point central scheme (0 if either is absent)."""
-    n = X.shape[0]
-    if first not in names or second not in names:
-        return np.zeros(n)
-    i, j = list(names).index(first), list(names).index(second)
-    if not (np.isfinite(widths[:, i]).all() and np.isfinite(widths[:, j]).all()):
-        return np.zeros(n)
-    hi, hj = rel_step * widths[:, i], rel_step * widths[:, j]
+    """Roll angle at each row of the model inputs ``X`` [rad].
 
-    def at(si: float, sj: float) -> NDArray[np.float64]:
-        Z = X.copy()
-        Z[:, i] += si * hi
-        Z[:, j] += sj * hj
-        return model.predict(Z)
-
-    return (at(1, 1) - at(1, -1) - at(-1, 1) + at(-1, -1)) / (4.0 * hi * hj)
+    The ``phi_rad`` input when the model has it, else from the sideslip input
+    (:func:`~rollpipe.physics.kinematics.roll_from_sideslip` at the sting pitch
+    ``theta_rad`` [rad]), else zeros.
+    """
+    names = list(names)
+    if PHI in names:
+        return X[:, names.index(PHI)]
+    if BETA not in names:
+        return np.zeros(X.shape[0])
+    return roll_from_sideslip(X[:, names.index(BETA)], theta_rad)
 
 
 def path_directions(
@@ -142,9 +80,7 @@ def path_directions(
         hat rates following (``dbeta/dphi``, ``dalpha/dphi`` from the kinematics).
     """
     n = phi_rad.size
-    alpha = np.arctan2(np.cos(phi_rad) * np.sin(theta_rad), np.cos(theta_rad))
-    dadphi = -np.sin(phi_rad) * np.tan(theta_rad) * np.cos(alpha) ** 2
-    dbdphi = np.sin(alpha)
+    dadphi, dbdphi = ftr_path_slopes(phi_rad, theta_rad)
     stiff = axis(names, PHI, n) + axis(names, ALPHA, n) * dadphi[:, None]
     stiff += axis(names, BETA, n) * dbdphi[:, None]
     damp = axis(names, P_HAT, n) + axis(names, BETADOT, n) * dbdphi[:, None]
@@ -167,9 +103,9 @@ def data_stiffness_direction(
     """
     n = phi_rad.size
     stiff, _ = path_directions(names, phi_rad, theta_rad)
-    alpha = np.arctan2(np.cos(phi_rad) * np.sin(theta_rad), np.cos(theta_rad))
+    alpha, _ = ftr_alpha_beta(phi_rad, theta_rad)
+    dadphi, _ = ftr_path_slopes(phi_rad, theta_rad)
     tt = np.tan(theta_rad)
-    dadphi = -np.sin(phi_rad) * tt * np.cos(alpha) ** 2
     d2a = (
         -np.cos(phi_rad) * tt * np.cos(alpha) ** 2
         + np.sin(phi_rad) * tt * np.sin(2 * alpha) * dadphi

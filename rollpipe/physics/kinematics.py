@@ -33,6 +33,31 @@ def ftr_alpha_beta(phi_rad: ArrayLike, theta_rad: ArrayLike) -> tuple[NDArray, N
     return alpha, beta
 
 
+def roll_from_sideslip(beta_rad: ArrayLike, theta_rad: ArrayLike) -> NDArray:
+    """Roll angle from the sideslip on the rig: ``sin(beta) = sin(phi) sin(theta)``.
+
+    Parameters
+    ----------
+    beta_rad : array_like
+        Sideslip [rad].
+    theta_rad : array_like
+        Sting pitch attitude [rad].
+
+    Returns
+    -------
+    ndarray
+        Roll angle [rad] on the branch ``|phi| <= 90 deg``.
+
+    Notes
+    -----
+    ``phi = arcsin(clip(sin(beta) / max(sin|theta|, 1e-12), -1, 1))``: the floor keeps
+    ``theta = 0`` finite (phi is then undetermined by beta), the clip keeps noisy
+    data on the branch.
+    """
+    s = np.sin(beta_rad) / np.maximum(np.sin(np.abs(theta_rad)), 1e-12)
+    return np.arcsin(np.clip(s, -1.0, 1.0))
+
+
 def ftr_path_slopes(phi_rad: ArrayLike, theta_rad: ArrayLike) -> tuple[NDArray, NDArray]:
     """Slopes of alpha and beta along the rig's path at fixed ``theta``.
 

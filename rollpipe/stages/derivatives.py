@@ -1,6 +1,7 @@
 """Stage ``derivatives``: roll derivatives of the fitted fuzzy model at every kept point.
 
-DOMAIN.md stage 5; formulas, units and signs in :mod:`rollpipe.physics.derivatives`.
+DOMAIN.md stage 5; formulas, units and signs in :mod:`rollpipe.physics.derivatives`,
+the model evaluation in :mod:`rollpipe.models.model_derivatives`.
 Central differences of the fuzzy_fit model, steps ``rel_step`` times the local cell
 width of each input. Columns (NaN on points the model was not fitted on):
 
@@ -45,9 +46,9 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.spatial import cKDTree
 
 from rollpipe.errors import RunDataError
+from rollpipe.models import model_derivatives as md
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.models.fuzzy_fitting import (
     fit_fixed,
@@ -58,13 +59,11 @@ from rollpipe.models.fuzzy_fitting import (
 )
 from rollpipe.options import option
 from rollpipe.physics import derivatives as pd_
-from rollpipe.physics.identifiability import twin_identifiability
+from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_path_slopes
 from rollpipe.stages.base import StageResult, StageSpec
 
 PARTIALS = ("clp", "clbeta", "clbetadot", "clphi", "cl_alpha_phi")
 EXTRA_PARTIALS = ("clalpha", "clalphadot")
-#: inputs whose products with each other may form a kinematic relation
-ANGLE_INPUTS = frozenset({"alpha_rad", "beta_rad", "phi_rad", "theta_rad"})
 COMBINATIONS = ("clp_osc", "c_phi", "c_phidot", "dcl_phi", "dcl_alphaphi", "dcl_osc")
 TOTALS = ("dcl_dphi_total", "damping_total")
 IDENT = PARTIALS + ("clp_osc", "c_phi", "c_phidot") + TOTALS
@@ -133,39 +132,6 @@ def _model_for(frame: pd.DataFrame, upstream: Mapping[str, dict]) -> tuple[Fuzzy
     return model, fz
 
 
-def identifiability_columns(
-    model: FuzzyModel,
-    X: np.ndarray,
-    X_fit: np.ndarray,
-    directions: dict[str, np.ndarray],
-    cfg: DerivativesConfig,
-) -> dict[str, np.ndarray]:
-    """Identifiability of each direction (physical units, shape (n, d)) at every row of X."""
-    act = np.asarray(model.active_)
-    if act.size == 0:
-        return {k: np.zeros(X.shape[0]) for k in directions}
-    sd = np.asarray(model.x_scale_, dtype=float)
-    mean = np.asarray(model.x_mean_, dtype=float)
-    z_all = (X[:, act] - mean) / sd
-    stride = max(1, X_fit.shape[0] // cfg.ident_max_data)
-    z_fit = (X_fit[::stride, act] - mean) / sd
-    n = X.shape[0]
-    q_idx = np.unique(np.linspace(0, n - 1, min(cfg.ident_queries, n)).round().astype(int))
-    widths = pd_.local_widths(model, X[q_idx])[:, act] / sd * cfg.ident_bandwidth
-    # the path bends in standardised inputs (alpha ~ phi^2): keep the neighbourhood
-    # below the bend's scale so that its tangent is not taken for a twin
-    widths = np.minimum(widths, cfg.ident_max_width)
-    names = list(directions)
-    dirs = np.stack([directions[k][q_idx][:, act] / sd for k in names], axis=1)
-    # kinematic twins: products of the rig's angles, and of an angle with a rate
-    inputs = [model.feature_names_[j] for j in act]
-    angles = np.array([name in ANGLE_INPUTS for name in inputs])
-    ident_q = twin_identifiability(z_fit, z_all[q_idx], dirs, widths, quadratic=angles)
-    # every row takes the value of its nearest query point (standardised inputs)
-    _, nearest = cKDTree(z_all[q_idx]).query(z_all)
-    return {k: ident_q[nearest, j] for j, k in enumerate(names)}
-
-
 def compute(
     model: FuzzyModel,
     X: np.ndarray,
@@ -204,29 +170,25 @@ def compute(
     def col(name: str) -> np.ndarray:
         return X[:, names.index(name)] if name in names else np.zeros(n)
 
-    widths = pd_.local_widths(model, X)
+    widths = md.local_widths(model, X)
     grad = model.gradient(X, method="central", rel_step=cfg.rel_step)
     out: dict[str, np.ndarray] = {}
     for key, inp in INPUT_OF.items():
         out[key] = grad[:, names.index(inp)] if inp in names else np.zeros(n)
-    out["cl_alpha_phi"] = pd_.cross_partial(
+    out["cl_alpha_phi"] = md.cross_partial(
         model, X, names, pd_.ALPHA, pd_.PHI, widths, cfg.rel_step
     )
-    phi = col(pd_.PHI) if pd_.PHI in names else _phi_from(X, names, theta_rad)
-    alpha = (
-        col(pd_.ALPHA)
-        if pd_.ALPHA in names
-        else np.arctan2(np.cos(phi) * np.sin(theta_rad), np.cos(theta_rad))
-    )
+    phi = pd_.roll_angle(X, names, theta_rad)
+    alpha = col(pd_.ALPHA) if pd_.ALPHA in names else ftr_alpha_beta(phi, theta_rad)[0]
     stiff_dir, damp_dir = pd_.path_directions(names, phi, theta_rad)
-    dbdphi = np.sin(np.arctan2(np.cos(phi) * np.sin(theta_rad), np.cos(theta_rad)))
+    _, dbdphi = ftr_path_slopes(phi, theta_rad)
     out.update(
         pd_.paper_combinations(
             out, alpha, phi, col(pd_.P_HAT), col(pd_.BETADOT), dbdphi, b_over_2v_s
         )
     )
-    out["dcl_dphi_total"] = pd_.directional_derivative(model, X, stiff_dir, widths, cfg.rel_step)
-    out["damping_total"] = pd_.directional_derivative(model, X, damp_dir, widths, cfg.rel_step)
+    out["dcl_dphi_total"] = md.directional_derivative(model, X, stiff_dir, widths, cfg.rel_step)
+    out["damping_total"] = md.directional_derivative(model, X, damp_dir, widths, cfg.rel_step)
     out["stiffness_k"] = -out["dcl_dphi_total"]
     directions = {key: pd_.axis(names, inp, n) for key, inp in INPUT_OF.items()}
     directions["clp_osc"] = (
@@ -238,7 +200,16 @@ def compute(
         names, phi, theta_rad, col(pd_.P_HAT)
     )
     directions["damping_total"] = damp_dir
-    ident = identifiability_columns(model, X, X_fit, directions, cfg)
+    ident = md.identifiability_columns(
+        model,
+        X,
+        X_fit,
+        directions,
+        queries=cfg.ident_queries,
+        bandwidth=cfg.ident_bandwidth,
+        max_width=cfg.ident_max_width,
+        max_data=cfg.ident_max_data,
+    )
     for key in INPUT_OF:
         out[f"{key}_ident"] = ident[key]
     out["cl_alpha_phi_ident"] = np.minimum(ident["clalpha"], ident["clphi"])
@@ -248,22 +219,6 @@ def compute(
     out["dcl_dphi_total_ident"] = ident["dcl_dphi_total"]
     out["damping_total_ident"] = ident["damping_total"]
     return out
-
-
-def _total_directions(X: np.ndarray, names: list[str], theta_rad: np.ndarray) -> dict:
-    """Directions of ``dcl_dphi_total`` and ``damping_total`` at each row."""
-    phi = X[:, names.index(pd_.PHI)] if pd_.PHI in names else _phi_from(X, names, theta_rad)
-    stiff_dir, damp_dir = pd_.path_directions(names, phi, theta_rad)
-    return {"dcl_dphi_total": stiff_dir, "damping_total": damp_dir}
-
-
-def _totals(model: FuzzyModel, X: np.ndarray, directions: dict, cfg: DerivativesConfig) -> dict:
-    """The path totals of ``model`` at ``X`` (central differences, cell-width steps)."""
-    widths = pd_.local_widths(model, X)
-    return {
-        key: pd_.directional_derivative(model, X, d, widths, cfg.rel_step)
-        for key, d in directions.items()
-    }
 
 
 def bootstrap_totals(
@@ -290,11 +245,12 @@ def bootstrap_totals(
     resid = y - model.predict(X)
     block = int(min(max(2 * acf_bandwidth(resid), 20), max(X.shape[0] // 4, 1)))
     rng = np.random.default_rng(cfg.seed)
-    directions = _total_directions(X, names, theta_rad)
+    phi = pd_.roll_angle(X, names, theta_rad)
     reps: dict[str, list[np.ndarray]] = {"dcl_dphi_total": [], "damping_total": []}
     for _ in range(cfg.bootstrap):
         idx = moving_block_bootstrap(X.shape[0], block, rng)
-        for key, v in _totals(fit_fixed(X[idx], y[idx], names, nodes), X, directions, cfg).items():
+        m = fit_fixed(X[idx], y[idx], names, nodes)
+        for key, v in md.totals_along_path(m, X, names, phi, theta_rad, cfg.rel_step).items():
             reps[key].append(v)
     out: dict[str, Any] = {"bootstrap_block_rows": block, "bootstrap_replicates": cfg.bootstrap}
     for key, values in reps.items():
@@ -354,11 +310,12 @@ def structure_spread(
     than from the data.
     """
     structures = equally_good_structures(model, cfg.structure_tolerance, cfg.max_structures)
-    directions = _total_directions(X, names, theta_rad)
+    phi = pd_.roll_angle(X, names, theta_rad)
     values: dict[str, list[np.ndarray]] = {"dcl_dphi_total": [], "damping_total": []}
     for struct in structures:
         m = FuzzyModel(nodes={k: v for k, v in struct.items() if k in names}, cv_blocks=0)
-        for key, v in _totals(m.fit(X, y, names), X, directions, cfg).items():
+        m.fit(X, y, names)
+        for key, v in md.totals_along_path(m, X, names, phi, theta_rad, cfg.rel_step).items():
             values[key].append(v)
     out: dict[str, Any] = {"structures_compared": structures}
     for key, vals in values.items():
@@ -367,15 +324,6 @@ def structure_spread(
         med = np.median(arr, axis=1)
         out[f"{key}_median_structure_range"] = [float(med.min()), float(med.max())]
     return out
-
-
-def _phi_from(X: np.ndarray, names: list[str], theta_rad: np.ndarray) -> np.ndarray:
-    """Roll angle from beta (``sin b = sin phi sin theta``) when phi is not an input."""
-    if pd_.BETA not in names:
-        return np.zeros(X.shape[0])
-    beta = X[:, names.index(pd_.BETA)]
-    s = np.clip(np.sin(beta) / np.maximum(np.sin(np.abs(theta_rad)), 1e-12), -1.0, 1.0)
-    return np.arcsin(s)
 
 
 def run(
@@ -391,10 +339,12 @@ def run(
     kept = kept_mask(frame, bool(fz.get("fuzzy_used_filter", True)))
     X_all = frame[names].to_numpy(dtype=float)
     X = X_all[kept]
-    if "theta_rad" in frame.columns:
-        theta = frame["theta_rad"].to_numpy(dtype=float)[kept]
-    else:
-        theta = np.full(X.shape[0], np.deg2rad(float(meta["theta_deg"])))
+    if "theta_rad" not in frame.columns:
+        raise RunDataError(
+            "stages.derivatives: expected column 'theta_rad' (the sting pitch, written by "
+            "ingest), found none"
+        )
+    theta = frame["theta_rad"].to_numpy(dtype=float)[kept]
     b2v = float(meta["span_m"]) / (2.0 * float(meta["velocity_mps"]))
     cols = compute(model, X, names, theta, b2v, X, cfg)
     out = frame.copy()

@@ -42,6 +42,7 @@ import numpy as np
 import pandas as pd
 
 from rollpipe.errors import RunDataError
+from rollpipe.models import model_derivatives as pd_
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.fuzzy_fitting import (
     fit_fixed,
@@ -52,7 +53,6 @@ from rollpipe.models.fuzzy_fitting import (
 )
 from rollpipe.models.replay import TabulatedAero, replay_run, replay_windows, window_starts
 from rollpipe.options import option
-from rollpipe.physics import derivatives as pd_
 from rollpipe.physics import motion
 from rollpipe.physics.identity import TERMS, identity_regression
 from rollpipe.sim.rig import RigParams, rig_from_metadata

@@ -8,6 +8,7 @@ from rollpipe.physics.kinematics import (
     ftr_alpha_beta,
     ftr_path_slopes,
     ftr_rates,
+    roll_from_sideslip,
 )
 
 
@@ -21,6 +22,17 @@ def test_alpha_beta_satisfy_rig_relations(theta_deg):
     # every sample lies on the surface of RUN_FORMAT.md
     lhs = np.sin(beta) * np.sqrt(np.cos(phi) ** 2 + np.tan(alpha) ** 2)
     np.testing.assert_allclose(lhs, np.sin(phi) * np.tan(alpha), atol=1e-12)
+
+
+@pytest.mark.parametrize("theta_deg", [4.85, 30.0])
+def test_roll_from_sideslip_inverts_the_rig_kinematics(theta_deg):
+    phi = np.linspace(-1.48, 1.48, 301)
+    theta = np.full(phi.size, np.deg2rad(theta_deg))
+    _, beta = ftr_alpha_beta(phi, theta)
+    np.testing.assert_allclose(roll_from_sideslip(beta, theta), phi, atol=1e-9)
+    # at theta = 0 beta does not determine phi: finite, clipped to the branch
+    out = roll_from_sideslip(np.array([0.0, 0.1, -0.1]), np.zeros(3))
+    np.testing.assert_array_equal(out, [0.0, np.pi / 2, -np.pi / 2])
 
 
 def test_path_slopes_match_finite_differences():
