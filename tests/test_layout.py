@@ -117,7 +117,8 @@ def test_numpy_to_plain_in_one_place():
 
 
 def test_no_theta_rad_fallback():
-    """Ingest always writes theta_rad: nobody substitutes a default for a missing one."""
+    """Ingest always writes theta_rad: nobody substitutes a default for a missing one
+    (``x if "theta_rad" in frame.columns else y``; refusing a missing one is fine)."""
     where = []
     for rel, tree in TREES.items():
         for node in ast.walk(tree):
@@ -125,7 +126,7 @@ def test_no_theta_rad_fallback():
                 isinstance(node, ast.Compare)
                 and isinstance(node.left, ast.Constant)
                 and node.left.value == "theta_rad"
-                and any(isinstance(op, ast.In | ast.NotIn) for op in node.ops)
+                and any(isinstance(op, ast.In) for op in node.ops)
             ):
                 where.append(f"{rel}:{node.lineno}")
     assert not where, f"theta_rad fallback at {where}"

@@ -28,16 +28,13 @@ import numpy as np
 import pandas as pd
 
 from rollpipe.models.blocks import block_labels
+from rollpipe.models.fuzzy_fitting import fit_fixed, iv_refit
+from rollpipe.models.model_derivatives import directional_derivative
 from rollpipe.models.replay import TabulatedAero, Window, replay_windows, window_starts
-from rollpipe.physics import derivatives as pd_
 from rollpipe.physics import motion
+from rollpipe.physics.derivatives import path_directions
 from rollpipe.physics.identity import IdentityFit, identity_regression
 from rollpipe.physics.rig import RigParams, normal_force_coefficients, rig_from_metadata
-
-# the fuzzy refits still live in the stages (moving to rollpipe.models): a circular
-# import, so rollpipe.stages.discrepancy imports this module, not names from it
-from rollpipe.stages.filter import fit_fixed
-from rollpipe.stages.fuzzy_fit import iv_refit
 
 #: cause -> (identity terms it needs significant, parameter name, identity term of it)
 CAUSES = {
@@ -237,9 +234,9 @@ class ReplayLoop:
         x = self.x[self.kept]
         phi = self.phi[self.kept]
         theta = self.frame["theta_rad"].to_numpy(dtype=float)[self.kept]
-        _, damp_dir = pd_.path_directions(self.names, phi, theta)
-        widths = pd_.local_widths(model, x)
-        return float(np.median(pd_.directional_derivative(model, x, damp_dir, widths)))
+        _, damp_dir = path_directions(self.names, phi, theta)
+        widths = model.local_cell_widths(x)
+        return float(np.median(directional_derivative(model, x, damp_dir, widths)))
 
     def extension(self, cause: str, value: Mapping[str, float]) -> tuple[TabulatedAero, RigParams]:
         """The baseline extended by a rig cause with the identity estimates ``value``."""

@@ -46,12 +46,12 @@ import pandas as pd
 
 from rollpipe.errors import RunDataError
 from rollpipe.models import loop as replay_loop
+from rollpipe.models.fuzzy_fitting import fitted_model, kept_mask, rebuild_model
 from rollpipe.models.replay import replay_run
 from rollpipe.options import option
 from rollpipe.physics.identity import TERMS
 from rollpipe.physics.motion import second_half_summary
 from rollpipe.stages.base import Contract, StageResult, StageSpec
-from rollpipe.stages.fuzzy_fit import fitted_model, kept_mask, rebuild_model
 
 COLUMNS = ("phi_replay_rad", "phi_window_rad", "window_error_deg")
 

@@ -38,31 +38,22 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.errors import ConfigError, RunDataError
-from rollpipe.models.blocks import block_labels
+from rollpipe.columns import STATE_INPUTS
+from rollpipe.errors import ConfigError
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.fuzzy_fitting import (
+    check_nodes,
+    fit_fixed,
+    fixed_structure,
+    heldout_r2_all,
+    model_inputs,
+    target_values,
+)
 from rollpipe.options import option
+from rollpipe.physics.stats import r2_score
 from rollpipe.stages.base import Contract, StageResult, StageSpec
 
 COLUMNS = ("kept", "removed_in_pass")
-
-#: the first paper's eight motion variables, as rollpipe columns
-PAPER_INPUTS = (
-    "alpha_rad",
-    "beta_rad",
-    "phi_rad",
-    "p_hat",
-    "k_local",
-    "mach",
-    "alphadot_hat",
-    "betadot_hat",
-)
-#: rollpipe's default: the instantaneous state and rates. ``k_local`` (a property of the
-#: motion's recent history, ill-defined when the model sits still) and ``mach`` are
-#: left out: on a simulated free decay the search used ``k_local`` as an amplitude proxy
-#: and the total damping came out with the wrong sign (RMS error 2.5x the truth's RMS,
-#: 0.21x without it). List PAPER_INPUTS in the config to reproduce the paper.
-STATE_INPUTS = ("alpha_rad", "beta_rad", "phi_rad", "p_hat", "alphadot_hat", "betadot_hat")
 MAD_TO_SD = 1.4826
 
 
@@ -103,80 +94,6 @@ def resolved_thresholds(cfg: FilterConfig) -> tuple[float, ...]:
             )
         return th
     return (6.0, 4.0, 3.0, 2.5) if cfg.mode == "mad" else (1000.0, 500.0, 200.0, 100.0, 50.0)
-
-
-def model_inputs(frame: pd.DataFrame, inputs: tuple[str, ...], where: str) -> list[str]:
-    """Configured inputs present in ``frame``; missing ones are an error naming them."""
-    missing = [c for c in inputs if c not in frame.columns]
-    if missing:
-        raise RunDataError(
-            f"{where}: expected input columns {missing} in the frame, found none "
-            f"(available: {', '.join(map(str, frame.columns))})"
-        )
-    if not inputs:
-        raise ConfigError(f"{where}: expected at least one input, got none")
-    return list(inputs)
-
-
-def target_values(frame: pd.DataFrame, target: str, where: str) -> np.ndarray:
-    """The target column as floats (``cl_corr`` needs the friction stage)."""
-    if target not in frame.columns:
-        hint = " (run the friction stage first)" if target == "cl_corr" else ""
-        raise RunDataError(f"{where}: expected target column '{target}'{hint}, found none")
-    return frame[target].to_numpy(dtype=float)
-
-
-def check_nodes(nodes: Any, inputs: list[str], where: str) -> dict | None:
-    """Validate a ``nodes`` mapping from the config (counts or positions per input)."""
-    if nodes is None:
-        return None
-    if not isinstance(nodes, Mapping):
-        raise ConfigError(f"{where}: expected a mapping input -> node count, got {nodes!r}")
-    for key, value in nodes.items():
-        if key not in inputs:
-            raise ConfigError(f"{where}.{key}: not one of the inputs {inputs}")
-        ok = (isinstance(value, int) and not isinstance(value, bool) and value >= 1) or (
-            isinstance(value, list | tuple) and len(value) >= 1
-        )
-        if not ok:
-            raise ConfigError(
-                f"{where}.{key}: expected a node count >= 1 or positions, got {value!r}"
-            )
-    return dict(nodes)
-
-
-def r2_score(y: np.ndarray, pred: np.ndarray) -> float:
-    """Coefficient of determination ``1 - SS_res / SS_tot`` (NaN for a constant ``y``)."""
-    ss = float(np.sum((y - y.mean()) ** 2))
-    return 1.0 - float(np.sum((y - pred) ** 2)) / ss if ss > 0 else float("nan")
-
-
-def fixed_structure(model: FuzzyModel) -> dict[str, list[float]]:
-    """The fitted node positions of every active input, as plain lists [input units]."""
-    return {name: [float(v) for v in t] for name, t in model.nodes_.items()}
-
-
-def fit_fixed(
-    x: np.ndarray, y: np.ndarray, names: list[str], nodes: dict, cv_blocks: int = 0
-) -> FuzzyModel:
-    """Fuzzy model with the given node positions (no search)."""
-    usable = {k: v for k, v in nodes.items() if k in names}
-    return FuzzyModel(nodes=usable, cv_blocks=cv_blocks).fit(x, y, names)
-
-
-def heldout_r2_all(
-    x: np.ndarray, y: np.ndarray, names: list[str], nodes: dict, kept: np.ndarray, n_blocks: int
-) -> float:
-    """R^2 over all points, each block predicted by a model fitted on the others' kept points."""
-    labels = block_labels(y.size, n_blocks)
-    pred = np.empty_like(y)
-    for b in range(n_blocks):
-        test = labels == b
-        train = ~test & kept
-        if train.sum() < 10:
-            return float("nan")
-        pred[test] = fit_fixed(x[train], y[train], names, nodes).predict(x[test])
-    return r2_score(y, pred)
 
 
 def run(

@@ -140,7 +140,7 @@ def test_each_verdict_column_has_one_declared_source():
     """The verdict row is filled from declared fields: one stage per column and test type."""
     from rollpipe.verdicts import SCHEMA
 
-    for test_type, order in CANONICAL_ORDER.items():
+    for order in CANONICAL_ORDER.values():
         seen: dict[str, str] = {}
         for name in order:
             for column in REGISTRY[name].verdict:
