@@ -16,15 +16,13 @@ import tracemalloc
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "stages"))
-
-from _chain_runs import SAMPLE_EFFECTS, WING_ROCK, simulate  # noqa: E402
 
 from bench._timing import median_time  # noqa: E402
 from rollpipe.columns import PAPER_INPUTS  # noqa: E402
 from rollpipe.models.fuzzy import FuzzyModel  # noqa: E402
 from rollpipe.stages import classify, derivatives, fuzzy_fit  # noqa: E402
 from rollpipe.stages import filter as filter_stage  # noqa: E402
+from tests.stages._chain_runs import SAMPLE_EFFECTS, WING_ROCK, after, simulate  # noqa: E402
 
 
 def _median_s(fn, repeats: int) -> float:
@@ -39,7 +37,7 @@ def main() -> None:
     n = len(frame)
     r1 = filter_stage.run(frame, meta, filter_stage.FilterConfig(inputs=PAPER_INPUTS), {})
     r2 = fuzzy_fit.run(
-        r1.frame, meta, fuzzy_fit.FuzzyFitConfig(inputs=PAPER_INPUTS), {"filter": r1.scalars}
+        r1.frame, meta, fuzzy_fit.FuzzyFitConfig(inputs=PAPER_INPUTS), after(filter=r1)
     )
     names = list(fuzzy_fit.FuzzyFitConfig(inputs=PAPER_INPUTS).inputs)
     kept = r1.frame["kept"].to_numpy()
@@ -49,14 +47,12 @@ def main() -> None:
     def chain() -> None:
         a = filter_stage.run(frame, meta, filter_stage.FilterConfig(inputs=PAPER_INPUTS), {})
         b = fuzzy_fit.run(
-            a.frame, meta, fuzzy_fit.FuzzyFitConfig(inputs=PAPER_INPUTS), {"filter": a.scalars}
+            a.frame, meta, fuzzy_fit.FuzzyFitConfig(inputs=PAPER_INPUTS), after(filter=a)
         )
-        c = derivatives.run(
-            b.frame, meta, derivatives.DerivativesConfig(), {"fuzzy_fit": b.scalars}
-        )
+        c = derivatives.run(b.frame, meta, derivatives.DerivativesConfig(), after(fuzzy_fit=b))
         classify.run(c.frame, meta, classify.ClassifyConfig(), {})
 
-    r3 = derivatives.run(r2.frame, meta, derivatives.DerivativesConfig(), {"fuzzy_fit": r2.scalars})
+    r3 = derivatives.run(r2.frame, meta, derivatives.DerivativesConfig(), after(fuzzy_fit=r2))
     rows = {
         "filter stage (search on all points + passes + held-out R^2)": _median_s(
             lambda: filter_stage.run(
@@ -75,7 +71,7 @@ def main() -> None:
         ),
         "derivatives stage (all columns + identifiability)": _median_s(
             lambda: derivatives.run(
-                r2.frame, meta, derivatives.DerivativesConfig(), {"fuzzy_fit": r2.scalars}
+                r2.frame, meta, derivatives.DerivativesConfig(), after(fuzzy_fit=r2)
             ),
             args.repeats,
         ),

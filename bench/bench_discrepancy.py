@@ -18,11 +18,11 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench._timing import median_time  # noqa: E402
-from rollpipe.models.fuzzy_fitting import fitted_model, kept_mask  # noqa: E402
 from rollpipe.models.loop import ReplayLoop  # noqa: E402
 from rollpipe.sim import load_spec, simulate_run  # noqa: E402
 from rollpipe.stages import discrepancy  # noqa: E402
-from tests.stages._chain_runs import through_fuzzy_fit  # noqa: E402
+from rollpipe.stages.handoffs import FittedFuzzy, IngestSummary  # noqa: E402
+from tests.stages._chain_runs import after, through_fuzzy_fit  # noqa: E402
 
 SPEC = Path(__file__).resolve().parents[1] / "configs" / "synth" / "hidden_effects.yaml"
 
@@ -30,17 +30,16 @@ SPEC = Path(__file__).resolve().parents[1] / "configs" / "synth" / "hidden_effec
 def _prepared(run_id: str):
     (run,) = [r for r in load_spec(SPEC) if r.run_id == run_id]
     frame, meta, _ = simulate_run(run)
-    fitted, up = through_fuzzy_fit(frame, meta)
-    return fitted, meta, up
+    fitted, results = through_fuzzy_fit(frame, meta)
+    return fitted, meta, after(**results)
 
 
 def _bench(run_id: str, cfg: discrepancy.DiscrepancyConfig, repeats: int) -> None:
     frame, meta, up = _prepared(run_id)
-    fz = up["fuzzy_fit"]
-    model = fitted_model(fz)
-    kept = kept_mask(frame, bool(fz.get("fuzzy_used_filter", True)))
-    f_dom = float(up["ingest"]["f_dominant_hz"] or 0.0)
-    loop = ReplayLoop(frame, meta, cfg, model, kept, fz.get("fuzzy_nodes") or {}, f_dom)
+    fz = up.get(FittedFuzzy)
+    model = fz.model_for(frame)
+    f_dom = float(up.get(IngestSummary).f_dominant_hz or 0.0)
+    loop = ReplayLoop(frame, meta, cfg, model, fz.kept(frame), fz.nodes, f_dom)
     every = list(range(len(loop.starts)))
     tab, _ = median_time(lambda: loop.tabulate(model), repeats)
     rep, _ = median_time(lambda: loop.windows(loop.base_aero, loop.base_rig, every), repeats)

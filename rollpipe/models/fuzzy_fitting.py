@@ -3,8 +3,8 @@
 The filter, fuzzy_fit, derivatives and discrepancy stages share these: a model
 refitted with the node positions of another (:func:`fit_fixed`,
 :func:`fixed_structure`), the filter's held-out score (:func:`heldout_r2_all`), the
-fuzzy_fit result's model (:func:`fitted_model`, or :func:`rebuild_model` from its
-frame and scalars) and the instrumental-variable refit (:func:`iv_refit`).
+same fit rebuilt from a frame and the fuzzy_fit scalars (:func:`rebuild_model`) and
+the instrumental-variable refit (:func:`iv_refit`).
 """
 
 from __future__ import annotations
@@ -20,10 +20,6 @@ from rollpipe.errors import ConfigError, RunDataError
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.physics.stats import r2_score
-
-#: scalar key under which the fuzzy_fit stage passes its fitted model (private: the
-#: pipeline saves keys starting with ``_`` as files, not as metadata)
-MODEL_KEY = "_model"
 
 
 def fixed_structure(model: FuzzyModel) -> dict[str, list[float]]:
@@ -71,12 +67,6 @@ def heldout_r2_all(
             return float("nan")
         pred[test] = fit_fixed(x[train], y[train], names, nodes).predict(x[test])
     return r2_score(y, pred)
-
-
-def fitted_model(scalars: Mapping[str, Any]) -> FuzzyModel | None:
-    """The fitted model in a fuzzy_fit result's scalars (``MODEL_KEY``), if there is one."""
-    model = scalars.get(MODEL_KEY)
-    return model if isinstance(model, FuzzyModel) else None
 
 
 def kept_mask(frame: pd.DataFrame, use_filter: bool = True) -> np.ndarray:

@@ -326,7 +326,9 @@ def heldout_turbulence_gain(loop: ReplayLoop) -> dict[str, Any]:
     return heldout_score(loop, "turbulence_bias", fold)
 
 
-def spectral_check(loop: ReplayLoop, model: Any, cls: Mapping[str, Any]) -> dict[str, Any]:
+def spectral_check(
+    loop: ReplayLoop, model: Any, spectral_damping_total: float | None
+) -> dict[str, Any]:
     """The model's damping against the spectrum's (classify, stationary stable runs).
 
     A deterministic replay cannot arbitrate the damping of a turbulence-driven run (it
@@ -336,11 +338,11 @@ def spectral_check(loop: ReplayLoop, model: Any, cls: Mapping[str, Any]) -> dict
     Returns
     -------
     dict
-        Empty without ``spectral_damping_total`` in ``cls``; else ``model``,
+        Empty without the spectrum's ``spectral_damping_total`` (classify); else ``model``,
         ``spectrum``, ``iv`` (damping_total [-] of the model, of the spectrum, of the IV
         refit), ``agree`` and the evidence ``text``.
     """
-    spec = cls.get("spectral_damping_total")
+    spec = spectral_damping_total
     if spec is None:
         return {}
     mine = loop.damping_median(model)

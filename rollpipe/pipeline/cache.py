@@ -8,6 +8,7 @@ equals the key of the work about to be done is up to date and is not recomputed.
 from __future__ import annotations
 
 import importlib
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ __all__ = [
     "base_info",
     "is_fresh",
     "known_test_type",
-    "load_objects",
+    "SavedModels",
     "save_objects",
     "stage_key",
 ]
@@ -66,18 +67,32 @@ def save_objects(objects: dict[str, Any], stem: Path) -> dict[str, dict[str, str
     for key, obj in objects.items():
         if obj is None or not hasattr(obj, "save"):
             continue
-        path = stem.with_name(f"{stem.stem}.{key.lstrip('_')}.npz")
+        path = stem.with_name(f"{stem.stem}.{key}.npz")
         obj.save(path)
         cls = type(obj)
         saved[key] = {"path": path.name, "class": f"{cls.__module__}:{cls.__qualname__}"}
     return saved
 
 
-def load_objects(saved: dict[str, dict[str, str]], run_dir: Path) -> dict[str, Any]:
-    """Load the objects :func:`save_objects` recorded in an artifact's metadata."""
-    out = {}
-    for key, entry in (saved or {}).items():
-        module, _, qualname = entry["class"].partition(":")
-        cls = getattr(importlib.import_module(module), qualname)
-        out[key] = cls.load(run_dir / entry["path"])
-    return out
+class SavedModels(Mapping[str, Any]):
+    """The objects :func:`save_objects` recorded in an artifact's metadata, each loaded
+    from its file when first read (a model nobody asks for is never loaded)."""
+
+    def __init__(self, saved: dict[str, dict[str, str]] | None, run_dir: Path) -> None:
+        self._saved = dict(saved or {})
+        self._dir = run_dir
+        self._loaded: dict[str, Any] = {}
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self._loaded:
+            entry = self._saved[key]
+            module, _, qualname = entry["class"].partition(":")
+            cls = getattr(importlib.import_module(module), qualname)
+            self._loaded[key] = cls.load(self._dir / entry["path"])
+        return self._loaded[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._saved)
+
+    def __len__(self) -> int:
+        return len(self._saved)

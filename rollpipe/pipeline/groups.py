@@ -27,6 +27,7 @@ from rollpipe.pipeline.outcomes import GroupOutcome, ProgressFn, RunOutcome
 from rollpipe.plots import group_figures
 from rollpipe.stages import REGISTRY
 from rollpipe.stages.base import GroupMember
+from rollpipe.stages.handoffs import Upstream
 from rollpipe.verdicts import verdict_row
 
 
@@ -34,7 +35,18 @@ def _group_members(outcomes: list[RunOutcome]) -> list[GroupMember]:
     def loader(path: Path):
         return lambda: read_artifact(path)[0]
 
-    return [GroupMember(o.run_id, o.meta, o.scalars, loader(o.last_artifact)) for o in outcomes]
+    def handoffs(o: RunOutcome) -> Upstream:
+        up = Upstream()
+        for name, scalars in o.stage_scalars.items():
+            kind = REGISTRY[name].handoff
+            if kind is not None:
+                up.put(kind, lambda kind=kind, s=scalars: kind.from_outputs(s, {}))
+        return up
+
+    return [
+        GroupMember(o.run_id, o.meta, o.scalars, loader(o.last_artifact), handoffs(o))
+        for o in outcomes
+    ]
 
 
 def process_groups(
@@ -106,7 +118,7 @@ class _GroupWork:
         self.outcome.scalars = info.get("scalars", {})
 
     def compute(self) -> Produced:
-        state: dict[str, Any] = {}
+        state: dict[type, Any] = {}
         table = None
         per_run: dict[str, dict] = {o.run_id: {} for o in self.members}
         scalars: dict[str, Any] = {}

@@ -28,6 +28,8 @@ class RunOutcome:
     meta: dict[str, Any] = field(default_factory=dict)
     #: every run-level stage's scalars (what group stages see of the run)
     scalars: dict[str, Any] = field(default_factory=dict)
+    #: each run-level stage's own scalars, by stage (the members' hand-offs in groups)
+    stage_scalars: dict[str, dict[str, Any]] = field(default_factory=dict)
     #: the verdict-table values, each from the stage that declares its column
     verdict_fields: dict[str, Any] = field(default_factory=dict)
     last_artifact: Path | None = None

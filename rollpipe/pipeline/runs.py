@@ -6,6 +6,7 @@ columns and scalars -> ``<out>/<run_id>/NN_<stage>.parquet`` -> a verdict row.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -16,9 +17,9 @@ from rollpipe.io.artifacts import artifact_name, read_artifact
 from rollpipe.io.runfile import NanPolicy, RunRef, input_hash, read_run
 from rollpipe.options import as_dict
 from rollpipe.pipeline.cache import (
+    SavedModels,
     base_info,
     known_test_type,
-    load_objects,
     save_objects,
     stage_key,
 )
@@ -27,6 +28,7 @@ from rollpipe.pipeline.loop import Figures, Produced, Step, run_steps
 from rollpipe.pipeline.outcomes import ProgressFn, RunOutcome
 from rollpipe.plots import run_figures
 from rollpipe.stages import REGISTRY
+from rollpipe.stages.handoffs import Upstream
 from rollpipe.verdicts import verdict_row
 
 
@@ -67,13 +69,19 @@ class _RunWork:
         self.names: tuple[str, ...] = ()
         self.frame: pd.DataFrame | None = None
         self.scalars: dict[str, Any] = {}
-        self.upstream: dict[str, dict] = {}
-        self.saved: dict[str, dict] = {}  # objects saved by each stage (fitted models)
+        self.upstream = Upstream()  # the stages' typed hand-offs
 
-    def declare(self, name: str, scalars: dict[str, Any]) -> None:
-        """Take the verdict columns stage ``name`` declares from its scalars."""
+    def hand_on(self, name: str, scalars: dict[str, Any], models: Mapping[str, Any]) -> None:
+        """Stage ``name``'s results: its typed hand-off for later stages, its declared
+        verdict columns, its scalars for the group stages."""
+        spec = REGISTRY[name]
+        if spec.handoff is not None:
+            kind = spec.handoff
+            self.upstream.put(kind, lambda: kind.from_outputs(scalars, models))
         fields = self.outcome.verdict_fields
-        fields.update({c: scalars[c] for c in REGISTRY[name].verdict if c in scalars})
+        fields.update({c: scalars[c] for c in spec.verdict if c in scalars})
+        self.outcome.stage_scalars[name] = scalars
+        self.scalars.update(scalars)
 
     def read(self) -> None:
         self.run = read_run(self.ref, nan_policy(self.cfg))
@@ -82,12 +90,10 @@ class _RunWork:
     def reuse(self, i: int, key: str, path: Path, info: dict[str, Any], report: bool) -> None:
         name = self.names[i]
         self.current = name
-        self.upstream[name] = info.get("scalars", {})
-        self.saved[name] = info.get("objects", {})
+        scalars = info.get("scalars", {})
+        self.hand_on(name, scalars, SavedModels(info.get("objects"), self.run_dir))
         if report and self.run is None:
             self.outcome.notes += info.get("notes", [])
-        self.scalars.update(self.upstream[name])
-        self.declare(name, self.upstream[name])
         self.frame = None
         self.outcome.last_artifact, self.outcome.last_key = path, key
 
@@ -103,18 +109,14 @@ class _RunWork:
                 frame = self.run.frame
             else:
                 frame, _ = read_artifact(self.run_dir / artifact_name(i, self.names[i - 1]))
-        for prev, entry in self.saved.items():  # fitted objects of skipped stages
-            if entry and not any(k in self.upstream[prev] for k in entry):
-                self.upstream[prev] = {**self.upstream[prev], **load_objects(entry, self.run_dir)}
         result = spec.run(frame, self.meta, stage_cfg, self.upstream)
-        objects = {k: v for k, v in result.scalars.items() if k.startswith("_")}
-        stage_scalars = {k: v for k, v in result.scalars.items() if not k.startswith("_")}
+        stage_scalars = dict(result.scalars)
         first_read = i == 0 and self.run is not None
         if first_read:
             stage_scalars["sampling"] = self.run.sampling
         notes = (self.run.notes if first_read else []) + result.notes
         self.outcome.notes += result.notes
-        self.saved[name] = save_objects(objects, path)
+        saved = save_objects(result.models, path)
         info = {
             **base_info(key, stage_scalars, notes, cfg_dict),
             "stage": name,
@@ -123,11 +125,9 @@ class _RunWork:
             "input_files": [
                 str(p.resolve()) for p in (self.ref.data_path, self.ref.sidecar_path) if p
             ],
-            "objects": self.saved[name],
+            "objects": saved,
         }
-        self.upstream[name] = {**stage_scalars, **objects}
-        self.scalars.update(stage_scalars)
-        self.declare(name, stage_scalars)
+        self.hand_on(name, stage_scalars, result.models)
         self.frame = result.frame
         self.outcome.last_artifact, self.outcome.last_key = path, key
         meta, out_frame = self.meta, result.frame

@@ -25,8 +25,9 @@ from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel
 from rollpipe.models.atf_compare import cross_plot_estimate
 from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
-from rollpipe.stages._series import fr_from_dict, fr_to_dict, series_id
+from rollpipe.stages._series import fr_to_dict, series_id
 from rollpipe.stages.base import Contract, GroupMember, GroupResult, StageSpec
+from rollpipe.stages.handoffs import SeriesFit, SeriesPoint
 
 MIN_FREQUENCIES = 3
 
@@ -45,7 +46,7 @@ class AtfFitConfig:
 def _series_fr(members: list[GroupMember]) -> tuple[FrequencyResponse, list[str]]:
     parts, owners = [], []
     for m in members:
-        fr = fr_from_dict(m.scalars["fr"])
+        fr = m.get(SeriesPoint).fr
         parts.append(fr)
         owners += [m.run_id] * fr.frequency_hz.size
     order = np.argsort(np.concatenate([p.frequency_hz for p in parts]), kind="stable")
@@ -62,7 +63,7 @@ def run_group(members: list[GroupMember], cfg: AtfFitConfig, state: dict[str, An
     table = pd.DataFrame({"series_id": sid, "run_id": owners, **fr.columns()})
     scalars: dict[str, Any] = {"series_id": sid, "n_runs": len(members), "n_frequencies": n}
     per_run_common: dict[str, Any] = {"series_id": sid}
-    state_out: dict[str, Any] = {"fr": fr}
+    state_out: dict[type, Any] = {SeriesFit: SeriesFit(fr)}
     if n < MIN_FREQUENCIES:
         reason = (
             f"series {sid}: {n} frequenc{'y' if n == 1 else 'ies'}; the transfer function "
@@ -125,7 +126,7 @@ def run_group(members: list[GroupMember], cfg: AtfFitConfig, state: dict[str, An
     )
     per_run_common.update(summary)
     per_run_common["verdict_evidence"] = evidence
-    state_out.update(qs=qs, atf=atf)
+    state_out[SeriesFit] = SeriesFit(fr, qs, atf)
     plot_data = {  # plain values: the figures are drawn (and redrawn) by rollpipe.plots
         "series_id": sid,
         "fr": fr_to_dict(fr),

@@ -61,11 +61,19 @@ ContractFn = Callable[[Any, str], Contract]
 
 @dataclass
 class StageResult:
-    """A stage's output: the run's frame with the stage's columns, and scalars."""
+    """A stage's output: the run's frame with the stage's columns, scalars, fitted models.
+
+    ``scalars`` are JSON-able (the artifact's metadata, the verdict table through
+    ``StageSpec.verdict``); ``models`` are fitted objects by their contract name (e.g.
+    ``fuzzy_model``), saved beside the artifact when they have ``save``/``load``. Later
+    stages read neither by key: they get the stage's typed hand-off
+    (``StageSpec.handoff``, :mod:`rollpipe.stages.handoffs`).
+    """
 
     frame: pd.DataFrame
     scalars: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    models: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -78,6 +86,12 @@ class GroupMember:
     scalars: dict[str, Any]
     #: loads the frame of the run's last run-level artifact (lazily: it may be large)
     load_frame: Callable[[], pd.DataFrame]
+    #: the run's typed hand-offs (:class:`rollpipe.stages.handoffs.Upstream`)
+    upstream: Any = None
+
+    def get(self, kind: type) -> Any:
+        """The run's hand-off of type ``kind`` (e.g. its ``SeriesPoint``), or None."""
+        return self.upstream.get(kind) if self.upstream is not None else None
 
 
 @dataclass
@@ -93,15 +107,15 @@ class GroupResult:
     #: what the stage's report figures need (drawn by :mod:`rollpipe.plots` after the
     #: stage, never by the stage itself); empty when there is nothing to draw
     plot_data: dict[str, Any] = field(default_factory=dict)
-    #: passed to later group stages of the same group
-    state: dict[str, Any] = field(default_factory=dict)
+    #: typed results passed to later group stages of the same group, by type
+    state: dict[type, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
 
-#: ``run(frame, meta, cfg, upstream) -> StageResult``; ``upstream`` maps earlier
-#: stage names to their scalars.
-StageFn = Callable[[pd.DataFrame, dict[str, Any], Any, Mapping[str, dict[str, Any]]], StageResult]
-GroupFn = Callable[[list[GroupMember], Any, dict[str, Any]], GroupResult]
+#: ``run(frame, meta, cfg, upstream) -> StageResult``; ``upstream`` holds the earlier
+#: stages' typed hand-offs (:class:`rollpipe.stages.handoffs.Upstream`).
+StageFn = Callable[[pd.DataFrame, dict[str, Any], Any, Any], StageResult]
+GroupFn = Callable[[list[GroupMember], Any, dict[type, Any]], GroupResult]
 
 
 @dataclass(frozen=True)
@@ -125,6 +139,8 @@ class StageSpec:
     requires: Contract | ContractFn = Contract()
     #: what it gives the stages after it, beyond ``columns`` (which it always gives)
     provides: Contract | ContractFn = Contract()
+    #: the typed result later stages read (a class with ``from_outputs(scalars, models)``)
+    handoff: type | None = None
     #: verdict-table columns (rollpipe.verdicts.SCHEMA) this stage fills from its scalars
     #: (group stages: from the scalars they give each member run); one stage per column
     #: and test type

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.models.campaign import CAMPAIGN_COLUMNS, DEFAULT_INPUTS, fit_campaign
+from rollpipe.models.campaign import CAMPAIGN_COLUMNS, DEFAULT_INPUTS, CampaignFit, fit_campaign
 from rollpipe.options import option
 from rollpipe.stages.base import Contract, GroupMember, GroupResult, StageSpec
 
@@ -104,7 +104,7 @@ def run_group(
         scalars=scalars,
         per_run=per_run,
         plot_data=plot_data,
-        state={"campaign": fit},
+        state={CampaignFit: fit},
         notes=[note],
     )
 

@@ -60,6 +60,7 @@ from rollpipe.errors import RunDataError
 from rollpipe.options import option
 from rollpipe.physics.verdict import Diagnosis, diagnose
 from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import ClassifyOutcome
 
 COLUMNS = ("wing_drop_event",)
 
@@ -244,4 +245,5 @@ SPEC = StageSpec(
         "lco_amplitude_deg",
         "lco_frequency_hz",
     ),
+    handoff=ClassifyOutcome,
 )

@@ -25,8 +25,9 @@ from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel
 from rollpipe.models.atf_compare import holdout_time_rms
 from rollpipe.options import option
 from rollpipe.physics.oscillation import FrequencyResponse
-from rollpipe.stages._series import fr_from_dict, series_id
+from rollpipe.stages._series import series_id
 from rollpipe.stages.base import Contract, GroupMember, GroupResult, StageSpec
+from rollpipe.stages.handoffs import IngestSummary, SeriesFit, SeriesPoint
 
 
 @dataclass(frozen=True)
@@ -49,9 +50,10 @@ def _motion(member: GroupMember, frame, smooth: bool):
     noise). The ingest's zero-phase Savitzky-Golay window smooths it instead.
     """
     t, x, y = (frame[c].to_numpy() for c in ("time_s", "motion_rad", "response"))
-    window = member.scalars.get("diff_window_samples")
-    if smooth and window and member.scalars.get("differentiator") == "savgol":
-        x = savgol_filter(x, int(window), int(member.scalars["diff_polyorder"]), mode="interp")
+    ingest = member.get(IngestSummary)
+    window = ingest.diff_window_samples if ingest else None
+    if smooth and window and ingest.differentiator == "savgol":
+        x = savgol_filter(x, int(window), int(ingest.diff_polyorder), mode="interp")
     return t, x, y
 
 
@@ -65,7 +67,7 @@ def _sine_holdout(members, atf, vel, length, smooth):
     res = {"qs": [], "atf": []}
     example = None
     for i, m in enumerate(members):
-        others = [fr_from_dict(o.scalars["fr"]) for j, o in enumerate(members) if j != i]
+        others = [o.get(SeriesPoint).fr for j, o in enumerate(members) if j != i]
         fr = FrequencyResponse.concatenate(others)
         models = {
             "qs": QuasiSteadyModel().fit(fr),
@@ -88,7 +90,8 @@ def _sine_holdout(members, atf, vel, length, smooth):
 def run_group(members: list[GroupMember], cfg: CompareConfig, state: dict[str, Any]) -> GroupResult:
     """Held-out time-domain residual RMS of both models for the series."""
     sid = series_id(members[0].meta)
-    atf = state.get("atf")
+    fit = state.get(SeriesFit)
+    atf = fit.atf if fit is not None else None
     if atf is None:
         note = f"series {sid}: no transfer function fitted; no time-domain comparison"
         return GroupResult(notes=[note])

@@ -40,7 +40,6 @@ deterministically from the frame and fuzzy_fit's ``fuzzy_nodes``, with a warning
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,15 +51,13 @@ from rollpipe.models import model_derivatives as md
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.models.fuzzy_fitting import (
     fit_fixed,
-    fitted_model,
     fixed_structure,
-    kept_mask,
-    rebuild_model,
 )
 from rollpipe.options import option
 from rollpipe.physics import derivatives as pd_
 from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_path_slopes
 from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import FittedFuzzy, Upstream
 
 PARTIALS = ("clp", "clbeta", "clbetadot", "clphi", "cl_alpha_phi")
 EXTRA_PARTIALS = ("clalpha", "clalphadot")
@@ -113,23 +110,16 @@ class DerivativesConfig:
     seed: int = option(0, lo=0, doc="seed of the bootstrap")
 
 
-def _model_for(frame: pd.DataFrame, upstream: Mapping[str, dict]) -> tuple[FuzzyModel, dict]:
-    fz = upstream.get("fuzzy_fit")
-    if fz is None:
-        raise RunDataError(
-            "stages.derivatives: expected the fuzzy_fit stage's result upstream, found none "
-            "(put fuzzy_fit before derivatives)"
-        )
-    model = fitted_model(fz)
-    if model is None:
+def _model_for(frame: pd.DataFrame, upstream: Upstream) -> tuple[FuzzyModel, FittedFuzzy]:
+    fz = upstream.require(FittedFuzzy, "derivatives", "fuzzy_fit")
+    if fz.model is None:
         warnings.warn(
             "derivatives: fuzzy_fit's in-memory model is not available; refitting it from "
             "the frame with the recorded nodes",
             RuntimeWarning,
             stacklevel=3,
         )
-        model = rebuild_model(frame, fz)
-    return model, fz
+    return fz.model_for(frame), fz
 
 
 def compute(
@@ -330,13 +320,12 @@ def run(
     frame: pd.DataFrame,
     meta: dict[str, Any],
     cfg: DerivativesConfig,
-    upstream: Mapping[str, dict] | None = None,
+    upstream: Upstream | None = None,
 ) -> StageResult:
     """Derivative columns at the kept points (NaN elsewhere) and their summaries."""
-    upstream = upstream or {}
-    model, fz = _model_for(frame, upstream)
+    model, fz = _model_for(frame, upstream or Upstream())
     names = list(model.feature_names_)
-    kept = kept_mask(frame, bool(fz.get("fuzzy_used_filter", True)))
+    kept = fz.kept(frame)
     X_all = frame[names].to_numpy(dtype=float)
     X = X_all[kept]
     if "theta_rad" not in frame.columns:
@@ -362,7 +351,7 @@ def run(
         "ident_median": {k: med[f"{k}_ident"] for k in IDENT},
         "stiffness_k_fraction_negative": float(np.mean(cols["stiffness_k"] < 0)),
     }
-    y = frame[fz["fuzzy_target"]].to_numpy(dtype=float)[kept]
+    y = frame[fz.target].to_numpy(dtype=float)[kept]
     if cfg.max_structures > 0:
         spread = structure_spread(model, X, y, names, theta, cfg)
         for key in ("dcl_dphi_total", "damping_total"):

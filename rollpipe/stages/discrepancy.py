@@ -36,8 +36,6 @@ explain.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,12 +44,10 @@ import pandas as pd
 
 from rollpipe.errors import RunDataError
 from rollpipe.models import loop as replay_loop
-from rollpipe.models.fuzzy_fitting import fitted_model, kept_mask, rebuild_model
-from rollpipe.models.replay import replay_run
+from rollpipe.models.loop_decision import LoopDiagnosis, diagnose_run
 from rollpipe.options import option
-from rollpipe.physics.identity import TERMS
-from rollpipe.physics.motion import second_half_summary
 from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import ClassifyOutcome, FittedFuzzy, IngestSummary, Upstream
 
 COLUMNS = ("phi_replay_rad", "phi_window_rad", "window_error_deg")
 
@@ -85,104 +81,85 @@ def run(
     frame: pd.DataFrame,
     meta: dict[str, Any],
     cfg: DiscrepancyConfig,
-    upstream: Mapping[str, dict] | None = None,
+    upstream: Upstream | None = None,
 ) -> StageResult:
     """Replay, diagnose, extend and score one run (module doc)."""
-    upstream = upstream or {}
-    fz = upstream.get("fuzzy_fit")
-    if fz is None:
-        raise RunDataError(
-            "stages.discrepancy: expected the fuzzy_fit stage's result upstream, found none "
-            "(put fuzzy_fit before discrepancy)"
-        )
-    if fz.get("fuzzy_target") != "cl_balance":
+    upstream = upstream or Upstream()
+    fz = upstream.require(FittedFuzzy, "discrepancy", "fuzzy_fit")
+    if fz.target != "cl_balance":
         raise RunDataError(
             "stages.discrepancy: expected fuzzy_fit target 'cl_balance' (the baseline is the "
-            f"model of the balance in an ideal rig), found '{fz.get('fuzzy_target')}'"
+            f"model of the balance in an ideal rig), found '{fz.target}'"
         )
     for name in ("time_s", "phi_rad", "p_rad_s", "cl_balance", "qbar_pa"):
         if name not in frame.columns:
             raise RunDataError(f"stages.discrepancy: expected column '{name}', missing")
-    model = fitted_model(fz) or rebuild_model(frame, fz)
-    f_dom = float(upstream.get("ingest", {}).get("f_dominant_hz") or 0.0)
-    kept = kept_mask(frame, bool(fz.get("fuzzy_used_filter", True)))
-    nodes = fz.get("fuzzy_nodes") or {}
+    model = fz.model_for(frame)
+    ingest = upstream.get(IngestSummary)
+    f_dom = float((ingest.f_dominant_hz if ingest else None) or 0.0)
+    kept = fz.kept(frame)
+    nodes = fz.nodes
     loop = replay_loop.ReplayLoop(frame, meta, cfg, model, kept, nodes, f_dom)
+    verdict = upstream.get(ClassifyOutcome)
+    d = diagnose_run(
+        loop, model, fz.estimator, verdict.spectral_damping_total if verdict else None, cfg
+    )
+    out = frame.copy()
+    out["phi_replay_rad"] = d.phi_replay_rad
+    out["phi_window_rad"] = d.phi_window_rad
+    out["window_error_deg"] = d.window_error_col_deg
+    fit = d.identity
+    scalars: dict[str, Any] = {
+        "cause": d.cause,
+        "cause_parameter": d.parameter if d.cause != "none" else None,
+        "cause_value": d.value,
+        "cause_stderr": d.stderr,
+        "gain_pct": d.gain_pct,
+        "cause_evidence": evidence_text(d, cfg),
+        "candidates": d.scored,
+        "identity_value": fit.value if fit else None,
+        "identity_se": fit.se if fit else None,
+        "identity_t": fit.t_stat if fit else None,
+        "identity_r2": fit.r2 if fit else None,
+        "replay_window_s": d.window_s,
+        "replay_window_error_deg": d.window_error_deg,
+        "replay_measured": d.measured,
+        "replay_baseline": d.baseline,
+        "spectral_check": {k: v for k, v in d.spectral.items() if k != "text"} or None,
+    }
+    if d.phi_extended_rad is not None:
+        out["phi_replay_ext_rad"] = d.phi_extended_rad
+        scalars["replay_extended"] = d.extended
+    return StageResult(out, scalars, [])
 
-    # 1. show: baseline windows and the whole run
-    err = np.full(loop.t.size, np.nan)
-    phi_win = np.full(loop.t.size, np.nan)
-    win_err = []
-    for w in loop.base_windows:
-        e = math.degrees(w.rms_error(loop.phi))
-        err[w.start : w.stop] = e
-        phi_win[w.start : w.stop] = w.phi_sim
-        win_err.append(e)
-    phi_run = replay_run(loop.base_aero, loop.base_rig, loop.t, loop.phi[0], loop.p[0])
-    measured = second_half_summary(loop.t, np.rad2deg(loop.phi))
-    simulated = second_half_summary(loop.t, np.rad2deg(phi_run))
 
-    # 2. name: rig candidates on the identity
-    try:
-        fit = loop.identity()
-    except ValueError as exc:  # e.g. a bearing stuck most of the run
-        fit = None
-        why = str(exc)
-    causes = replay_loop.CAUSES
-    candidates = [
-        c for c in causes if fit is not None and replay_loop.significant(fit, c, cfg.t_min)
-    ]
-    # 3.-4. extend and score each candidate on held-out blocks
-    scored = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
-    if fz.get("fuzzy_estimator", "lstsq") == "lstsq":
-        scored.append(replay_loop.heldout_turbulence_gain(loop))
-    scored.sort(key=lambda s: s["gain_pct"], reverse=True)
-    accepted = [
-        s
-        for s in scored
-        if s["gain_pct"] > cfg.min_gain_pct and s["gain_pct"] > cfg.n_se * s["gain_se_pct"]
-    ]
-    cause, param, value, stderr, gain = "none", None, None, None, None
+def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
+    """The loop's evidence, one line for the verdict table (``cause_evidence``)."""
+    fit = d.identity
     ident_line = (
         "identity t: " + ", ".join(f"{k} {v:.1f}" for k, v in fit.t_stat.items())
         if fit is not None
-        else f"identity not computed ({why})"
+        else f"identity not computed ({d.identity_error})"
     )
-    if accepted:
-        best = accepted[0]
-        cause = best["cause"]
-        gain = best["gain_pct"]
-        if cause == "turbulence_bias":
-            param = "damping_total"
-            value, stderr = loop.damping_median(loop.iv_model), best["value_se"]
-            ls_damping = loop.damping_median(model)
-        else:
-            _, param, term = causes[cause]
-            value, stderr = fit.value[term], fit.se[term]
-            mine = [TERMS.index(k) for k in causes[cause][0]]
-            for other in accepted[1:]:
-                if other["cause"] not in causes:
-                    continue
-                theirs = [TERMS.index(k) for k in causes[other["cause"]][0]]
-                if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
-                    cause = "confounded"
+    if d.accepted:
+        best = d.accepted[0]
         evidence = (
-            f"{best['cause']}: {param} = {value:.4g} +- {stderr:.2g}; held-out replay error "
-            f"{-gain:+.1f} % (+- {best['gain_se_pct']:.1f}) over {len(loop.starts)} windows"
+            f"{best['cause']}: {d.parameter} = {d.value:.4g} +- {d.stderr:.2g}; held-out replay "
+            f"error {-d.gain_pct:+.1f} % (+- {best['gain_se_pct']:.1f}) over {d.n_windows} windows"
         )
         if best["cause"] == "turbulence_bias":
             evidence += (
-                f" (least squares gives {ls_damping:+.4f}: turbulence in the balance drove "
-                "the rate; instrumental variables refit, fuzzy_fit estimator iv)"
+                f" (least squares gives {d.least_squares_damping:+.4f}: turbulence in the "
+                "balance drove the rate; instrumental variables refit, fuzzy_fit estimator iv)"
             )
-        if len(scored) > 1:
+        if len(d.scored) > 1:
             evidence += "; also tried " + ", ".join(
-                f"{o['cause']} {-o['gain_pct']:+.1f} %" for o in scored if o is not best
+                f"{o['cause']} {-o['gain_pct']:+.1f} %" for o in d.scored if o is not best
             )
-        if cause == "confounded":
-            evidence = "confounded with " + accepted[1]["cause"] + "; " + evidence
-    elif scored:
-        s = scored[0]
+        if d.cause == "confounded":
+            evidence = "confounded with " + d.accepted[1]["cause"] + "; " + evidence
+    elif d.scored:
+        s = d.scored[0]
         evidence = (
             f"none: best candidate {s['cause']} gains {s['gain_pct']:.1f} +- "
             f"{s['gain_se_pct']:.1f} % on held-out windows (needs > {cfg.min_gain_pct:g} % "
@@ -192,54 +169,21 @@ def run(
         evidence = "none: the rig candidates could not be tested"
     else:
         evidence = "none: no rig term significant on the balance-vs-inertia identity"
-    check = replay_loop.spectral_check(loop, model, upstream.get("classify") or {})
-    if check:
-        evidence += "; " + check["text"]
-    slow = float(np.mean(np.abs(loop.p) < np.deg2rad(0.5)))
-    if fit is None and slow > 0.3:
+    if d.spectral:
+        evidence += "; " + d.spectral["text"]
+    if fit is None and d.rest_fraction > 0.3:
         evidence += (
-            f"; the bearing is at rest {100 * slow:.0f} % of the run (stick-slip: friction "
-            "dominates, see the friction stage)"
+            f"; the bearing is at rest {100 * d.rest_fraction:.0f} % of the run (stick-slip: "
+            "friction dominates, see the friction stage)"
         )
     evidence += (
-        f"; {ident_line}; baseline window error median {np.median(win_err):.2f} deg; "
-        f"whole-run swing {simulated['amplitude_deg']:.1f} deg against {measured['amplitude_deg']:.1f}"
+        f"; {ident_line}; baseline window error median {np.median(d.window_error_deg):.2f} deg; "
+        f"whole-run swing {d.baseline['amplitude_deg']:.1f} deg against "
+        f"{d.measured['amplitude_deg']:.1f}"
     )
-
-    out = frame.copy()
-    out["phi_replay_rad"] = phi_run
-    out["phi_window_rad"] = phi_win
-    out["window_error_deg"] = err
-    scalars: dict[str, Any] = {
-        "cause": cause,
-        "cause_parameter": param if cause != "none" else None,
-        "cause_value": value,
-        "cause_stderr": stderr,
-        "gain_pct": gain,
-        "cause_evidence": evidence,
-        "candidates": scored,
-        "identity_value": fit.value if fit else None,
-        "identity_se": fit.se if fit else None,
-        "identity_t": fit.t_stat if fit else None,
-        "identity_r2": fit.r2 if fit else None,
-        "replay_window_s": loop.length * loop.dt,
-        "replay_window_error_deg": win_err,
-        "replay_measured": measured,
-        "replay_baseline": simulated,
-        "spectral_check": {k: v for k, v in check.items() if k != "text"} or None,
-    }
-    if accepted:
-        if accepted[0]["cause"] == "turbulence_bias":
-            aero, rig = loop.tabulate(loop.iv_model), loop.base_rig
-        else:
-            aero, rig = loop.extension(accepted[0]["cause"], fit.value)
-        ext_run = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
-        out["phi_replay_ext_rad"] = ext_run
-        scalars["replay_extended"] = second_half_summary(loop.t, np.rad2deg(ext_run))
-        scalars["cause_evidence"] += (
-            f" ({scalars['replay_extended']['amplitude_deg']:.1f} extended)"
-        )
-    return StageResult(out, scalars, [])
+    if d.extended is not None:
+        evidence += f" ({d.extended['amplitude_deg']:.1f} extended)"
+    return evidence
 
 
 SPEC = StageSpec(

@@ -24,6 +24,7 @@ from rollpipe.physics.sine import sine_frequency_response
 from rollpipe.physics.sweep import sweep_frequency_response
 from rollpipe.stages._series import fr_to_dict, series_id
 from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import SeriesPoint
 
 
 @dataclass(frozen=True)
@@ -113,4 +114,5 @@ SPEC = StageSpec(
     requires=Contract(columns=("time_s", "motion_rad", "response")),
     provides=Contract(scalars=("fr", "series_id")),
     verdict=("series_id",),
+    handoff=SeriesPoint,
 )

@@ -46,6 +46,7 @@ from rollpipe.physics.friction import (
 from rollpipe.physics.kinematics import bearing_radial_load
 from rollpipe.physics.stats import acf_bandwidth, hac_covariance, huber_fit, r2_score
 from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import IngestSummary, Upstream
 
 COLUMNS = ("radial_load_n", "friction_torque_nm", "cl_friction", "cl_corr")
 
@@ -88,12 +89,13 @@ def _radial_load(frame: pd.DataFrame, meta: Mapping[str, Any]) -> tuple[np.ndarr
     )
 
 
-def _cutoff_hz(frame: pd.DataFrame, upstream: Mapping[str, dict], cfg: FrictionConfig) -> float:
+def _cutoff_hz(frame: pd.DataFrame, upstream: Upstream, cfg: FrictionConfig) -> float:
     dt = float(np.median(np.diff(frame["time_s"].to_numpy())))
     if cfg.filter_cutoff_hz is not None:
         fc = cfg.filter_cutoff_hz
     else:
-        f_dom = float(upstream.get("ingest", {}).get("f_dominant_hz") or 1.0)
+        ingest = upstream.get(IngestSummary)
+        f_dom = float((ingest.f_dominant_hz if ingest else None) or 1.0)
         fc = cfg.filter_cutoff_factor * f_dom
     return float(min(fc, 0.2 / dt))  # central differences stay accurate below 0.2 fs
 
@@ -172,10 +174,10 @@ def run(
     frame: pd.DataFrame,
     meta: dict[str, Any],
     cfg: FrictionConfig,
-    upstream: Mapping[str, dict] | None = None,
+    upstream: Upstream | None = None,
 ) -> StageResult:
     """Friction torque, ``cl_friction = T_f/(qbar S b)`` and ``cl_corr`` (see module doc)."""
-    upstream = upstream or {}
+    upstream = upstream or Upstream()
     load, load_source = _radial_load(frame, meta)
     cutoff = _cutoff_hz(frame, upstream, cfg)
     has_bearing = meta.get("bearing_mu") is not None and meta.get("bearing_radius_m") is not None

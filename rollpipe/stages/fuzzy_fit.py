@@ -25,10 +25,12 @@ sample runs (median ``damping_total``, truth in brackets): stable run LS +0.047,
 truth -0.027). IV costs stiffness accuracy on the six-drop run (K 0.0013 against LS
 0.0022, truth 0.0022).
 
-The fitted :class:`~rollpipe.models.fuzzy.FuzzyModel` itself travels in the private
-scalar ``_model`` (read it with :func:`rollpipe.models.fuzzy_fitting.fitted_model`):
-the pipeline pops keys that start with ``_`` before writing the artifact metadata and
-saves ``_model`` with ``FuzzyModel.save`` as ``NN_fuzzy_fit.model.npz``.
+The fitted :class:`~rollpipe.models.fuzzy.FuzzyModel` travels in the result's
+``models["model"]`` (the pipeline saves it with ``FuzzyModel.save`` as
+``NN_fuzzy_fit.model.npz``; its contract name is ``fuzzy_model``); later stages read
+the typed hand-off
+:class:`~rollpipe.stages.handoffs.FittedFuzzy` (the model, its inputs, target, nodes,
+estimator), rebuilt from the artifact when the stage was up to date.
 """
 
 from __future__ import annotations
@@ -44,7 +46,6 @@ import pandas as pd
 from rollpipe.columns import STATE_INPUTS
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.models.fuzzy_fitting import (
-    MODEL_KEY,
     check_nodes,
     fixed_structure,
     iv_refit,
@@ -56,6 +57,7 @@ from rollpipe.models.fuzzy_fitting import (
 from rollpipe.options import option
 from rollpipe.physics.stats import r2_score
 from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import FittedFuzzy
 
 COLUMNS = ("cl_model",)
 
@@ -148,7 +150,6 @@ def run(
         "fuzzy_n_fit": int(kept.sum()),
         "fuzzy_estimator": estimator,
         **iv_info,
-        MODEL_KEY: model,
     }
     if cfg.mode == "lms":
         scalars["fuzzy_n_iter"] = int(model.n_iter_)
@@ -156,7 +157,7 @@ def run(
         f"fuzzy model: {model.n_rules_} rules, structure {model.structure_}, "
         f"R^2 {model.r2_:.4f} kept / {scalars['fit_r2']:.4f} all / {model.cv_r2_:.4f} held out"
     ]
-    return StageResult(out, scalars, notes)
+    return StageResult(out, scalars, notes, models={"model": model})
 
 
 def _instrumental(model, frame, x, y, kept, cfg):  # noqa: ANN001, ANN202
@@ -186,4 +187,5 @@ SPEC = StageSpec(
         models=("fuzzy_model", f"fuzzy_model:{cfg.target}"),
     ),
     verdict=("fit_r2", "fit_r2_filtered"),
+    handoff=FittedFuzzy,
 )

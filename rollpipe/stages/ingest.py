@@ -27,6 +27,7 @@ from rollpipe.physics.differentiate import (
 from rollpipe.physics.harmonic import local_frequency_amplitude
 from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_rates, nondim_rate
 from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import IngestSummary
 
 FALLBACK_FREQ_HZ = 1.0
 
@@ -284,4 +285,5 @@ SPEC = StageSpec(
         + (("f_dominant_hz",) if test_type == "free_to_roll" else ()),
     ),
     verdict=("n_samples", "mean_roll_deg", "max_abs_roll_deg"),
+    handoff=IngestSummary,
 )

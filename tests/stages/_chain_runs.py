@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
-from rollpipe.stages import derivatives, friction, fuzzy_fit, ingest
+from rollpipe.stages import REGISTRY, derivatives, friction, fuzzy_fit, ingest
 from rollpipe.stages import filter as filter_stage
+from rollpipe.stages.handoffs import Upstream
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE_EFFECTS = presets.SAMPLE_EFFECTS
@@ -26,6 +27,16 @@ CAMPAIGN_AERO = {
 CAMPAIGN_THETAS = (2.0, 4.0, 6.0, 8.0, 10.0)
 
 
+def after(**results) -> Upstream:
+    """The typed hand-offs of stage results (by stage name), as the pipeline passes them."""
+    up = Upstream()
+    for name, res in results.items():
+        kind = REGISTRY[name].handoff
+        if kind is not None:
+            up.put(kind, lambda kind=kind, res=res: kind.from_outputs(res.scalars, res.models))
+    return up
+
+
 def simulate(run_id: str, aero: dict, effects: dict, seed: int, **over):
     """(ingest+friction frame, meta, truth) of one simulated run."""
     spec = presets.ftr_spec(run_id, aero, effects, seed=seed, **over)
@@ -36,7 +47,7 @@ def simulate(run_id: str, aero: dict, effects: dict, seed: int, **over):
 def _prepare(run):
     frame, meta, truth = simulate_run(run)
     ing = ingest.run(frame, meta, ingest.IngestConfig())
-    fr = friction.run(ing.frame, meta, friction.FrictionConfig(), {"ingest": ing.scalars})
+    fr = friction.run(ing.frame, meta, friction.FrictionConfig(), after(ingest=ing))
     return fr.frame, meta, truth
 
 
@@ -48,31 +59,29 @@ def sample_run(run_id: str):
 
 
 def through_filter(frame, meta):
-    """ingest -> friction -> filter on a raw run frame: (frame, upstream scalars)."""
+    """ingest -> friction -> filter on a raw run frame: (frame, results by stage)."""
     ing = ingest.run(frame, meta, ingest.IngestConfig())
-    fr = friction.run(ing.frame, meta, friction.FrictionConfig(), {"ingest": ing.scalars})
-    fi = filter_stage.run(fr.frame, meta, filter_stage.FilterConfig(), {})
-    return fi.frame, {"ingest": ing.scalars, "filter": fi.scalars}
+    fr = friction.run(ing.frame, meta, friction.FrictionConfig(), after(ingest=ing))
+    fi = filter_stage.run(fr.frame, meta, filter_stage.FilterConfig(), after(ingest=ing))
+    return fi.frame, {"ingest": ing, "friction": fr, "filter": fi}
 
 
 def through_fuzzy_fit(frame, meta):
-    """... -> fuzzy_fit (defaults) on a raw run frame: (frame, upstream scalars)."""
-    fi_frame, up = through_filter(frame, meta)
-    fz = fuzzy_fit.run(fi_frame, meta, fuzzy_fit.FuzzyFitConfig(), {"filter": up["filter"]})
-    return fz.frame, {**up, "fuzzy_fit": fz.scalars}
+    """... -> fuzzy_fit (defaults) on a raw run frame: (frame, results by stage)."""
+    fi_frame, res = through_filter(frame, meta)
+    fz = fuzzy_fit.run(fi_frame, meta, fuzzy_fit.FuzzyFitConfig(), after(**res))
+    return fz.frame, {**res, "fuzzy_fit": fz}
 
 
 def chain(frame, meta, filter_cfg=None, fit_cfg=None, deriv_cfg=None):
     """filter -> fuzzy_fit -> derivatives; returns the three results."""
-    r1 = filter_stage.run(frame, meta, filter_cfg or filter_stage.FilterConfig(), {})
-    r2 = fuzzy_fit.run(
-        r1.frame, meta, fit_cfg or fuzzy_fit.FuzzyFitConfig(), {"filter": r1.scalars}
-    )
+    r1 = filter_stage.run(frame, meta, filter_cfg or filter_stage.FilterConfig(), Upstream())
+    r2 = fuzzy_fit.run(r1.frame, meta, fit_cfg or fuzzy_fit.FuzzyFitConfig(), after(filter=r1))
     r3 = derivatives.run(
         r2.frame,
         meta,
         deriv_cfg or derivatives.DerivativesConfig(),
-        {"filter": r1.scalars, "fuzzy_fit": r2.scalars},
+        after(filter=r1, fuzzy_fit=r2),
     )
     return r1, r2, r3
 

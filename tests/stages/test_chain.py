@@ -7,13 +7,14 @@ import pytest
 
 from rollpipe.columns import PAPER_INPUTS
 from rollpipe.models.campaign import fit_campaign
-from rollpipe.models.fuzzy_fitting import MODEL_KEY, fitted_model
 from rollpipe.stages import REGISTRY, fuzzy_fit
+from rollpipe.stages.handoffs import FittedFuzzy
 from tests.stages._chain_runs import (
     CAMPAIGN_AERO,
     CAMPAIGN_THETAS,
     LOW_NOISE,
     WING_ROCK,
+    after,
     chain,
     simulate,
 )
@@ -103,16 +104,17 @@ def test_sustained_single_runs_leave_clbeta_and_its_alpha_derivative_undetermine
     assert np.median(np.abs(d["clbeta"][level] / truth[level] - 1)) < 0.1
 
 
-def test_chain_is_registered_and_fuzzy_model_travels_privately():
+def test_chain_is_registered_and_fuzzy_model_travels_as_a_model():
     for name in ("filter", "fuzzy_fit", "derivatives"):
         assert name in REGISTRY
     frame, meta, _ = simulate("chain", WING_ROCK, LOW_NOISE, 21, duration_s=20.0)
     r1, r2, r3 = chain(frame, meta)
-    model = fitted_model(r2.scalars)
-    assert model is not None and MODEL_KEY in r2.scalars
+    model = r2.models["model"]
     np.testing.assert_allclose(model.predict(frame[model.feature_names_]), r2.frame["cl_model"])
-    public = {k for k in r2.scalars if not k.startswith("_")}
-    assert {"fit_r2", "fit_r2_filtered", "fit_r2_heldout", "fit_rms"} <= public
+    assert not any(k.startswith("_") for k in r2.scalars)  # scalars are JSON-able values
+    handed = after(fuzzy_fit=r2).get(FittedFuzzy)
+    assert handed.model is model and handed.inputs == tuple(r2.scalars["fuzzy_inputs"])
+    assert {"fit_r2", "fit_r2_filtered", "fit_r2_heldout", "fit_rms"} <= set(r2.scalars)
     assert r2.scalars["fit_r2_filtered"] > 0.95
     assert "mach" not in r2.scalars["fuzzy_inputs"]  # rollpipe's default: state and rates
     # the paper's eight inputs: the constant Mach number drops out
@@ -120,6 +122,6 @@ def test_chain_is_registered_and_fuzzy_model_travels_privately():
         r1.frame,
         meta,
         fuzzy_fit.FuzzyFitConfig(inputs=PAPER_INPUTS, nodes=dict.fromkeys(PAPER_INPUTS, 1)),
-        {"filter": r1.scalars},
+        after(filter=r1),
     )
     assert "mach" in paper.scalars["fuzzy_dropped"]

@@ -25,7 +25,7 @@ CFG = classify.ClassifyConfig()
 
 def _classify(frame, meta, cfg=CFG):
     ing = ingest.run(frame, meta, ingest.IngestConfig())
-    return classify.run(ing.frame, meta, cfg, {"ingest": ing.scalars})
+    return classify.run(ing.frame, meta, cfg, None)
 
 
 @cache

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rollpipe.stages import derivatives
+from rollpipe.stages.handoffs import FittedFuzzy, Upstream
 from tests.stages._chain_runs import LOW_NOISE, WING_ROCK, chain, sample_run, simulate, truth_series
 
 STIFF = {"model": "derivative", "cl_beta": [-0.12], "cl_p": -0.10, "cl_betadot": 0.5}
@@ -82,10 +83,10 @@ def test_wing_rock_sample_run_damping_sign_by_amplitude():
 
 def test_refits_the_model_when_it_is_not_in_memory(low_noise):
     frame, meta, _, (r1, r2, res) = low_noise
-    scalars = {k: v for k, v in r2.scalars.items() if not k.startswith("_")}
+    without_model = FittedFuzzy.from_outputs(r2.scalars, {})  # as if not saved
     with pytest.warns(RuntimeWarning, match="refitting"):
         again = derivatives.run(
-            r2.frame, meta, derivatives.DerivativesConfig(), {"fuzzy_fit": scalars}
+            r2.frame, meta, derivatives.DerivativesConfig(), Upstream.of(without_model)
         )
     np.testing.assert_allclose(
         again.frame["dcl_dphi_total"], res.frame["dcl_dphi_total"], rtol=1e-6, atol=1e-9
@@ -108,7 +109,7 @@ def test_bootstrap_standard_errors_of_the_totals(low_noise):
 def test_spread_across_equally_good_structures(low_noise):
     _, _, _, (_, r2, res) = low_noise
     s = res.scalars
-    model = r2.scalars["_model"]
+    model = r2.models["model"]
     structures = s["structures_compared"]
     assert structures[0] == {k: v for k, v in model.structure_.items() if v >= 1}
     assert len(structures) == len({tuple(sorted(d.items())) for d in structures})  # distinct

@@ -4,6 +4,7 @@ configs/synth/hidden_effects.yaml)."""
 
 from __future__ import annotations
 
+import dataclasses
 from functools import cache
 from pathlib import Path
 
@@ -19,7 +20,8 @@ from rollpipe.physics.rig import rig_from_metadata
 from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
 from rollpipe.sim.aero import model_from_spec
 from rollpipe.stages import classify, discrepancy, ingest
-from tests.stages._chain_runs import through_fuzzy_fit
+from rollpipe.stages.handoffs import FittedFuzzy, Upstream
+from tests.stages._chain_runs import after, through_fuzzy_fit
 
 ROOT = Path(__file__).resolve().parents[2]
 HIDDEN = ROOT / "configs" / "synth" / "hidden_effects.yaml"
@@ -31,8 +33,8 @@ NAMES = ("phi_rad", "p_rad_s", "alpha_rad", "beta_rad", "alphadot_rad_s", "betad
 def _chain(run_id: str):
     (run,) = [r for r in load_spec(HIDDEN) if r.run_id == run_id]
     frame, meta, truth = simulate_run(run)
-    fitted, up = through_fuzzy_fit(frame, meta)
-    return fitted, meta, truth, up
+    fitted, results = through_fuzzy_fit(frame, meta)
+    return fitted, meta, truth, after(**results)
 
 
 @cache
@@ -125,8 +127,8 @@ def test_identity_needs_moving_samples():
 def test_discrepancy_needs_the_fuzzy_model_of_the_balance():
     frame, meta, _, up = _chain("hid_none")
     with pytest.raises(RunDataError, match="fuzzy_fit"):
-        discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(), {})
-    bad = {**up, "fuzzy_fit": {**up["fuzzy_fit"], "fuzzy_target": "cl_corr"}}
+        discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(), Upstream())
+    bad = Upstream.of(dataclasses.replace(up.get(FittedFuzzy), target="cl_corr"))
     with pytest.raises(RunDataError, match="cl_balance"):
         discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(), bad)
 
@@ -134,9 +136,9 @@ def test_discrepancy_needs_the_fuzzy_model_of_the_balance():
 @cache
 def _sample_loop(run_id: str):
     run = read_run(ROOT / "sample_runs" / f"{run_id}.csv")
-    fitted, up = through_fuzzy_fit(run.frame, run.meta)
-    cl = classify.run(fitted, run.meta, classify.ClassifyConfig(), {})
-    up = {**up, "classify": cl.scalars}
+    fitted, results = through_fuzzy_fit(run.frame, run.meta)
+    cl = classify.run(fitted, run.meta, classify.ClassifyConfig(), Upstream())
+    up = after(**results, classify=cl)
     truth = yaml.safe_load((ROOT / "sample_runs" / f"{run_id}.truth.yaml").read_text())
     return discrepancy.run(fitted, run.meta, discrepancy.DiscrepancyConfig(), up), truth
 

@@ -11,9 +11,10 @@ import pytest
 import yaml
 
 from rollpipe.io.runfile import read_run
-from rollpipe.models.fuzzy_fitting import fitted_model, rebuild_model
+from rollpipe.models.fuzzy_fitting import rebuild_model
 from rollpipe.stages import derivatives, fuzzy_fit
-from tests.stages._chain_runs import through_filter
+from rollpipe.stages.handoffs import Upstream
+from tests.stages._chain_runs import after, through_filter
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_runs"
 FAST = derivatives.DerivativesConfig(bootstrap=0, max_structures=0)
@@ -29,8 +30,8 @@ def _filtered(run_id: str):
 
 def _damping(run_id: str, estimator: str):
     frame, meta, truth = _filtered(run_id)
-    fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), {})
-    d = derivatives.run(fz.frame, meta, FAST, {"fuzzy_fit": fz.scalars})
+    fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), Upstream())
+    d = derivatives.run(fz.frame, meta, FAST, after(fuzzy_fit=fz))
     return d.scalars["damping_total_median"], truth["damping_total_median"], fz.scalars
 
 
@@ -60,8 +61,8 @@ def test_auto_keeps_least_squares_where_the_instruments_are_weak():
 @pytest.mark.parametrize("estimator", ["iv", "auto"])
 def test_rebuilt_model_repeats_the_iv_fit(estimator):
     frame, meta, _ = _filtered("ftr_stable_a6")
-    fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), {})
-    model = fitted_model(fz.scalars)
+    fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), Upstream())
+    model = fz.models["model"]
     rebuilt = rebuild_model(fz.frame, fz.scalars)
     x = fz.frame[model.feature_names_]
     np.testing.assert_allclose(rebuilt.predict(x), model.predict(x), rtol=1e-9, atol=1e-12)

@@ -7,6 +7,7 @@ import pytest
 
 from rollpipe.sim import parse_spec, presets, simulate_run
 from rollpipe.stages import friction, ingest
+from tests.stages._chain_runs import after
 
 WING_ROCK = presets.WING_ROCK_AERO
 STABLE = {"model": "derivative", "cl_beta": [-0.12], "cl_p": -0.2, "cl_betadot": 1.0}
@@ -31,7 +32,7 @@ def simulate(run_id, aero, verdict, seed, **rig):
 
 
 def estimate(ing, meta, **cfg):
-    return friction.run(ing.frame, meta, friction.FrictionConfig(**cfg), {"ingest": ing.scalars})
+    return friction.run(ing.frame, meta, friction.FrictionConfig(**cfg), after(ingest=ing))
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 
 from rollpipe.errors import ConfigError
 from rollpipe.models.fuzzy import FuzzyModel
-from rollpipe.models.fuzzy_fitting import fitted_model, rebuild_model
+from rollpipe.models.fuzzy_fitting import rebuild_model
 from rollpipe.stages import fuzzy_fit
 from tests.stages._chain_runs import LOW_NOISE, WING_ROCK, simulate
 
@@ -25,7 +25,7 @@ def test_fixed_structure_and_cl_corr_target(run_frame, tmp_path):
     s = res.scalars
     assert s["fuzzy_target"] == "cl_corr" and s["fuzzy_structure"]["phi_rad"] == 3
     assert s["fit_r2"] > 0.95 and np.isfinite(s["fit_r2_heldout"])
-    model = fitted_model(res.scalars)
+    model = res.models["model"]
     model.save(tmp_path / "m.npz")
     again = FuzzyModel.load(tmp_path / "m.npz")
     np.testing.assert_allclose(again.predict(frame[model.feature_names_]), res.frame["cl_model"])
