@@ -1,0 +1,48 @@
+"""Linear maximum likelihood (models/linear_ml.py) beside the equation-error fit, one run.
+
+A 60 s, 200 Hz (12,001-sample) record of the linear rig driven by first-order
+turbulence (tests/models/test_linear_ml.py's simulator), both fitted in the same
+process: Whittle ML with forcing orders 1 and 2 (the default), and least squares of
+``cl`` on ``(1, phi, p_hat)``. Median of ``--repeats``.
+
+.venv/bin/python bench/bench_linear_ml.py [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench._timing import median_time  # noqa: E402
+from rollpipe.models.linear_ml import LinearRollML  # noqa: E402
+from tests.models.test_linear_ml import D_TRUE, RIG, linear_run  # noqa: E402
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    t, phi, cl, _ = linear_run(7, duration_s=60.0)
+
+    def ls() -> float:
+        p_hat = np.gradient(phi, t) * RIG.beta
+        coef, *_ = np.linalg.lstsq(np.column_stack([np.ones_like(phi), phi, p_hat]), cl, rcond=None)
+        return float(coef[2])
+
+    t_ml, ml = median_time(lambda: LinearRollML().fit(t, phi, cl, RIG), args.repeats)
+    t_ls, d_ls = median_time(ls, args.repeats)
+    print(f"{t.size} samples; truth D {D_TRUE}")
+    print(
+        f"| Whittle ML, orders 1 and 2 | {t_ml:.2f} s | D {ml.damping_:+.4f} +- {ml.damping_se_:.4f} |"
+    )
+    print(f"| least squares (1, phi, p_hat) | {t_ls * 1000:.1f} ms | D {d_ls:+.4f} |")
+    print(f"ratio ML / LS: {t_ml / t_ls:.0f}x")
+
+
+if __name__ == "__main__":
+    main()
