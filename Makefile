@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 OUT ?= out
 CONFIG ?= configs/example.yaml
 
-.PHONY: demo test lint format install sample-runs bench clean test-slow hidden
+.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -42,6 +42,29 @@ sample-runs: $(STAMP)
 hidden: $(STAMP)
 	$(BIN)/rollpipe simulate configs/synth/hidden_effects.yaml --out $(OUT)/hidden_runs
 	$(BIN)/rollpipe run $(CONFIG) --runs '$(OUT)/hidden_runs/*' --out $(OUT)/hidden
+
+# A batch as one make target per run (`make -j N batch RUNS=DIR OUT=DIR [CONFIG=...]`):
+# each run's verdict-row file <OUT>/<run_id>/verdict.json is made from the run's files
+# and the config by `rollpipe run-one` (the command an array job of a cluster scheduler
+# calls per run), so -j N parallelises and a rerun redoes only the runs whose inputs
+# changed; then `rollpipe merge` writes verdicts.parquet/.csv, the groups and report.md.
+ROLLPIPE ?= $(BIN)/rollpipe
+ifdef RUNS
+RUN_IDS := $(sort $(basename $(notdir $(wildcard $(RUNS)/*.csv $(RUNS)/*.parquet))))
+ROW_FILES := $(foreach r,$(RUN_IDS),$(OUT)/$(r)/verdict.json)
+endif
+
+batch: $(OUT)/verdicts.parquet
+
+$(OUT)/verdicts.parquet: $(ROW_FILES) $(CONFIG)
+	@test -n "$(RUNS)" || { echo "make batch: give RUNS=DIR (and OUT=DIR)" >&2; exit 2; }
+	$(ROLLPIPE) merge $(CONFIG) --out $(OUT)
+
+$(OUT)/%/verdict.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG)
+	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+
+$(OUT)/%/verdict.json: $(RUNS)/%.parquet $(RUNS)/%.yaml $(CONFIG)
+	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

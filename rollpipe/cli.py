@@ -108,6 +108,65 @@ def run(
     raise typer.Exit(report.exit_code)
 
 
+@app.command("run-one")
+def run_one_cmd(
+    config: Annotated[Path, typer.Argument(help="YAML config (see configs/example.yaml).")],
+    runfile: Annotated[Path, typer.Argument(help="The run's data file or sidecar.")],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Output folder (overrides the config's out).")
+    ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Recompute stages even if up to date.")
+    ] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+) -> None:
+    """One run's stages and its verdict-row file <out>/<run_id>/verdict.json (a Makefile
+    rule's or an array-job task's command; `rollpipe merge` makes the table and report).
+
+    Exits 0 once the row is written, also for a run whose row says error (the error is
+    printed; `merge` exits 2 / 1 for it); 2 / 1 when no row could be written."""
+    STATE["debug"] = debug
+    from rollpipe.config import load_config
+    from rollpipe.pipeline import run_one
+
+    try:
+        outcome = run_one(load_config(config), runfile, out, force=force)
+    except Exception as exc:
+        _fail(exc)
+    if outcome.status == "error":
+        typer.echo(f"error: {outcome.error}", err=True)
+        if debug and outcome.detail:
+            typer.echo(outcome.detail, err=True)
+    else:
+        typer.echo(f"{outcome.run_id}: ok, verdict {outcome.row.get('verdict') or '-'}")
+
+
+@app.command()
+def merge(
+    config: Annotated[Path, typer.Argument(help="YAML config (see configs/example.yaml).")],
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Output folder (overrides the config's out).")
+    ] = None,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+) -> None:
+    """Merge the verdict-row files of <out> into verdicts.parquet/.csv, run the group
+    stages and write report.md (the end of `make batch` or of an array job)."""
+    STATE["debug"] = debug
+    from rollpipe.cli_output import print_summary
+    from rollpipe.config import load_config
+    from rollpipe.pipeline import merge_outputs
+
+    try:
+        report = merge_outputs(load_config(config), out)
+    except Exception as exc:
+        _fail(exc)
+    for outcome in report.outcomes:
+        if outcome.status == "error":
+            typer.echo(f"error: {outcome.error}", err=True)
+    print_summary(report)
+    raise typer.Exit(report.exit_code)
+
+
 @app.command()
 def validate(
     config: Annotated[Path, typer.Argument(help="YAML config to check.")],

@@ -14,6 +14,7 @@ import pandas as pd
 
 from rollpipe.config import Config
 from rollpipe.io.artifacts import artifact_name, read_artifact
+from rollpipe.io.metadata import TEST_TYPES
 from rollpipe.io.runfile import NanPolicy, RunRef, input_hash, read_run
 from rollpipe.options import as_dict
 from rollpipe.pipeline.cache import (
@@ -54,6 +55,17 @@ def stage_range(
 def run_level(names: tuple[str, ...]) -> tuple[str, ...]:
     """The run-level prefix of a stage list (group-level stages follow it)."""
     return tuple(n for n in names if REGISTRY[n].level == "run")
+
+
+def final_key(ref: RunRef, cfg: Config, test_type: str) -> str | None:
+    """The stage key the last run-level stage of ``test_type`` would have for ``ref`` now
+    (``None`` if the input is missing): a recorded outcome with this key is up to date."""
+    digest = input_hash(ref)
+    if digest is None or test_type not in TEST_TYPES:
+        return None
+    names = run_level(tuple(getattr(cfg.pipeline, test_type)))
+    chain = [(name, as_dict(cfg.stage_config(name))) for name in names]
+    return stage_key(digest, chain) if chain else None
 
 
 class _RunWork:

@@ -1,0 +1,154 @@
+"""A batch that survives anything: dying workers, interruption, shards sharing a folder,
+and the Makefile batch (one make target per run)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from rollpipe.config import load_config
+from rollpipe.pipeline import run_pipeline
+from tests.conftest import ftr_frame, write_ftr
+from tests.pipeline._workers import die_on
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG = "runs: [runs/*]\nout: out\nreport:\n  plots: false\npipeline:\n  free_to_roll: [ingest, friction]\n"
+
+
+def _runs(run_dir: Path, n: int) -> list[str]:
+    ids = [f"r{i:02d}" for i in range(n)]
+    for i, run_id in enumerate(ids):
+        write_ftr(run_dir, run_id, frame=ftr_frame(seed=i))
+    return ids
+
+
+def _config(tmp_path: Path) -> Path:
+    path = tmp_path / "config.yaml"
+    path.write_text(CONFIG)
+    return path
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    return env
+
+
+def test_a_dying_worker_gives_one_error_row_and_the_batch_goes_on(run_dir, tmp_path):
+    ids = _runs(run_dir, 5)
+    out = tmp_path / "out"
+    cfg = load_config(_config(tmp_path))
+    report = run_pipeline(cfg, out_dir=out, jobs=2, worker=functools.partial(die_on, "r02"))
+    table = pd.read_parquet(out / "verdicts.parquet")
+    assert sorted(table["run_id"]) == ids
+    rows = table.set_index("run_id")
+    assert rows.loc["r02", "status"] == "error"
+    assert "worker process died twice" in rows.loc["r02", "error"]
+    assert "SIGKILL" in rows.loc["r02", "error"]
+    assert (rows.drop(index="r02")["status"] == "ok").all()
+    assert report.exit_code == 1  # a crash is an internal error
+    assert (out / "report.md").exists() and "r02" in (out / "report.md").read_text()
+    assert (out / "verdicts.csv").exists()
+    row = json.loads((out / "r02" / "verdict.json").read_text())
+    assert row["outcome"]["status"] == "error"
+
+
+def test_an_interrupted_batch_leaves_a_valid_table_of_what_finished(run_dir, tmp_path):
+    ids = _runs(run_dir, 10)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "tests.pipeline._workers", str(_config(tmp_path)), str(out)]
+    proc = subprocess.Popen(
+        [*cmd, "2", "0.7"], cwd=ROOT, env=_env(), start_new_session=True
+    )  # two workers, each run 0.7 s or more
+    try:
+        deadline = time.monotonic() + 60
+        while len(list(out.glob("*/verdict.json"))) < 3 and time.monotonic() < deadline:
+            assert proc.poll() is None, "the batch ended before it was interrupted"
+            time.sleep(0.05)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)  # the parent and its workers, mid-batch
+        proc.wait()
+    finished = {p.parent.name for p in out.glob("*/verdict.json")}
+    assert 3 <= len(finished) < len(ids)
+    table = pd.read_parquet(out / "verdicts.parquet")
+    csv = pd.read_csv(out / "verdicts.csv")
+    assert set(table["run_id"]) <= finished and len(table) >= len(finished) - 1
+    assert table["run_id"].is_unique and (table["status"] == "ok").all()
+    # each file is whole (written atomically); the kill may fall between the two
+    assert set(csv["run_id"]) <= finished and csv["run_id"].is_unique
+    assert not (out / "report.md").exists()
+
+
+def test_two_processes_into_one_folder_lose_no_row(run_dir, tmp_path):
+    ids = _runs(run_dir, 8)
+    out = tmp_path / "out"
+    config = _config(tmp_path)
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-m", "rollpipe", "run", str(config), "--out", str(out)]
+            + [a for r in half for a in ("--runs", str(run_dir / f"{r}.*"))],
+            cwd=ROOT,
+            env=_env(),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for half in (ids[::2], ids[1::2])
+    ]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    table = pd.read_parquet(out / "verdicts.parquet")
+    assert sorted(table["run_id"]) == ids  # every run exactly once
+    assert (table["status"] == "ok").all()
+    assert sorted(pd.read_csv(out / "verdicts.csv")["run_id"]) == ids
+    report = (out / "report.md").read_text()
+    assert "8 runs, 0 errors" in report
+    assert all(f"### {r}" in report for r in ids)
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
+def test_make_batch_in_parallel_and_rerun_redoes_only_changed_runs(run_dir, tmp_path):
+    ids = _runs(run_dir, 4)
+    out = tmp_path / "out"
+    config = _config(tmp_path)
+    make = [
+        "make",
+        "-C",
+        str(ROOT),
+        "-j",
+        "2",
+        "batch",
+        f"RUNS={run_dir}",
+        f"OUT={out}",
+        f"CONFIG={config}",
+        f"ROLLPIPE={sys.executable} -m rollpipe",
+    ]
+    first = subprocess.run(make, env=_env(), capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.count(" run-one ") == 4 and first.stdout.count(" merge ") == 1
+    table = pd.read_parquet(out / "verdicts.parquet")
+    assert sorted(table["run_id"]) == ids and (table["status"] == "ok").all()
+    assert "4 runs, 0 errors" in (out / "report.md").read_text()
+    # the same rows as `rollpipe run` writes
+    direct = tmp_path / "direct"
+    run_pipeline(load_config(config), out_dir=direct)
+    expected = pd.read_parquet(direct / "verdicts.parquet")
+    pd.testing.assert_frame_equal(table, expected)
+    again = subprocess.run(make, env=_env(), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and "run-one" not in again.stdout
+    write_ftr(run_dir, "r01", frame=ftr_frame(seed=11))  # one input changes
+    third = subprocess.run(make, env=_env(), capture_output=True, text=True, timeout=300)
+    assert third.returncode == 0, third.stderr
+    assert third.stdout.count(" run-one ") == 1 and "r01.csv" in third.stdout
+    assert " merge " in third.stdout
