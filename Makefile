@@ -44,14 +44,14 @@ hidden: $(STAMP)
 	$(BIN)/rollpipe run $(CONFIG) --runs '$(OUT)/hidden_runs/*' --out $(OUT)/hidden
 
 # A batch as one make target per run (`make -j N batch RUNS=DIR OUT=DIR [CONFIG=...]`):
-# each run's verdict-row file <OUT>/<run_id>/verdict.json is made from the run's files
+# each run's verdict-row file <OUT>/verdict_rows/<run_id>.json is made from the run's files
 # and the config by `rollpipe run-one` (the command an array job of a cluster scheduler
 # calls per run), so -j N parallelises and a rerun redoes only the runs whose inputs
 # changed; then `rollpipe merge` writes verdicts.parquet/.csv, the groups and report.md.
 ROLLPIPE ?= $(BIN)/rollpipe
 ifdef RUNS
 RUN_IDS := $(sort $(basename $(notdir $(wildcard $(RUNS)/*.csv $(RUNS)/*.parquet))))
-ROW_FILES := $(foreach r,$(RUN_IDS),$(OUT)/$(r)/verdict.json)
+ROW_FILES := $(foreach r,$(RUN_IDS),$(OUT)/verdict_rows/$(r).json)
 endif
 
 batch: $(OUT)/verdicts.parquet
@@ -60,10 +60,10 @@ $(OUT)/verdicts.parquet: $(ROW_FILES) $(CONFIG)
 	@test -n "$(RUNS)" || { echo "make batch: give RUNS=DIR (and OUT=DIR)" >&2; exit 2; }
 	$(ROLLPIPE) merge $(CONFIG) --out $(OUT)
 
-$(OUT)/%/verdict.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG)
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG)
 	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
 
-$(OUT)/%/verdict.json: $(RUNS)/%.parquet $(RUNS)/%.yaml $(CONFIG)
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.parquet $(RUNS)/%.yaml $(CONFIG)
 	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
 
 bench: $(STAMP)

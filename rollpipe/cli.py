@@ -120,7 +120,7 @@ def run_one_cmd(
     ] = False,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
-    """One run's stages and its verdict-row file <out>/<run_id>/verdict.json (a Makefile
+    """One run's stages and its verdict-row file <out>/verdict_rows/<run_id>.json (a Makefile
     rule's or an array-job task's command; `rollpipe merge` makes the table and report).
 
     Exits 0 once the row is written, also for a run whose row says error (the error is

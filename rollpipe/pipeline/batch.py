@@ -113,7 +113,7 @@ def run_one(
     out_dir: str | os.PathLike | None = None,
     force: bool = False,
 ) -> RunOutcome:
-    """One run's run-level stages and its row file ``<out>/<run_id>/verdict.json``.
+    """One run's run-level stages and its row file ``<out>/verdict_rows/<run_id>.json``.
 
     What a Makefile rule or one task of a cluster scheduler's array job calls; a
     later :func:`merge_outputs` makes the table, the groups and the report.
@@ -138,7 +138,9 @@ def merge_outputs(
     with file_lock(out / LOCK_FILE):
         outcomes = other_runs(cfg, out, set())
     if not outcomes:
-        raise ConfigError(f"{out}: expected verdict-row files <run_id>/verdict.json, found none")
+        raise ConfigError(
+            f"{out}: expected verdict-row files verdict_rows/<run_id>.json, found none"
+        )
     return finish_batch(cfg, outcomes, out, False, progress=progress)
 
 

@@ -1,11 +1,13 @@
-"""Per-run verdict-row files: ``<out>/<run_id>/verdict.json``, written as each run ends.
+"""Per-run verdict-row files: ``<out>/verdict_rows/<run_id>.json``, written as each run ends.
 
 A row file holds the run's outcome (its verdict row, notes, the scalars and hand-offs
 the group stages read, the last artifact and its stage key) and where its input files
 are, so a merge (the end of a batch, ``rollpipe merge``, the last of several processes
 sharing an output folder) rebuilds the verdict table, the group stages and the report
 from the files of every finished run without rerunning it. Written atomically: a
-reader sees the old file or the new one, never half of one.
+reader sees the old file or the new one, never half of one. They sit in a folder of
+their own, not in ``<out>/<run_id>/``, so a run that failed before any stage leaves
+no run folder (no artifact is written for it).
 """
 
 from __future__ import annotations
@@ -20,13 +22,13 @@ from rollpipe.io.runfile import RunRef
 from rollpipe.pipeline.outcomes import RunOutcome
 from rollpipe.plain import plain
 
-ROW_FILE = "verdict.json"
+ROW_DIR = "verdict_rows"
 FORMAT = 1
 
 
 def row_file(out_dir: Path, run_id: str) -> Path:
     """Where run ``run_id``'s row file is."""
-    return out_dir / run_id / ROW_FILE
+    return out_dir / ROW_DIR / f"{run_id}.json"
 
 
 def write_row_file(outcome: RunOutcome, ref: RunRef, out_dir: Path, digest: str | None) -> Path:
@@ -60,7 +62,7 @@ def read_row_file(path: Path) -> RowRecord | None:
         if record.get("format") != FORMAT:
             return None
         return RowRecord(
-            _outcome(record["outcome"]), _ref(record, path.parent.name), record.get("input_hash")
+            _outcome(record["outcome"]), _ref(record, path.stem), record.get("input_hash")
         )
     except (OSError, ValueError, KeyError, TypeError):
         return None
@@ -68,7 +70,7 @@ def read_row_file(path: Path) -> RowRecord | None:
 
 def read_row_files(out_dir: Path) -> list[RowRecord]:
     """Every readable row file in ``out_dir`` (sorted by run)."""
-    records = (read_row_file(p) for p in sorted(out_dir.glob(f"*/{ROW_FILE}")))
+    records = (read_row_file(p) for p in sorted((out_dir / ROW_DIR).glob("*.json")))
     return [r for r in records if r is not None]
 
 

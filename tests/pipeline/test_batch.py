@@ -59,7 +59,7 @@ def test_a_dying_worker_gives_one_error_row_and_the_batch_goes_on(run_dir, tmp_p
     assert report.exit_code == 1  # a crash is an internal error
     assert (out / "report.md").exists() and "r02" in (out / "report.md").read_text()
     assert (out / "verdicts.csv").exists()
-    row = json.loads((out / "r02" / "verdict.json").read_text())
+    row = json.loads((out / "verdict_rows" / "r02.json").read_text())
     assert row["outcome"]["status"] == "error"
 
 
@@ -72,13 +72,13 @@ def test_an_interrupted_batch_leaves_a_valid_table_of_what_finished(run_dir, tmp
     )  # two workers, each run 0.7 s or more
     try:
         deadline = time.monotonic() + 60
-        while len(list(out.glob("*/verdict.json"))) < 3 and time.monotonic() < deadline:
+        while len(list(out.glob("verdict_rows/*.json"))) < 3 and time.monotonic() < deadline:
             assert proc.poll() is None, "the batch ended before it was interrupted"
             time.sleep(0.05)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the parent and its workers, mid-batch
         proc.wait()
-    finished = {p.parent.name for p in out.glob("*/verdict.json")}
+    finished = {p.stem for p in out.glob("verdict_rows/*.json")}
     assert 3 <= len(finished) < len(ids)
     table = pd.read_parquet(out / "verdicts.parquet")
     csv = pd.read_csv(out / "verdicts.csv")
