@@ -98,6 +98,7 @@ def run_pipeline(
             outcome = lost_run(ref, out, why)
             if progress:
                 progress(outcome.run_id, "", "error")
+                progress(outcome.run_id, "", "done")
             finished(ref, outcome)
 
         map_surviving(call, refs, jobs, done, lost)

@@ -152,3 +152,22 @@ def test_make_batch_in_parallel_and_rerun_redoes_only_changed_runs(run_dir, tmp_
     assert third.returncode == 0, third.stderr
     assert third.stdout.count(" run-one ") == 1 and "r01.csv" in third.stdout
     assert " merge " in third.stdout
+
+
+def test_a_subset_brings_out_of_date_rows_of_other_runs_up_to_date(run_dir, tmp_path):
+    _runs(run_dir, 2)
+    out = tmp_path / "out"
+    config = _config(tmp_path)
+    run_pipeline(load_config(config), runs=[str(run_dir / "r00.*")], out_dir=out)
+    before = json.loads((out / "verdict_rows" / "r00.json").read_text())["outcome"]
+    # the other run's row is up to date: taken from its file, the run is not redone
+    run_pipeline(load_config(config), runs=[str(run_dir / "r01.*")], out_dir=out)
+    same = json.loads((out / "verdict_rows" / "r00.json").read_text())["outcome"]
+    assert same == before
+    # after a config change it is out of date: brought up to date from its artifacts
+    config.write_text(CONFIG + "stages:\n  ingest:\n    polyorder: 4\n")
+    report = run_pipeline(load_config(config), runs=[str(run_dir / "r01.*")], out_dir=out)
+    after = json.loads((out / "verdict_rows" / "r00.json").read_text())["outcome"]
+    assert after["last_key"] != before["last_key"]
+    assert [o.run_id for o in report.outcomes] == ["r01"]
+    assert sorted(pd.read_parquet(out / "verdicts.parquet")["run_id"]) == ["r00", "r01"]
