@@ -54,17 +54,23 @@ def make_runs(n: int, dest: Path) -> list[str]:
 
 
 class Timers:
-    """Wall time [s] spent in a few functions of the pipeline, summed."""
+    """Wall time [s] spent in a few functions of the pipeline, summed; figures drawn
+    while a run is processed count as that run's, the group figures as the batch end's."""
 
     def __init__(self) -> None:
         self.total = {"read": 0.0, "run": 0.0, "figures": 0.0, "end": 0.0}
+        self.in_run = False
 
     def wrap(self, what: str, fn):  # noqa: ANN001, ANN201
         def timed(*args, **kwargs):  # noqa: ANN202
+            if what == "figures" and not self.in_run:
+                return fn(*args, **kwargs)  # a group's figures: inside the batch end
             t0 = time.perf_counter()
+            self.in_run = self.in_run or what == "run"
             try:
                 return fn(*args, **kwargs)
             finally:
+                self.in_run = self.in_run and what != "run"
                 self.total[what] += time.perf_counter() - t0
 
         return timed
