@@ -62,8 +62,9 @@ def run_pipeline(
     """Process every run matched by ``runs`` (else the config's globs); write verdicts.
 
     ``worker`` is the per-run function, called as ``worker(ref, cfg=, out_dir=,
-    from_stage=, to_stage=, force=)`` (module-level, so spawned workers can load it;
-    the tests inject one that kills its worker).
+    from_stage=, to_stage=, force=)`` (and ``progress=`` without workers); it must be
+    module-level, so spawned workers can load it (the tests inject one that kills its
+    worker).
     """
     refs = find_runs(cfg, runs)
     out = output_dir(cfg, out_dir)
@@ -79,13 +80,13 @@ def run_pipeline(
         with file_lock(out / LOCK_FILE):
             write_verdicts([o.row for o in outcomes], out, keep_others=True)
 
+    call = functools.partial(
+        worker, cfg=cfg, out_dir=out, from_stage=from_stage, to_stage=to_stage, force=force
+    )
     if jobs <= 1 or len(refs) <= 1:
         for ref in refs:
-            finished(ref, worker(ref, cfg, out, from_stage, to_stage, force, progress))
+            finished(ref, call(ref, progress=progress))
     else:
-        call = functools.partial(
-            worker, cfg=cfg, out_dir=out, from_stage=from_stage, to_stage=to_stage, force=force
-        )
 
         def done(ref: RunRef, outcome: RunOutcome) -> None:
             if progress:

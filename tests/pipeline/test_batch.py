@@ -15,7 +15,9 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from typer.testing import CliRunner
 
+from rollpipe.cli import app
 from rollpipe.config import load_config
 from rollpipe.pipeline import run_pipeline
 from tests.conftest import ftr_frame, write_ftr
@@ -171,3 +173,22 @@ def test_a_subset_brings_out_of_date_rows_of_other_runs_up_to_date(run_dir, tmp_
     assert after["last_key"] != before["last_key"]
     assert [o.run_id for o in report.outcomes] == ["r01"]
     assert sorted(pd.read_parquet(out / "verdicts.parquet")["run_id"]) == ["r00", "r01"]
+
+
+def test_run_one_records_an_error_row_and_merge_exits_2_for_it(run_dir, tmp_path):
+    runner = CliRunner()
+    _runs(run_dir, 1)
+    (run_dir / "bad.csv").write_text("time_s,phi_deg,cl\n0,abc,0\n")
+    (run_dir / "bad.yaml").write_text((run_dir / "r00.yaml").read_text().replace("r00", "bad"))
+    out, config = tmp_path / "out", str(_config(tmp_path))
+    empty = runner.invoke(app, ["merge", config, "--out", str(out)])
+    assert empty.exit_code == 2 and "no such output folder" in empty.stderr
+    for name in ("r00.csv", "bad.csv"):
+        one = runner.invoke(app, ["run-one", config, str(run_dir / name), "--out", str(out)])
+        assert one.exit_code == 0, one.output  # the row is written, error or not
+    assert "error: " in one.stderr and "bad.csv" in one.stderr
+    assert not (out / "bad").exists()  # no artifact, no run folder for a failed run
+    merged = runner.invoke(app, ["merge", config, "--out", str(out)])
+    assert merged.exit_code == 2, merged.output
+    table = pd.read_parquet(out / "verdicts.parquet").set_index("run_id")
+    assert table.loc["bad", "status"] == "error" and table.loc["r00", "status"] == "ok"
