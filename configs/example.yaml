@@ -124,6 +124,8 @@ stages:
     dwell_s: 1.0                 # least time near a level for it to be a well
     well_bandwidth_deg: 1.0      # kernel width of the averaged roll angle's density
     drop_min_deg: 5.0            # least distance between two wells of a wing drop
+    barrier_max_dip: 0.5         # an interior well whose barrier density exceeds this fraction of the lower peak is no well
+    settle_s: 1.0                # a departure counts once the averaged roll stays this long in the new well [s]
     wing_rock_min_amp_deg: 2.0   # limit cycle: least amplitude (half peak-to-peak)
     wing_rock_max_cv: 0.35       #   and most spread of swing amplitudes and periods
     min_cycles: 5                #   over at least this many swings of the second half

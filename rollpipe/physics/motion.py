@@ -21,6 +21,7 @@ Pure functions on a roll-angle history (degrees here: thresholds are read in deg
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -175,7 +176,12 @@ class Wells:
 
 
 def find_wells(
-    x_avg: NDArray[np.float64], dt: float, bandwidth: float, min_time_s: float, min_sep: float
+    x_avg: NDArray[np.float64],
+    dt: float,
+    bandwidth: float,
+    min_time_s: float,
+    min_sep: float,
+    max_dip: float | None = None,
 ) -> Wells:
     """Modes of the density of the averaged roll angle that the run dwelt in.
 
@@ -183,7 +189,13 @@ def find_wells(
     least ``min_time_s`` of samples within ``bandwidth`` are wells; wells closer than
     ``min_sep`` merge into the one the run spent more time in. The barrier between
     two neighbouring wells is the density's minimum between them. An averaged limit
-    cycle is one mode at its mean, so a wing rock has a single well.
+    cycle is one mode at its mean, so a wing rock has a single well. With
+    ``max_dip`` (in (0, 1)), a well between two others whose barrier to a neighbour
+    has a density above ``max_dip`` times the lower of their two peak densities
+    merges into that neighbour when the run spent less time in it: a barrier is where
+    the motion passes quickly, and a shallow dip in the density of a slow, turbulent
+    passage from one well to another is no well of its own. The outermost wells stay
+    (a run may start or end in a well it spends little time in).
     """
     x = np.asarray(x_avg, dtype=float)
     x = x[np.isfinite(x)]
@@ -198,23 +210,39 @@ def find_wells(
     dens = np.convolve(hist.astype(float), np.exp(-0.5 * kx**2), mode="same")
     peak = np.flatnonzero((dens[1:-1] > dens[:-2]) & (dens[1:-1] >= dens[2:])) + 1
     levels = [float(grid[i]) for i in peak]
+    peak_dens = [float(dens[i]) for i in peak]
     time_near = [float(np.sum(np.abs(x - v) <= bandwidth)) * dt for v in levels]
     keep = [i for i, tn in enumerate(time_near) if tn >= min_time_s]
     levels = [levels[i] for i in keep]
     time_near = [time_near[i] for i in keep]
-    merged = True
-    while merged and len(levels) > 1:
-        merged = False
-        for i in range(len(levels) - 1):
-            if levels[i + 1] - levels[i] < min_sep:
-                drop = i if time_near[i] < time_near[i + 1] else i + 1
-                del levels[drop], time_near[drop]
-                merged = True
-                break
-    barriers = []
-    for a, b in zip(levels[:-1], levels[1:], strict=True):
+    peak_dens = [peak_dens[i] for i in keep]
+
+    def barrier(a: float, b: float) -> tuple[float, float]:
         between = (grid >= a) & (grid <= b)
-        barriers.append(float(grid[between][np.argmin(dens[between])]))
+        k = int(np.argmin(dens[between]))
+        return float(grid[between][k]), float(dens[between][k])
+
+    def merge(too_close: Callable[[int, int], bool]) -> None:
+        merged = True
+        while merged and len(levels) > 1:
+            merged = False
+            for i in range(len(levels) - 1):
+                drop = i if time_near[i] < time_near[i + 1] else i + 1
+                if too_close(i, drop):
+                    del levels[drop], time_near[drop], peak_dens[drop]
+                    merged = True
+                    break
+
+    merge(lambda i, _: levels[i + 1] - levels[i] < min_sep)
+    if max_dip is not None:  # then the shallow interior modes of a slow passage
+        merge(
+            lambda i, drop: (
+                0 < drop < len(levels) - 1
+                and barrier(levels[i], levels[i + 1])[1]
+                > max_dip * min(peak_dens[i], peak_dens[i + 1])
+            )
+        )
+    barriers = [barrier(a, b)[0] for a, b in zip(levels[:-1], levels[1:], strict=True)]
     return Wells(np.asarray(levels), np.asarray(barriers), np.asarray(time_near))
 
 
@@ -236,6 +264,7 @@ def well_events(
     wells: NDArray[np.float64],
     barriers: NDArray[np.float64],
     x_commit: NDArray[np.float64] | None = None,
+    settle_n: int = 0,
 ) -> list[Departure]:
     """Well-to-well moves of ``x`` (the simulator's truth uses the same definition).
 
@@ -243,6 +272,20 @@ def well_events(
     classify stage passes the averaged roll angle) comes within half the
     barrier-to-well distance of well ``j``; its time is the (interpolated) last
     barrier crossing of ``x`` before that.
+
+    Parameters
+    ----------
+    t, x : ndarray
+        Time [s] and the signal (roll angle [deg] or [rad]).
+    wells, barriers : ndarray
+        Well levels, ascending, and the barrier between each pair (units of ``x``).
+    x_commit : ndarray, optional
+        The signal whose basin commits a move (default ``x``).
+    settle_n : int
+        Samples the move must settle for: a commitment counts only if ``x_commit``
+        then stays in the new well's basin for ``settle_n`` samples (or to the end of
+        the record). A swing past the barrier that returns sooner is an excursion, not
+        a move. 0 (the default, the simulator's truth) counts every commitment.
     """
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
@@ -253,6 +296,9 @@ def well_events(
         return []
     basin = np.searchsorted(bars, x)
     basin_c = np.searchsorted(bars, xc)
+    # last index of the run of equal basin_c through each sample
+    change = np.flatnonzero(np.diff(basin_c) != 0)
+    run_end = np.append(change, x.size - 1)[np.searchsorted(change, np.arange(x.size))]
     events: list[Departure] = []
     cur = int(basin_c[0])
     last_cross, last_i = float(t[0]), 0
@@ -266,7 +312,8 @@ def well_events(
         bc = int(basin_c[i])
         if bc != cur:
             edge = bars[bc - 1] if bc > cur else bars[bc]
-            if abs(xc[i] - wells[bc]) <= 0.5 * abs(wells[bc] - edge):
+            settled = run_end[i] >= min(i + settle_n, x.size - 1)
+            if settled and abs(xc[i] - wells[bc]) <= 0.5 * abs(wells[bc] - edge):
                 events.append(
                     Departure(last_cross, float(wells[cur]), float(wells[bc]), last_i, i, math.nan)
                 )

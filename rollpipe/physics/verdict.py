@@ -29,6 +29,8 @@ class Thresholds(Protocol):
     dwell_s: float
     well_bandwidth_deg: float
     drop_min_deg: float
+    settle_s: float
+    barrier_max_dip: float
     wing_rock_min_amp_deg: float
     wing_rock_max_cv: float
     min_cycles: int
@@ -154,8 +156,15 @@ def diagnose(
     window = min(window, max(cfg.window_s, 0.25 * duration))
     dt = float(np.median(np.diff(t)))
     phi_avg = motion.moving_average(phi, max(1, int(round(window / dt))))
-    wells = motion.find_wells(phi_avg, dt, cfg.well_bandwidth_deg, cfg.dwell_s, cfg.drop_min_deg)
-    deps = motion.well_events(t, phi, wells.levels, wells.barriers, x_commit=phi_avg)
+    wells = motion.find_wells(
+        phi_avg, dt, cfg.well_bandwidth_deg, cfg.dwell_s, cfg.drop_min_deg, cfg.barrier_max_dip
+    )
+    # a departure must settle in the new well (a swing past the barrier that comes back
+    # within settle_s is an excursion)
+    settle_n = int(round(cfg.settle_s / dt))
+    deps = motion.well_events(
+        t, phi, wells.levels, wells.barriers, x_commit=phi_avg, settle_n=settle_n
+    )
     mean2 = float(np.mean(phi[second]))
     max_abs = float(np.max(np.abs(phi)))
 

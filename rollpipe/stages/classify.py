@@ -84,6 +84,18 @@ class ClassifyConfig:
     drop_min_deg: float = option(
         5.0, lo=0.0, lo_open=True, doc="least distance between two wells of a wing drop [deg]"
     )
+    barrier_max_dip: float = option(
+        0.5,
+        lo=0.0,
+        lo_open=True,
+        hi=1.0,
+        doc="a barrier's density at most this fraction of the lower of its two wells' peaks",
+    )
+    settle_s: float = option(
+        1.0,
+        lo=0.0,
+        doc="a departure counts once the averaged roll stays this long in the new well [s]",
+    )
     wing_rock_min_amp_deg: float = option(
         2.0, lo=0.0, lo_open=True, doc="smallest limit-cycle amplitude [deg]"
     )
