@@ -65,6 +65,7 @@ class Diagnosis:
     max_abs_roll_deg: float
     roll_stop_deg: float | None  #: the rig's roll stop from the metadata
     reached_stop: bool
+    ended_growing: bool  #: the record ends while the swings still grow (cut, not settled)
     grown_amplitudes_deg: list[float]  #: swings that took the run to the stop (divergent)
     k_computed: bool  #: a stiffness K was at hand (derivatives stage)
     k_sign_of_run: float
@@ -209,7 +210,10 @@ def diagnose(
         and not (math.isfinite(growth) and math.exp(abs(growth) * half) > cfg.growth_factor)
     )
 
-    if (reached_stop and (grew or not deps)) or (stop is None and grows_fast):
+    ended_growing = _ended_growing(sw_all, t, cfg)
+    if (reached_stop and (grew or not deps)) or (
+        not reached_stop and (grows_fast or ended_growing)
+    ):
         verdict = "divergent"
     elif deps:
         verdict = "wing_drop"
@@ -240,6 +244,7 @@ def diagnose(
         max_abs_roll_deg=max_abs,
         roll_stop_deg=stop,
         reached_stop=reached_stop,
+        ended_growing=ended_growing and not reached_stop,
         grown_amplitudes_deg=[float(a) for a in grown.amplitude],
         k_computed=k is not None,
         k_sign_of_run=k_sign,
@@ -256,6 +261,39 @@ def diagnose(
         if damping_total is not None and k is not None:
             d.model_medians = (float(np.nanmedian(k)), float(np.nanmedian(damping_total)))
     return d
+
+
+def _ended_growing(sw: motion.Swings, t: NDArray[np.float64], cfg: Thresholds) -> bool:
+    """The record ends (recording stopped, safety cut) while the swings still grow.
+
+    True when, over the run, the envelope grew more than ``growth_factor`` at more than
+    3 standard errors; the swings of the last quarter of the record (at least the last
+    4) still grow at more than 3 standard errors; and the last swing is the run's
+    largest (within 10 %) and at least ``wing_rock_min_amp_deg``. A limit cycle has
+    settled by the end of its record, a divergence cut short has not: without a roll
+    stop reached, this is what tells them apart.
+    """
+    if sw.n < 4:
+        return False
+    g_all, g_all_se = motion.envelope_growth(sw)
+    span_s = float(sw.t[-1] - sw.t[0])
+    if not (
+        math.isfinite(g_all)
+        and g_all > 3.0 * g_all_se
+        and math.exp(g_all * span_s) > cfg.growth_factor
+    ):
+        return False
+    t_last = float(t[-1] - 0.25 * (t[-1] - t[0]))
+    last = sw.select(sw.t >= min(t_last, float(sw.t[-4])))
+    g_end, g_end_se = motion.envelope_growth(last)
+    amp = sw.amplitude
+    return bool(
+        math.isfinite(g_end)
+        and g_end > 3.0 * g_end_se
+        and g_end > 0
+        and amp[-1] >= 0.9 * float(amp.max())
+        and amp[-1] >= cfg.wing_rock_min_amp_deg
+    )
 
 
 def spectral_check(t: NDArray, phi_rad: NDArray, meta: Mapping[str, Any]) -> dict[str, float]:

@@ -18,9 +18,11 @@ Motion (:mod:`rollpipe.physics.motion`), in degrees:
 Verdicts, first that holds (DOMAIN.md precedence):
 
 1. ``divergent``: the roll reaches the roll stop (``roll_stop_deg`` of the metadata,
-   within ``stop_margin_deg``) after swings that grew, or, without a stop, the swing
-   envelope grows by more than ``growth_factor`` over the run's second half at more
-   than 3 standard errors;
+   within ``stop_margin_deg``) after swings that grew, or, the stop not reached or not
+   given, the swing envelope grows by more than ``growth_factor`` over the run's second
+   half at more than 3 standard errors, or the record ends while the swings still grow
+   (recording stopped, safety cut: the last quarter's swings growing at > 3 SE, the
+   last the largest, after growth by more than ``growth_factor`` over the run);
 2. ``wing_drop``: one or more departures. Evidence: the number of points with ``K``
    against the run (:func:`rollpipe.physics.wingdrop.stiffness_against_run`) within
    each departure, and the paper's instants;
@@ -167,11 +169,18 @@ def run(
 def evidence_text(d: Diagnosis) -> str:
     """The verdict's evidence, one line for the verdict table."""
     if d.verdict == "divergent":
-        where = (
-            f"reached the roll stop {d.roll_stop_deg:g} deg"
-            if d.reached_stop
-            else "no roll stop given"
-        )
+        if d.reached_stop:
+            where = f"reached the roll stop {d.roll_stop_deg:g} deg"
+        elif d.ended_growing:
+            where = "the record ends while the swings still grow" + (
+                f" (roll stop {d.roll_stop_deg:g} deg not reached)"
+                if d.roll_stop_deg is not None
+                else " (no roll stop given)"
+            )
+        elif d.roll_stop_deg is not None:
+            where = f"roll stop {d.roll_stop_deg:g} deg not reached"
+        else:
+            where = "no roll stop given"
         if d.grown_amplitudes_deg:
             first, last = d.grown_amplitudes_deg[0], d.grown_amplitudes_deg[-1]
             rise = (
