@@ -23,6 +23,8 @@ class Key:
     minimum: float | None = None  # inclusive
     positive: bool = False  # strictly > 0
     choices: tuple[str, ...] = ()
+    maximum: float | None = None  # inclusive: beyond it no tunnel run (docs/RUN_RULES.md)
+    within: tuple[float, float] | None = None  # open interval
 
 
 FTR = ("free_to_roll",)
@@ -35,33 +37,33 @@ KEYS: dict[str, Key] = {
         Key("run_id", "str", BOTH),
         Key("test_type", "str", BOTH, choices=TEST_TYPES),
         Key("model", "str"),
-        Key("le_flap_deg", "num"),
-        Key("te_flap_deg", "num"),
-        Key("aileron_deg", "num"),
-        Key("mach", "num", BOTH, minimum=0.0),
-        Key("qbar_pa", "num", FTR, positive=True),
-        Key("velocity_mps", "num", BOTH, positive=True),
-        Key("span_m", "num", BOTH, positive=True),
-        Key("area_m2", "num", FTR, positive=True),
-        Key("ixx_kgm2", "num", FTR, positive=True),
-        Key("theta_deg", "num", FTR),
-        Key("weight_n", "num", minimum=0.0),
-        Key("counterweight_n", "num", minimum=0.0),
-        Key("bearing_radius_m", "num", minimum=0.0),
-        Key("bearing_mu", "num", minimum=0.0),
-        Key("roll_stop_deg", "num", positive=True),
-        Key("reynolds", "num", minimum=0.0),
+        Key("le_flap_deg", "num", within=(-90.0, 90.0)),
+        Key("te_flap_deg", "num", within=(-90.0, 90.0)),
+        Key("aileron_deg", "num", within=(-90.0, 90.0)),
+        Key("mach", "num", BOTH, minimum=0.0, maximum=10.0),
+        Key("qbar_pa", "num", FTR, positive=True, maximum=1e7),
+        Key("velocity_mps", "num", BOTH, positive=True, maximum=1e4),
+        Key("span_m", "num", BOTH, positive=True, maximum=100.0),
+        Key("area_m2", "num", FTR, positive=True, maximum=1e3),
+        Key("ixx_kgm2", "num", FTR, positive=True, maximum=1e5),
+        Key("theta_deg", "num", FTR, within=(-90.0, 90.0)),
+        Key("weight_n", "num", minimum=0.0, maximum=1e6),
+        Key("counterweight_n", "num", minimum=0.0, maximum=1e6),
+        Key("bearing_radius_m", "num", minimum=0.0, maximum=1.0),
+        Key("bearing_mu", "num", minimum=0.0, maximum=1.0),
+        Key("roll_stop_deg", "num", positive=True, maximum=180.0),
+        Key("reynolds", "num", minimum=0.0, maximum=1e10),
         Key("series_id", "str"),
         Key("tare_run", "str"),
         Key("motion", "str", FO, choices=MOTIONS),
         Key("motion_variable", "str", FO),
         Key("response", "str", FO),
         Key("forcing", "str", FO, choices=FORCINGS),
-        Key("frequency_hz", "num", positive=True),
-        Key("amplitude_deg", "num", positive=True),
+        Key("frequency_hz", "num", positive=True, maximum=1e3),
+        Key("amplitude_deg", "num", positive=True, maximum=90.0),
         Key("frequency_band_hz", "band"),
-        Key("alpha_deg", "num", FO),
-        Key("sample_rate_hz", "num", positive=True),
+        Key("alpha_deg", "num", FO, minimum=-90.0, maximum=90.0),
+        Key("sample_rate_hz", "num", positive=True, maximum=1e6),
     ]
 }
 
@@ -113,6 +115,17 @@ def validate_metadata(meta: Any, source: str, stem: str | None = None) -> dict[s
             if key.minimum is not None and value < key.minimum:
                 raise RunDataError(
                     f"{where}: expected a number >= {key.minimum:g}, found {value:g}"
+                )
+            if key.maximum is not None and value > key.maximum:
+                raise RunDataError(
+                    f"{where}: expected a number <= {key.maximum:g} (docs/RUN_RULES.md), "
+                    f"found {value:g}"
+                )
+            if key.within is not None and not key.within[0] < value < key.within[1]:
+                lo, hi = key.within
+                raise RunDataError(
+                    f"{where}: expected a number in ({lo:g}, {hi:g}) (docs/RUN_RULES.md), "
+                    f"found {value:g}"
                 )
         elif key.kind == "band":
             ok = (

@@ -25,6 +25,7 @@ import yaml
 from rollpipe.errors import RunDataError
 from rollpipe.io.atomic import atomic_write_bytes, atomic_write_with
 from rollpipe.io.metadata import validate_metadata
+from rollpipe.io.plausibility import check_sampling, check_values
 from rollpipe.plain import plain
 
 DATA_SUFFIXES = (".csv", ".parquet")
@@ -312,6 +313,7 @@ def read_run(ref: RunRef | str | os.PathLike, nan_policy: NanPolicy | None = Non
                     numeric[name] = col.to_numpy()
             else:
                 numeric[name] = col.to_numpy()
+    check_values(numeric, meta, path)
     notes: list[str] = []
     n_rows = len(frame)
     missing = np.zeros(n_rows, dtype=bool)
@@ -345,6 +347,7 @@ def read_run(ref: RunRef | str | os.PathLike, nan_policy: NanPolicy | None = Non
             f"{path}: column 'time_s': expected strictly increasing times, found {what} "
             f"at row {i + 2} ({t[i]:g} s then {t[i + 1]:g} s)"
         )
+    check_sampling(t, numeric, meta, path)
     step = float(np.median(dt))
     irregular = float(np.max(np.abs(dt - step)) / step)
     sampling: dict[str, Any] = {
