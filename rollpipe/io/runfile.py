@@ -146,14 +146,44 @@ def ref_for_path(path: str | os.PathLike) -> RunRef:
     return RunRef(p.stem, p if p.suffix.lower() in DATA_SUFFIXES else None, None)
 
 
+#: Most values (counted as expanded by YAML aliases) a metadata mapping may hold.
+MAX_META_NODES = 10_000
+
+
+def _too_big(obj: Any, budget: int) -> bool:
+    """Whether ``obj`` holds more than ``budget`` values, aliases expanded (stops early)."""
+    stack, seen = [obj], 0
+    while stack:
+        item = stack.pop()
+        seen += 1
+        if seen > budget:
+            return True
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, list | tuple):
+            stack.extend(item)
+    return False
+
+
 def _load_yaml_text(text: str, source: str) -> Any:
     try:
-        return yaml.safe_load(text)
+        data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or "invalid YAML"
         raise RunDataError(f"{source}: YAML syntax error{where}: {problem}") from None
+    except RecursionError:
+        raise RunDataError(
+            f"{source}: metadata: expected plain keys and values, found nesting too deep to read"
+        ) from None
+    if _too_big(data, MAX_META_NODES):
+        raise RunDataError(
+            f"{source}: metadata: expected at most {MAX_META_NODES} values, found more "
+            "(YAML aliases expanding?)"
+        )
+    return data
 
 
 def _read_table(path: Path) -> tuple[pd.DataFrame, Any, bytes]:
@@ -172,7 +202,7 @@ def _read_table(path: Path) -> tuple[pd.DataFrame, Any, bytes]:
             frame = pd.read_csv(
                 io.BytesIO(raw), dtype=str, keep_default_na=False, skipinitialspace=True
             )
-        except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        except Exception as exc:  # any parser failure is unreadable input, not a bug
             msg = " ".join(str(exc).split())
             raise RunDataError(
                 f"{path}: data file: expected CSV, found unparsable text ({msg})"
@@ -181,17 +211,17 @@ def _read_table(path: Path) -> tuple[pd.DataFrame, Any, bytes]:
     else:
         try:
             table = pq.read_table(io.BytesIO(raw))
-        except (pa.ArrowInvalid, OSError) as exc:
-            msg = " ".join(str(exc).split())
+            frame = table.to_pandas()
+        except Exception as exc:  # damaged files fail in many ways inside pyarrow
+            msg = " ".join(str(exc).split()) or type(exc).__name__
             raise RunDataError(
                 f"{path}: data file: expected Parquet, found unreadable data ({msg})"
             ) from None
         md = table.schema.metadata or {}
         if META_KEY.encode() in md:
             embedded = _load_yaml_text(
-                md[META_KEY.encode()].decode("utf-8"), f"{path} [{META_KEY}]"
+                md[META_KEY.encode()].decode("utf-8", errors="replace"), f"{path} [{META_KEY}]"
             )
-        frame = table.to_pandas()
     return frame, embedded, raw
 
 

@@ -1,0 +1,1 @@
+run_id: !!python/object/apply:os.system ['true']

@@ -1,0 +1,2 @@
+- run_id
+- test_type

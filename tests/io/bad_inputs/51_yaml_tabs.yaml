@@ -1,0 +1,2 @@
+run_id:	x
+	test_type: free_to_roll
