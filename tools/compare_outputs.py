@@ -28,8 +28,6 @@ import pyarrow.parquet as pq
 
 ROOT = Path(__file__).resolve().parents[1]
 REL = 1e-12
-# metadata keys that legitimately differ between two runs of the same code
-VOLATILE = {"written_at", "elapsed_s", "created", "timestamp"}
 
 
 def _rollpipe() -> list[str]:
@@ -86,8 +84,6 @@ def _close(a: float, b: float) -> bool:
 def _cmp_value(a, b, where: str, out: list[str]) -> None:
     if isinstance(a, dict) and isinstance(b, dict):
         for k in sorted(set(a) | set(b)):
-            if k in VOLATILE:
-                continue
             if k not in a or k not in b:
                 out.append(f"{where}.{k}: only in {'saved' if k in a else 'new'}")
                 continue
