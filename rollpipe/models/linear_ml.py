@@ -170,7 +170,6 @@ class OrderFit:
     nll: float
     cov: NDArray[np.float64] = field(repr=False)
     fit_p: float
-    converged: bool
 
 
 class LinearRollML:
@@ -259,7 +258,6 @@ class LinearRollML:
         self.fit_p_ = chosen.fit_p
         self.band_hz_ = band
         self.n_frequencies_ = int(sp.omega.size)
-        self.converged_ = chosen.converged
         return self
 
     @staticmethod
@@ -332,7 +330,7 @@ class LinearRollML:
         with np.errstate(all="ignore"):
             _, quad = _terms(order, theta, sp, rig)
         fit_p = float(stats.kstest(quad, stats.gamma(2.0).cdf).pvalue)
-        return OrderFit(order, theta, float(best.fun), cov, fit_p, bool(np.isfinite(best.fun)))
+        return OrderFit(order, theta, float(best.fun), cov, fit_p)
 
     @staticmethod
     def _level(order: int, theta: NDArray, sp: _Spectra, rig: RigConstants) -> float:
