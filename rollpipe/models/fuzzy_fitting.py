@@ -76,21 +76,29 @@ def kept_mask(frame: pd.DataFrame, use_filter: bool = True) -> np.ndarray:
     return np.ones(len(frame), dtype=bool)
 
 
-def rebuild_model(frame: pd.DataFrame, scalars: Mapping[str, Any]) -> FuzzyModel:
-    """Refit the fuzzy_fit model from its frame and scalars (fixed node positions).
+def rebuild_model(
+    frame: pd.DataFrame,
+    inputs: list[str],
+    target: str,
+    nodes: Mapping[str, Any],
+    used_filter: bool = True,
+    estimator: str = "lstsq",
+    iv_delay_s: float | None = None,
+) -> FuzzyModel:
+    """Refit the fuzzy_fit model from its frame (fixed node positions).
 
     Used when the in-memory model is not at hand (e.g. an up-to-date artifact):
-    the same inputs, target, kept points and nodes give the same least-squares fit.
-    Reads the scalars ``fuzzy_inputs``, ``fuzzy_used_filter``, ``fuzzy_target``,
-    ``fuzzy_nodes``, ``fuzzy_estimator`` and ``fuzzy_iv_delay_s`` [s].
+    the same ``inputs``, ``target``, kept points and ``nodes`` give the same
+    least-squares fit, and ``estimator="iv"`` repeats the instrumental-variable refit
+    with instruments ``iv_delay_s`` [s] earlier.
     """
-    names = list(scalars["fuzzy_inputs"])
-    kept = kept_mask(frame, bool(scalars.get("fuzzy_used_filter", True)))
+    names = list(inputs)
+    kept = kept_mask(frame, used_filter)
     x = frame[names].to_numpy(dtype=float)[kept]
-    y_all = frame[scalars["fuzzy_target"]].to_numpy(dtype=float)
-    model = fit_fixed(x, y_all[kept], names, dict(scalars["fuzzy_nodes"]))
-    if scalars.get("fuzzy_estimator") == "iv":
-        model = iv_refit(model, frame, names, y_all, kept, float(scalars["fuzzy_iv_delay_s"]))
+    y_all = frame[target].to_numpy(dtype=float)
+    model = fit_fixed(x, y_all[kept], names, dict(nodes))
+    if estimator == "iv":
+        model = iv_refit(model, frame, names, y_all, kept, float(iv_delay_s))
     return model
 
 

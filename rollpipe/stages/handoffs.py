@@ -139,14 +139,12 @@ class FittedFuzzy:
             return self.model
         return rebuild_model(
             frame,
-            {
-                "fuzzy_inputs": list(self.inputs),
-                "fuzzy_target": self.target,
-                "fuzzy_nodes": self.nodes,
-                "fuzzy_estimator": self.estimator,
-                "fuzzy_used_filter": self.used_filter,
-                "fuzzy_iv_delay_s": self.iv_delay_s,
-            },
+            list(self.inputs),
+            self.target,
+            self.nodes,
+            self.used_filter,
+            self.estimator,
+            self.iv_delay_s,
         )
 
 

@@ -11,9 +11,8 @@ import pytest
 import yaml
 
 from rollpipe.io.runfile import read_run
-from rollpipe.models.fuzzy_fitting import rebuild_model
 from rollpipe.stages import derivatives, fuzzy_fit
-from rollpipe.stages.handoffs import Upstream
+from rollpipe.stages.handoffs import FittedFuzzy, Upstream
 from tests.stages._chain_runs import after, through_filter
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_runs"
@@ -63,6 +62,6 @@ def test_rebuilt_model_repeats_the_iv_fit(estimator):
     frame, meta, _ = _filtered("ftr_stable_a6")
     fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), Upstream())
     model = fz.models["model"]
-    rebuilt = rebuild_model(fz.frame, fz.scalars)
+    rebuilt = FittedFuzzy.from_outputs(fz.scalars, {}).model_for(fz.frame)
     x = fz.frame[model.feature_names_]
     np.testing.assert_allclose(rebuilt.predict(x), model.predict(x), rtol=1e-9, atol=1e-12)

@@ -7,8 +7,8 @@ import pytest
 
 from rollpipe.errors import ConfigError
 from rollpipe.models.fuzzy import FuzzyModel
-from rollpipe.models.fuzzy_fitting import rebuild_model
 from rollpipe.stages import fuzzy_fit
+from rollpipe.stages.handoffs import FittedFuzzy
 from tests.stages._chain_runs import LOW_NOISE, WING_ROCK, simulate
 
 
@@ -29,7 +29,7 @@ def test_fixed_structure_and_cl_corr_target(run_frame, tmp_path):
     model.save(tmp_path / "m.npz")
     again = FuzzyModel.load(tmp_path / "m.npz")
     np.testing.assert_allclose(again.predict(frame[model.feature_names_]), res.frame["cl_model"])
-    rebuilt = rebuild_model(res.frame, s)
+    rebuilt = FittedFuzzy.from_outputs(s, {}).model_for(res.frame)
     np.testing.assert_allclose(rebuilt.predict(frame[model.feature_names_]), res.frame["cl_model"])
 
 
