@@ -80,7 +80,6 @@ class _RunWork:
         self.digest = ""
         self.names: tuple[str, ...] = ()
         self.frame: pd.DataFrame | None = None
-        self.scalars: dict[str, Any] = {}
         self.upstream = Upstream()  # the stages' typed hand-offs
 
     def hand_on(self, name: str, scalars: dict[str, Any], models: Mapping[str, Any]) -> None:
@@ -93,7 +92,6 @@ class _RunWork:
         fields = self.outcome.verdict_fields
         fields.update({c: scalars[c] for c in spec.verdict if c in scalars})
         self.outcome.stage_scalars[name] = scalars
-        self.scalars.update(scalars)
 
     def read(self) -> None:
         self.run = read_run(self.ref, nan_policy(self.cfg))
@@ -219,7 +217,7 @@ def process_run(
             figure_failed=outcome.notes.append,
         )
         outcome.complete = stop == len(names)
-        outcome.scalars = work.scalars
+        outcome.scalars = {k: v for s in outcome.stage_scalars.values() for k, v in s.items()}
         outcome.row = verdict_row(ref.stem, test_type, "ok", "", outcome.verdict_fields, meta)
     except Exception as exc:  # bad input or a bug: the run's error, the batch goes on
         failure = classify_failure(exc, ref.label, work.current, str(ref.stem))
