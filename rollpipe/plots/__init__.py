@@ -11,48 +11,52 @@ plotting it are separate functions). One figure function per stage:
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Any
 
 import pandas as pd
 
-from rollpipe.plots.campaign import campaign_figures
-from rollpipe.plots.classify import classify_figure
-from rollpipe.plots.discrepancy import discrepancy_figure
-from rollpipe.plots.ftr import derivatives_figure, filter_figure, fit_figure, friction_figure
-from rollpipe.plots.ingest import ingest_figures
-from rollpipe.plots.oscillation import atf_fit_figures
-from rollpipe.plots.oscillation_time import compare_figures
-
 RunFigureFn = Callable[[pd.DataFrame, dict[str, Any], dict[str, Any]], dict[str, Any]]
 GroupFigureFn = Callable[[dict[str, Any]], dict[str, Any]]
 
-RUN_FIGURES: dict[str, RunFigureFn] = {
-    "ingest": ingest_figures,
-    "friction": friction_figure,
-    "filter": filter_figure,
-    "fuzzy_fit": fit_figure,
-    "derivatives": derivatives_figure,
-    "classify": classify_figure,
-    "discrepancy": discrepancy_figure,
+#: stage -> ``module:function`` of its figure function, imported when first drawn (so a
+#: process that draws nothing, e.g. with plots off, never imports matplotlib)
+RUN_FIGURES: dict[str, str] = {
+    "ingest": "rollpipe.plots.ingest:ingest_figures",
+    "friction": "rollpipe.plots.ftr:friction_figure",
+    "filter": "rollpipe.plots.ftr:filter_figure",
+    "fuzzy_fit": "rollpipe.plots.ftr:fit_figure",
+    "derivatives": "rollpipe.plots.ftr:derivatives_figure",
+    "classify": "rollpipe.plots.classify:classify_figure",
+    "discrepancy": "rollpipe.plots.discrepancy:discrepancy_figure",
 }
 
-GROUP_FIGURES: dict[str, GroupFigureFn] = {
-    "atf_fit": atf_fit_figures,
-    "compare": compare_figures,
-    "campaign_fit": campaign_figures,
+GROUP_FIGURES: dict[str, str] = {
+    "atf_fit": "rollpipe.plots.oscillation:atf_fit_figures",
+    "compare": "rollpipe.plots.oscillation_time:compare_figures",
+    "campaign_fit": "rollpipe.plots.campaign:campaign_figures",
 }
+
+
+def figure_function(registry: dict[str, str], stage: str) -> Callable[..., dict[str, Any]] | None:
+    """The figure function registered for ``stage`` (imported now), or None."""
+    target = registry.get(stage)
+    if target is None:
+        return None
+    module, _, name = target.partition(":")
+    return getattr(importlib.import_module(module), name)
 
 
 def run_figures(
     stage: str, frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]
 ) -> dict[str, Any]:
     """The report figures of run-level stage ``stage`` ({} if it draws none)."""
-    fn = RUN_FIGURES.get(stage)
+    fn = figure_function(RUN_FIGURES, stage)
     return fn(frame, scalars, meta) if fn is not None else {}
 
 
 def group_figures(stage: str, plot_data: dict[str, Any]) -> dict[str, Any]:
     """The report figures of group-level stage ``stage`` from its ``plot_data``."""
-    fn = GROUP_FIGURES.get(stage)
+    fn = figure_function(GROUP_FIGURES, stage)
     return fn(plot_data) if fn is not None and plot_data else {}

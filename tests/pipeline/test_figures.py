@@ -80,3 +80,21 @@ def test_plots_turned_on_later_draw_everything_and_run_nothing(tmp_path, counted
     stamp = {p: (tmp_path / "a" / p).stat().st_mtime_ns for p in later}
     run_pipeline(load_config(_config(tmp_path, plots=True)), out_dir=tmp_path / "a")
     assert stamp == {p: (tmp_path / "a" / p).stat().st_mtime_ns for p in later}
+
+
+def test_every_figure_function_resolves():
+    from rollpipe.plots import GROUP_FIGURES, RUN_FIGURES, figure_function
+
+    for registry in (RUN_FIGURES, GROUP_FIGURES):
+        for stage in registry:
+            assert stage in stages.REGISTRY, stage
+            assert callable(figure_function(registry, stage)), stage
+
+
+def test_importing_the_pipeline_does_not_import_matplotlib():
+    """Start-up of a process that draws nothing (plots off, run-one, validate) stays light."""
+    import subprocess
+    import sys
+
+    code = "import sys, rollpipe.pipeline, rollpipe.cli; assert 'matplotlib' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
