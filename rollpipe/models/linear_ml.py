@@ -142,6 +142,20 @@ def neg_log_likelihood(order: int, theta: NDArray, sp: _Spectra, rig: RigConstan
     return value if math.isfinite(value) else 1e300
 
 
+def _from_z(z: NDArray, rig: RigConstants) -> NDArray:
+    """(log w_n, log zeta, rest) -> (K, D, rest): well-scaled, and stable (zeta > 0)."""
+    wn, zeta = _exp(z[0]), _exp(z[1])
+    head = [wn * wn / rig.alpha, -2.0 * zeta * wn / (rig.alpha * rig.beta)]
+    return np.concatenate([head, z[2:]])
+
+
+def _to_z(theta: NDArray, rig: RigConstants) -> NDArray:
+    """Inverse of :func:`_from_z` (a stable ``theta``: K > 0, D < 0)."""
+    wn = math.sqrt(max(theta[0] * rig.alpha, 1e-12))
+    zeta = max(-theta[1] * rig.alpha * rig.beta / (2.0 * wn), 1e-9)
+    return np.concatenate([[math.log(wn), math.log(zeta)], theta[2:]])
+
+
 def _hessian(fun, x: NDArray, rel: float = 1e-4) -> NDArray:
     """Central-difference Hessian with steps scaled to each (well-scaled) parameter."""
     k = x.size
@@ -256,6 +270,7 @@ class LinearRollML:
         se = np.sqrt(np.clip(np.diag(chosen.cov), 0.0, None))
         self.stiffness_se_, self.damping_se_ = float(se[0]), float(se[1])
         self.fit_p_ = chosen.fit_p
+        self.chosen_ = chosen
         self.band_hz_ = band
         self.n_frequencies_ = int(sp.omega.size)
         return self
@@ -270,17 +285,51 @@ class LinearRollML:
         D0 = -2.0 * 0.1 * wn / (rig.alpha * rig.beta)
         return K0, D0
 
+    def refit(
+        self,
+        time_s: NDArray,
+        phi_rad: NDArray,
+        cl: NDArray,
+        rig: RigConstants,
+        like: OrderFit,
+    ) -> OrderFit:
+        """One order's fit of another record, started from ``like`` (no standard errors).
+
+        For records simulated near a fitted one (indirect inference,
+        :mod:`rollpipe.models.bearing_ml`): the band is this estimator's fitted band, the
+        order ``like``'s, and one quasi-Newton descent from ``like``'s parameters
+        replaces the multi-start search.
+        """
+        self._check()
+        t = np.asarray(time_s, dtype=float)
+        dt = float(np.median(np.diff(t)))
+        sp = spectra(dt, np.asarray(phi_rad, float), np.asarray(cl, float), None, self.band_hz_)
+        return self._fit_order(
+            like.order, sp, rig, like.theta[0], like.theta[1], z_start=_to_z(like.theta, rig),
+            with_cov=False,
+        )
+
     def _fit_order(
-        self, order: int, sp: _Spectra, rig: RigConstants, K0: float, D0: float
+        self,
+        order: int,
+        sp: _Spectra,
+        rig: RigConstants,
+        K0: float,
+        D0: float,
+        z_start: NDArray | None = None,
+        with_cov: bool = True,
     ) -> OrderFit:
         def natural(z: NDArray) -> NDArray:
-            """(log w_n, log zeta, rest) -> (K, D, rest): well-scaled, and stable (zeta > 0)."""
-            wn, zeta = _exp(z[0]), _exp(z[1])
-            head = [wn * wn / rig.alpha, -2.0 * zeta * wn / (rig.alpha * rig.beta)]
-            return np.concatenate([head, z[2:]])
+            return _from_z(z, rig)
 
         def fun(theta: NDArray) -> float:
             return neg_log_likelihood(order, theta, sp, rig)
+
+        if z_start is not None:
+            res = optimize.minimize(lambda z: fun(natural(z)), z_start, method="BFGS")
+            theta = natural(res.x)
+            nan = np.full((theta.size, theta.size), np.nan)
+            return OrderFit(order, theta, float(res.fun), nan, math.nan)
 
         w = sp.omega
         wn0 = math.sqrt(max(rig.alpha * K0, 1e-6))
@@ -317,6 +366,9 @@ class LinearRollML:
                 best = res
         z = best.x
         theta = natural(z)
+        if not with_cov:
+            nan = np.full((theta.size, theta.size), np.nan)
+            return OrderFit(order, theta, float(best.fun), nan, math.nan)
         # observed information in the well-scaled coordinates; a nuisance the band cannot
         # see (an encoder noise below the signal everywhere) is a flat direction: the
         # pseudo-inverse leaves it out instead of blowing up, and it does not correlate

@@ -75,6 +75,8 @@ class Diagnosis:
     damping_at_extremes: float | None = None  #: ... and near the extremes
     spectral: dict[str, float] = field(default_factory=dict)  #: stable: resonance fit
     model_medians: tuple[float, float] | None = None  #: stable: median K, damping_total
+    #: stable and stationary (turbulence-driven, not a decay): where that stretch starts [s]
+    stationary_from_s: float | None = None
 
     def scalars(self) -> dict[str, Any]:
         """The classify stage's scalars (verdict table and artifact), evidence aside."""
@@ -258,6 +260,7 @@ def diagnose(
         s1, s2 = float(np.std(phi[~second])), float(np.std(phi[second]))
         if s1 > 0 and 0.5 < s2 / s1 < 2.0:
             d.spectral = spectral_check(t, phi_rad, meta)
+            d.stationary_from_s = stationary_start(t, phi)
         if damping_total is not None and k is not None:
             d.model_medians = (float(np.nanmedian(k)), float(np.nanmedian(damping_total)))
     return d
@@ -294,6 +297,26 @@ def _ended_growing(sw: motion.Swings, t: NDArray[np.float64], cfg: Thresholds) -
         and amp[-1] >= 0.9 * float(amp.max())
         and amp[-1] >= cfg.wing_rock_min_amp_deg
     )
+
+
+def stationary_start(t: NDArray[np.float64], x: NDArray[np.float64], window_s: float = 2.0) -> float:
+    """Where a stationary record's release transient has died out [s].
+
+    The first of consecutive ``window_s`` windows whose rms about the second half's
+    mean is at most 1.5 times the second half's rms (a release from 10 deg decays into
+    the turbulence-driven motion; a record stationary from its start keeps it all); never
+    later than the second half's start.
+    """
+    half = t >= t[0] + 0.5 * (t[-1] - t[0])
+    centre = float(np.mean(x[half]))
+    ref = float(np.sqrt(np.mean((x[half] - centre) ** 2)))
+    start = float(t[0])
+    while start + window_s < float(t[half][0]):
+        seg = (t >= start) & (t < start + window_s)
+        if float(np.sqrt(np.mean((x[seg] - centre) ** 2))) <= 1.5 * ref:
+            return start
+        start += window_s
+    return float(t[half][0])
 
 
 def spectral_check(t: NDArray, phi_rad: NDArray, meta: Mapping[str, Any]) -> dict[str, float]:

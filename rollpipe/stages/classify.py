@@ -62,7 +62,9 @@ from rollpipe.errors import RunDataError
 from rollpipe.options import option
 from rollpipe.physics.verdict import Diagnosis, diagnose
 from rollpipe.stages.base import Contract, StageResult, StageSpec
-from rollpipe.stages.handoffs import ClassifyOutcome
+from rollpipe.stages._stationary_ml import evidence as ml_evidence
+from rollpipe.stages._stationary_ml import stationary_ml
+from rollpipe.stages.handoffs import BearingTorque, ClassifyOutcome
 
 COLUMNS = ("wing_drop_event",)
 
@@ -123,6 +125,18 @@ class ClassifyConfig:
     merge_s: float = option(
         0.25, lo=0.0, doc="flagged points closer than this form one instant [s]"
     )
+    ml: bool = option(
+        True, doc="stationary stable runs: maximum-likelihood damping and stiffness (*_ml)"
+    )
+    ml_replicas: int = option(
+        6, lo=2, hi=100, doc="simulated records per step of the bearing's indirect inference"
+    )
+    ml_max_stuck: float = option(
+        0.5, lo=0.0, hi=1.0, doc="bearing stuck more than this fraction: not_identifiable"
+    )
+    ml_min_duration_s: float = option(
+        10.0, lo=1.0, doc="shortest stationary stretch for the maximum likelihood [s]"
+    )
 
 
 def _column(frame: pd.DataFrame, name: str) -> np.ndarray | None:
@@ -160,13 +174,24 @@ def run(
         partials=partials,
         damping_total=_column(frame, "damping_total"),
     )
+    ml: dict[str, Any] = {}
+    if cfg.ml and d.stationary_from_s is not None:
+        ml = stationary_ml(
+            frame,
+            meta,
+            d.stationary_from_s,
+            upstream.get(BearingTorque) if upstream is not None else None,
+            cfg.ml_replicas,
+            cfg.ml_max_stuck,
+            cfg.ml_min_duration_s,
+        )
     out = frame.copy()
     out["wing_drop_event"] = d.event
     out["wing_drop_event_paper"] = d.paper
-    return StageResult(out, {**d.scalars(), "verdict_evidence": evidence_text(d)}, [])
+    return StageResult(out, {**d.scalars(), **ml, "verdict_evidence": evidence_text(d, ml)}, [])
 
 
-def evidence_text(d: Diagnosis) -> str:
+def evidence_text(d: Diagnosis, ml: Mapping[str, Any] | None = None) -> str:
     """The verdict's evidence, one line for the verdict table."""
     if d.verdict == "divergent":
         if d.reached_stop:
@@ -237,12 +262,16 @@ def evidence_text(d: Diagnosis) -> str:
         f"{d.mean_roll_second_half_deg:+.2f} deg, std {d.std_roll_second_half_deg:.2f} deg"
     )
     spec = d.spectral
-    if spec:
+    if ml and ml.get("ml_status") == "ok":
+        text += ml_evidence(ml)
+    elif spec:
         text += (
             f"; spectrum: resonance {spec['spectral_frequency_hz']:.2f} Hz, zeta "
             f"{spec['spectral_zeta']:.2f}, damping_total "
             f"{spec['spectral_damping_total']:+.3f}, K {spec['spectral_stiffness_k']:.4f}"
         )
+        if ml:
+            text += ml_evidence(ml)
     if d.model_medians is not None:
         k_med, damp_med = d.model_medians
         text += f"; model: median K {k_med:+.4f}, damping_total {damp_med:+.4f}"

@@ -46,7 +46,7 @@ from rollpipe.physics.friction import (
 from rollpipe.physics.kinematics import bearing_radial_load
 from rollpipe.physics.stats import acf_bandwidth, hac_covariance, huber_fit, r2_score
 from rollpipe.stages.base import Contract, StageResult, StageSpec
-from rollpipe.stages.handoffs import IngestSummary, Upstream
+from rollpipe.stages.handoffs import BearingTorque, IngestSummary, Upstream
 
 COLUMNS = ("radial_load_n", "friction_torque_nm", "cl_friction", "cl_corr")
 
@@ -293,4 +293,5 @@ SPEC = StageSpec(
     ),
     provides=Contract(scalars=("friction_coulomb_m", "friction_viscous_nms")),
     verdict=("friction_coulomb_m", "friction_viscous_nms"),
+    handoff=BearingTorque,
 )

@@ -27,6 +27,7 @@ from rollpipe.stages._series import fr_from_dict
 T = TypeVar("T")
 
 __all__ = [
+    "BearingTorque",
     "ClassifyOutcome",
     "FittedFuzzy",
     "IngestSummary",
@@ -146,6 +147,52 @@ class FittedFuzzy:
             self.estimator,
             self.iv_delay_s,
         )
+
+
+@dataclass(frozen=True)
+class BearingTorque:
+    """The friction stage's bearing, as a torque (never an equivalent viscous term).
+
+    ``coulomb_m`` is the Coulomb torque per newton of radial load (``mu r``) [m] where
+    the stage had the load, else ``coulomb_nm`` a load-independent torque [N m];
+    ``viscous_nms`` [N m s/rad]; ``stick_fraction`` the time at rest (inertial estimate).
+    """
+
+    method: str
+    coulomb_m: float | None
+    coulomb_nm: float | None
+    coulomb_se: float | None  #: of whichever Coulomb value is given (None: from metadata)
+    viscous_nms: float | None
+    stick_fraction: float | None
+
+    @classmethod
+    def from_outputs(cls, scalars: Mapping[str, Any], models: Mapping[str, Any]) -> BearingTorque:
+        def num(key: str) -> float | None:
+            v = scalars.get(key)
+            return float(v) if v is not None and np.isfinite(float(v)) else None
+
+        per_n = num("friction_coulomb_m")
+        return cls(
+            method=str(scalars.get("friction_method", "")),
+            coulomb_m=per_n,
+            coulomb_nm=num("friction_coulomb_nm"),
+            coulomb_se=num("friction_coulomb_m_se" if per_n is not None else "friction_coulomb_nm_se"),
+            viscous_nms=num("friction_viscous_nms"),
+            stick_fraction=num("friction_stick_fraction"),
+        )
+
+    def coulomb_torque_nm(self, radial_load_n: float | None) -> float:
+        """The sliding Coulomb torque [N m] at a radial load [N] (0 where unknown)."""
+        if self.coulomb_m is not None:
+            return max(self.coulomb_m, 0.0) * abs(radial_load_n) if radial_load_n else 0.0
+        return max(self.coulomb_nm or 0.0, 0.0)
+
+    def coulomb_torque_se_nm(self, radial_load_n: float | None) -> float:
+        """Standard error of :meth:`coulomb_torque_nm` (0 where it came from metadata)."""
+        if self.coulomb_se is None:
+            return 0.0
+        scale = abs(radial_load_n) if self.coulomb_m is not None and radial_load_n else 1.0
+        return self.coulomb_se * scale
 
 
 @dataclass(frozen=True)
