@@ -38,7 +38,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from rollpipe.errors import NotFittedError
@@ -65,8 +64,7 @@ class Bearing:
         return self.coulomb_rad_s2 > 0 or self.viscous_1_s > 0
 
 
-@njit(cache=True)
-def _rig_run(  # pragma: no cover - compiled
+def _rig_run_py(  # pragma: no cover - compiled by numba (see _kernel)
     n_out, sub, h, burn, alpha, beta, K, D, fc, fstat, cv, order, f0, f1, f2, xi
 ):
     """phi, p, w on the output grid and the stuck fraction (module doc)."""
@@ -113,6 +111,19 @@ def _rig_run(  # pragma: no cover - compiled
     return phi_o, p_o, w_o, n_stuck / (n_out * sub)
 
 
+_KERNEL: list[Any] = []
+
+
+def _kernel() -> Any:
+    """The compiled rig loop, built at first use (importing numba costs ~0.3 s: a
+    process that never fits a bearing never pays it)."""
+    if not _KERNEL:
+        from numba import njit
+
+        _KERNEL.append(njit(cache=True)(_rig_run_py))
+    return _KERNEL[0]
+
+
 def simulate_record(
     n: int,
     dt_s: float,
@@ -145,7 +156,7 @@ def simulate_record(
         f0, f1, f2 = wf, zf, math.sqrt(s * dt_s * h)
     n1, n2 = ex[-2], ex[-1]
     xi = rng.standard_normal(burn + n * sub)
-    phi, p, w, stuck = _rig_run(
+    phi, p, w, stuck = _kernel()(
         n, sub, h, burn, rig.alpha, rig.beta, K, D, bearing.coulomb_rad_s2,
         bearing.coulomb_rad_s2 * bearing.static_factor, bearing.viscous_1_s, order,
         f0, f1, f2, xi,

@@ -61,7 +61,7 @@ def despike(x: np.ndarray, width: int = 7, z: float = 8.0) -> np.ndarray:
 def stationary_ml(
     frame: pd.DataFrame,
     meta: Mapping[str, Any],
-    start_s: float,
+    start_s: float | None,
     bearing: BearingTorque | None,
     replicas: int,
     max_stuck: float,
@@ -69,11 +69,25 @@ def stationary_ml(
 ) -> dict[str, Any]:
     """The ``*_ml`` scalars of one stationary stable run (module doc)."""
     out: dict[str, Any] = dict(NAN_SCALARS)
+    out.update(ml_from_s=math.nan, ml_duration_s=math.nan)
     missing = [k for k in RIG_KEYS if meta.get(k) is None]
     if missing:
         return {**out, "ml_status": f"not computed: metadata key '{missing[0]}' missing"}
     if "cl_balance" not in frame.columns:
         return {**out, "ml_status": "not computed: no cl_balance column (ingest)"}
+    stick = bearing.stick_fraction if bearing else None
+    if stick is not None and stick > max_stuck:
+        return {
+            **out,
+            "ml_status": f"not_identifiable: the bearing is stuck {stick:.0%} of the time "
+            f"(friction stage; more than {max_stuck:.0%})",
+        }
+    if start_s is None:
+        return {
+            **out,
+            "ml_status": "not computed: not stationary (the halves' spreads differ by more "
+            "than 2x: a decay or a transient, not a turbulence-driven record)",
+        }
     t = frame["time_s"].to_numpy(dtype=float)
     keep = t >= start_s
     dur = float(t[keep][-1] - t[keep][0]) if keep.sum() > 1 else 0.0
@@ -91,13 +105,6 @@ def stationary_ml(
         load = float(np.nanmedian(np.abs(n))) if np.isfinite(n).any() else None
     f_nm = bearing.coulomb_torque_nm(load) if bearing else 0.0
     visc = max(bearing.viscous_nms or 0.0, 0.0) if bearing else 0.0
-    stick = bearing.stick_fraction if bearing else None
-    if stick is not None and stick > max_stuck:
-        return {
-            **out,
-            "ml_status": f"not_identifiable: the bearing is stuck {stick:.0%} of the time "
-            f"(friction stage; more than {max_stuck:.0%})",
-        }
     phi = frame["phi_rad"].to_numpy(dtype=float)[keep]
     cl = despike(frame["cl_balance"].to_numpy(dtype=float)[keep])
     try:

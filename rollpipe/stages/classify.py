@@ -175,7 +175,7 @@ def run(
         damping_total=_column(frame, "damping_total"),
     )
     ml: dict[str, Any] = {}
-    if cfg.ml and d.stationary_from_s is not None:
+    if cfg.ml and d.verdict == "stable":
         ml = stationary_ml(
             frame,
             meta,
