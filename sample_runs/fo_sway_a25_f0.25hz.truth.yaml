@@ -39,6 +39,8 @@ spec:
     turbulence:
       rms_cl: 0.0
       bandwidth_hz: 5.0
+      shape: first_order
+      damping_ratio: 0.7
     balance_noise:
       rms_cl: 0.0
     vibration:

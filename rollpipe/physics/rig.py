@@ -3,7 +3,7 @@
 :class:`RigParams` holds the true constants of one run (inertia, flow, bearing,
 normal-force slope, roll stop); :func:`rig_from_metadata` builds them from a run's
 metadata, :func:`rig_loads` evaluates the kinematics and the bearing loads of a
-motion. The equation of motion is integrated in :mod:`rollpipe.physics.rig_integrator`.
+motion, :func:`roll_acceleration` its acceleration. The equation of motion is integrated in :mod:`rollpipe.physics.rig_integrator`.
 """
 
 from __future__ import annotations
@@ -214,6 +214,33 @@ def rig_loads(
         "radial_load_n": n,
         "friction_nm": tf,
     }
+
+
+def roll_acceleration(
+    cl: ArrayLike, friction_nm: ArrayLike, stuck: ArrayLike, rig: RigParams
+) -> NDArray:
+    """Roll acceleration of the rig equation [rad/s^2], 0 while the bearing holds.
+
+    Parameters
+    ----------
+    cl : array_like
+        Total rolling-moment coefficient on the model, ``Cl_aero + Cl_forcing`` [-]
+        (what an ideal balance reads).
+    friction_nm : array_like
+        Bearing torque ``T_f`` of the moving model [N m] (:func:`friction_torque`).
+    stuck : array_like of bool
+        At rest on the bearing (static friction holds the moment).
+    rig : RigParams
+        Inertia and ``qbar S b``.
+
+    Notes
+    -----
+    ``Ixx phi'' = qbar S b Cl - T_f`` while moving, ``phi'' = 0`` while stuck.
+    """
+    acc = (
+        rig.moment_scale_nm * np.asarray(cl, dtype=float) - np.asarray(friction_nm, dtype=float)
+    ) / rig.ixx_kgm2
+    return np.where(np.asarray(stuck, dtype=bool), 0.0, acc)
 
 
 def rig_from_metadata(meta: dict[str, Any], friction: bool = False) -> RigParams:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -10,7 +11,7 @@ import pandas as pd
 
 from rollpipe.physics.aero_states import GomanKhrabrovModel, LagModel
 from rollpipe.physics.kinematics import ftr_alpha_beta, ftr_rates
-from rollpipe.physics.rig import RigParams, rig_loads
+from rollpipe.physics.rig import RigParams, rig_loads, roll_acceleration
 from rollpipe.physics.rig_integrator import (
     MAX_STEP_S,
     FtrResult,
@@ -87,22 +88,53 @@ def aero_cl(model: Any, rig: RigParams, t: np.ndarray, phi: np.ndarray, p: np.nd
     return np.asarray(cl, dtype=float) * np.ones_like(phi)
 
 
-def simulate_ftr_run(run: Any) -> tuple[pd.DataFrame, dict[str, Any], dict[str, Any]]:
-    """Frame (RUN_FORMAT columns), metadata and truth of one free-to-roll run spec."""
+@dataclass(frozen=True)
+class TrueMotion:
+    """The true motion of a free-to-roll run spec, before any measurement effect.
+
+    Attributes
+    ----------
+    rig : RigParams
+        True rig constants.
+    model : object
+        The aerodynamic model (:mod:`rollpipe.physics.aero_states`).
+    res : FtrResult
+        The integrated motion, on the output grid and the fine internal grid.
+    turbulence_fine, cl_aero_fine : ndarray
+        Turbulence and aerodynamic ``Cl`` at the fine grid's nodes [-].
+    loads_fine : dict of ndarray
+        :func:`rollpipe.physics.rig.rig_loads` at the fine nodes (``friction_nm``:
+        ``T_f``, 0 while stuck).
+    pdot_fine : ndarray
+        Roll acceleration ``phi''`` at the fine nodes [rad/s^2], from the rig equation
+        (:func:`rollpipe.physics.rig.roll_acceleration`), 0 while stuck.
+    """
+
+    rig: RigParams
+    model: Any
+    res: FtrResult
+    turbulence_fine: np.ndarray
+    cl_aero_fine: np.ndarray
+    loads_fine: dict[str, np.ndarray]
+    pdot_fine: np.ndarray
+
+
+def true_motion(run: Any, rng: np.random.Generator | None = None) -> TrueMotion:
+    """Integrate a validated free-to-roll run spec (turbulence from ``rng``).
+
+    ``rng`` defaults to the run's own turbulence stream (:func:`effects.streams`), so
+    ``true_motion(run)`` is the motion :func:`simulate_ftr_run` measures.
+    """
     rig = rig_from_spec(run)
     model = model_from_spec(run.aero, rig.span_m, rig.velocity_mps, run.rig.theta_deg)
     t = output_times(run.duration_s, run.sample_rate_hz)
     dt = 1.0 / run.sample_rate_hz
     sub = choose_substeps(dt, _max_step(run, model, rig))
-    rngs = fx.streams(run.seed)
-    eff = run.effects
+    if rng is None:
+        rng = fx.streams(run.seed)["turbulence"]
     grid_half = half_step_grid(t, sub)
-    turb = fx.coloured_noise(
-        rngs["turbulence"],
-        grid_half.size,
-        float(grid_half[1] - grid_half[0]),
-        eff.turbulence.rms_cl,
-        eff.turbulence.bandwidth_hz,
+    turb = fx.turbulence(
+        rng, grid_half.size, float(grid_half[1] - grid_half[0]), run.effects.turbulence
     )
     res: FtrResult = simulate_ftr(
         model,
@@ -116,6 +148,21 @@ def simulate_ftr_run(run: Any) -> tuple[pd.DataFrame, dict[str, Any], dict[str, 
     turb_fine = turb[::2]
     cl_fine = aero_cl(model, rig, res.t_fine, res.phi_fine, res.p_fine, res.x_fine)
     loads_fine = rig_loads(res.phi_fine, res.p_fine, res.stuck_fine, rig)
+    pdot_fine = roll_acceleration(
+        cl_fine + turb_fine, loads_fine["friction_nm"], res.stuck_fine, rig
+    )
+    return TrueMotion(rig, model, res, turb_fine, cl_fine, loads_fine, pdot_fine)
+
+
+def simulate_ftr_run(run: Any) -> tuple[pd.DataFrame, dict[str, Any], dict[str, Any]]:
+    """Frame (RUN_FORMAT columns), metadata and truth of one free-to-roll run spec."""
+    rngs = fx.streams(run.seed)
+    eff = run.effects
+    mo = true_motion(run, rngs["turbulence"])
+    rig, res = mo.rig, mo.res
+    cl_fine, turb_fine, loads_fine = mo.cl_aero_fine, mo.turbulence_fine, mo.loads_fine
+    t = res.t_s
+    dt = 1.0 / run.sample_rate_hz
     delay = eff.time_skew.balance_delay_s
     n = t.size
     cl_balance_true = fx.delayed(t, res.t_fine, cl_fine + turb_fine, delay)
@@ -149,7 +196,7 @@ def simulate_ftr_run(run: Any) -> tuple[pd.DataFrame, dict[str, Any], dict[str, 
 
     ixx_meta = rig.ixx_kgm2 * (1.0 + eff.inertia_error.fraction)
     meta = ftr_metadata(run, ixx_meta)
-    truth = ftr_truth(run, rig, model, res, cl_fine, turb_fine, loads_fine, spike_idx, ixx_meta)
+    truth = ftr_truth(run, mo, spike_idx, ixx_meta)
     return frame, meta, truth
 
 
@@ -181,17 +228,9 @@ def ftr_metadata(run: Any, ixx_meta: float) -> dict[str, Any]:
     return meta
 
 
-def ftr_truth(
-    run: Any,
-    rig: RigParams,
-    model: Any,
-    res: FtrResult,
-    cl_fine: np.ndarray,
-    turb_fine: np.ndarray,
-    loads_fine: dict[str, np.ndarray],
-    spike_idx: np.ndarray,
-    ixx_meta: float,
-) -> dict[str, Any]:
+def ftr_truth(run: Any, mo: TrueMotion, spike_idx: np.ndarray, ixx_meta: float) -> dict[str, Any]:
+    rig, model, res = mo.rig, mo.model, mo.res
+    cl_fine, turb_fine, loads_fine = mo.cl_aero_fine, mo.turbulence_fine, mo.loads_fine
     sub = res.substeps
     t = res.t_s
     phi, p, x = res.phi_rad, res.p_rad_s, res.x
@@ -268,6 +307,7 @@ def ftr_truth(
                 "phi_deg": sig(np.degrees(phi[idx]).tolist()),
                 "p_hat": sig((p[idx] * rig.b_over_2v).tolist()),
                 "cl_aero": sig(cl_out[idx].tolist()),
+                "pdot_rad_s2": sig(mo.pdot_fine[::sub][idx].tolist()),
                 "dcl_dphi_total": sig(totals["dcl_dphi_total"][idx].tolist()),
                 "damping_total": sig(totals["damping_total"][idx].tolist()),
             },

@@ -14,6 +14,8 @@ from rollpipe.physics.verdict import VERDICTS
 REQUIRED = object()
 TEST_TYPES = ("free_to_roll", "forced_oscillation")
 AERO_MODELS = ("derivative", "polynomial", "lag", "goman_khrabrov")
+#: turbulence spectra (rollpipe.sim.effects.turbulence)
+TURBULENCE_SHAPES = ("first_order", "second_order")
 
 
 @dataclass(frozen=True)
@@ -151,6 +153,8 @@ SCHEMAS: dict[str, dict[str, F]] = {
     "turbulence": {
         "rms_cl": _f("num", 0.0, minimum=0.0),
         "bandwidth_hz": _f("num", 5.0, positive=True),
+        "shape": _f("choice", "first_order", choices=TURBULENCE_SHAPES),
+        "damping_ratio": _f("num", 0.7, positive=True),  # second_order only
     },
     "balance_noise": {"rms_cl": _f("num", 0.0, minimum=0.0)},
     "vibration": {
