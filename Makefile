@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 OUT ?= out
 CONFIG ?= configs/example.yaml
 
-.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch
+.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -65,6 +65,10 @@ $(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG)
 
 $(OUT)/verdict_rows/%.json: $(RUNS)/%.parquet $(RUNS)/%.yaml $(CONFIG)
 	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+
+# the recovery grid of the turbulence-driven damping (issue 11): docs/VALIDATION.md
+validate: $(STAMP)
+	$(BIN)/python tools/validate_ml.py --seeds 10 --jobs 2
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

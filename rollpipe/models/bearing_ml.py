@@ -157,9 +157,22 @@ def simulate_record(
     n1, n2 = ex[-2], ex[-1]
     xi = rng.standard_normal(burn + n * sub)
     phi, p, w, stuck = _kernel()(
-        n, sub, h, burn, rig.alpha, rig.beta, K, D, bearing.coulomb_rad_s2,
-        bearing.coulomb_rad_s2 * bearing.static_factor, bearing.viscous_1_s, order,
-        f0, f1, f2, xi,
+        n,
+        sub,
+        h,
+        burn,
+        rig.alpha,
+        rig.beta,
+        K,
+        D,
+        bearing.coulomb_rad_s2,
+        bearing.coulomb_rad_s2 * bearing.static_factor,
+        bearing.viscous_1_s,
+        order,
+        f0,
+        f1,
+        f2,
+        xi,
     )
     cl = -K * phi + D * rig.beta * p + w
     phi_m = phi + math.sqrt(n1) * rng.standard_normal(n)

@@ -305,7 +305,12 @@ class LinearRollML:
         dt = float(np.median(np.diff(t)))
         sp = spectra(dt, np.asarray(phi_rad, float), np.asarray(cl, float), None, self.band_hz_)
         return self._fit_order(
-            like.order, sp, rig, like.theta[0], like.theta[1], z_start=_to_z(like.theta, rig),
+            like.order,
+            sp,
+            rig,
+            like.theta[0],
+            like.theta[1],
+            z_start=_to_z(like.theta, rig),
             with_cov=False,
         )
 

@@ -299,7 +299,9 @@ def _ended_growing(sw: motion.Swings, t: NDArray[np.float64], cfg: Thresholds) -
     )
 
 
-def stationary_start(t: NDArray[np.float64], x: NDArray[np.float64], window_s: float = 2.0) -> float:
+def stationary_start(
+    t: NDArray[np.float64], x: NDArray[np.float64], window_s: float = 2.0
+) -> float:
     """Where a stationary record's release transient has died out [s].
 
     The first of consecutive ``window_s`` windows whose rms about the second half's

@@ -15,7 +15,8 @@ indirect inference. Scalars (OUTPUT_FORMAT, classify):
   evidence);
 - ``damping_ml_total``: the linear likelihood's damping before the bearing is taken out;
 - ``ml_method`` (``whittle`` | ``whittle+indirect``), ``ml_stuck_fraction``, ``ml_from_s``,
-  ``ml_duration_s``, ``ml_status``: ``ok``, ``not_identifiable: ...`` (the bearing stuck
+  ``ml_duration_s``, ``ml_bearing_nm`` (the Coulomb torque used; NaN: no friction stage),
+  ``ml_status``: ``ok``, ``not_identifiable: ...`` (the bearing stuck
   more than ``ml_max_stuck`` of the time: the motion then says little about the
   aerodynamics) or ``not computed: ...`` (why).
 """
@@ -114,6 +115,7 @@ def stationary_ml(
     except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
         return {**out, "ml_status": f"not computed: {exc}"}
     out.update(ml.summary())
+    out["ml_bearing_nm"] = f_nm if bearing is not None else math.nan
     if f_nm > 0 and bearing is not None:
         # the Coulomb torque's own uncertainty, through the bearing's share of the total
         f_se = bearing.coulomb_torque_se_nm(load)
@@ -140,7 +142,13 @@ def evidence(ml: Mapping[str, Any]) -> str:
         return ""
     if status != "ok":
         return f"; maximum likelihood {status}"
-    how = "bearing by indirect inference" if ml["ml_method"] == "whittle+indirect" else "no bearing"
+    f_nm = ml.get("ml_bearing_nm")
+    if ml["ml_method"] == "whittle+indirect":
+        how = f"bearing {f_nm:.2g} N m by indirect inference"
+    elif f_nm is None or not math.isfinite(f_nm):
+        how = "no bearing known (friction stage not run): the damping includes its share"
+    else:
+        how = "no bearing"
     fit = float(ml["ml_fit_p"])
     misfit = f", MISFIT (fit p {fit:.2g})" if fit < 0.01 else f", fit p {fit:.2f}"
     return (

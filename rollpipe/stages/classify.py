@@ -61,9 +61,9 @@ import pandas as pd
 from rollpipe.errors import RunDataError
 from rollpipe.options import option
 from rollpipe.physics.verdict import Diagnosis, diagnose
-from rollpipe.stages.base import Contract, StageResult, StageSpec
 from rollpipe.stages._stationary_ml import evidence as ml_evidence
 from rollpipe.stages._stationary_ml import stationary_ml
+from rollpipe.stages.base import Contract, StageResult, StageSpec
 from rollpipe.stages.handoffs import BearingTorque, ClassifyOutcome
 
 COLUMNS = ("wing_drop_event",)

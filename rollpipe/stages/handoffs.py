@@ -176,7 +176,9 @@ class BearingTorque:
             method=str(scalars.get("friction_method", "")),
             coulomb_m=per_n,
             coulomb_nm=num("friction_coulomb_nm"),
-            coulomb_se=num("friction_coulomb_m_se" if per_n is not None else "friction_coulomb_nm_se"),
+            coulomb_se=num(
+                "friction_coulomb_m_se" if per_n is not None else "friction_coulomb_nm_se"
+            ),
             viscous_nms=num("friction_viscous_nms"),
             stick_fraction=num("friction_stick_fraction"),
         )

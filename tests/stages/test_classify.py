@@ -179,13 +179,20 @@ def test_classify_says_which_column_is_missing():
         classify.run(frame, {"run_id": "x"}, CFG, {})
 
 
-def test_stationary_stable_run_reports_its_spectral_damping_and_a_decay_does_not():
+def test_stationary_stable_run_reports_its_ml_damping_and_a_decay_does_not():
+    """Without the friction stage the likelihood's damping is the motion's total (the
+    sample bearing's share included, ~ -0.08: more negative than the aerodynamic truth);
+    the evidence says so. With the bearing: tests/stages/test_classify_ml.py."""
     result, truth = _sample(str(SAMPLES / "ftr_stable_a6.csv"))
     s = result.scalars
     assert abs(s["spectral_damping_total"] / truth["totals"]["damping_total_median"] - 1) < 0.15
-    assert "spectrum: resonance" in s["verdict_evidence"]
+    assert s["ml_status"] == "ok" and s["ml_method"] == "whittle"
+    assert s["damping_ml"] < truth["totals"]["damping_total_median"]
+    assert "maximum likelihood" in s["verdict_evidence"]
+    assert "friction stage not run" in s["verdict_evidence"]
     decay, _ = _sample(str(SAMPLES / "campaign" / "camp_t06.csv"))  # released from 25 deg
     assert "spectral_damping_total" not in decay.scalars
+    assert decay.scalars["ml_status"].startswith("not computed: not stationary")
 
 
 def test_classify_figure_draws_the_spectrum_of_a_stationary_stable_run():

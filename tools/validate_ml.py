@@ -1,0 +1,352 @@
+"""The recovery grid of the stationary-stretch maximum likelihood (issue 11): `make validate`.
+
+Every run is simulated by rollpipe's own free-to-roll simulator (RK4 rig with Coulomb
+stick-slip, ``rollpipe.sim``: not the estimator's Euler simulator) with a linear
+aerodynamic model whose totals are known (``cl_beta``, ``cl_p``; no ``cl_betadot``):
+``K = -cl_beta sin(theta)``, ``D = cl_p``. The record starts at rest in the turbulence,
+the first 5 s are dropped, and the classify stage's estimator (``_stationary_ml``: the
+friction stage's bearing replaced by the simulator's true ``mu r`` and viscous
+coefficient) and least squares of ``cl`` on ``(1, phi, p_hat)`` run on the same record.
+
+Cells vary one factor at a time around a centre (theta 6 deg, D -0.25, 45 s, turbulence
+3e-4, first-order forcing, the sample bearing). Per cell: the median of ``D / D_true``,
+RMS error, the Cramer-Rao bound of the *linear* model at the truth (Whittle's Fisher
+information; with a bearing it is the bound the estimator would have without it, so a
+ratio above 1 there is the price of the bearing), 95 % interval coverage, the sign.
+
+Usage::
+
+    python tools/validate_ml.py [--seeds 10] [--jobs 2] [--out docs/VALIDATION.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import math
+import multiprocessing as mp
+import sys
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from rollpipe.models.linear_ml import RigConstants, _forcing_psd  # noqa: E402
+from rollpipe.physics.kinematics import bearing_radial_load  # noqa: E402
+from rollpipe.sim.ftr import simulate_ftr_run  # noqa: E402
+from rollpipe.sim.presets import SAMPLE_EFFECTS, ftr_spec  # noqa: E402
+from rollpipe.sim.spec import parse_spec  # noqa: E402
+from rollpipe.stages._stationary_ml import stationary_ml  # noqa: E402
+from rollpipe.stages.handoffs import BearingTorque  # noqa: E402
+
+SAMPLE_MU, SAMPLE_VISC = 0.004, 0.02
+BEARINGS = {"none": (0.0, 0.0), "sample": (SAMPLE_MU, SAMPLE_VISC), "2.5x": (0.01, SAMPLE_VISC)}
+
+
+@dataclass(frozen=True)
+class Cell:
+    name: str
+    theta_deg: float = 6.0
+    damping: float = -0.25
+    duration_s: float = 45.0
+    turbulence: float = 3e-4
+    shape: str = "first_order"
+    bearing: str = "sample"
+
+    @property
+    def stiffness(self) -> float:
+        return 0.12 * math.sin(math.radians(self.theta_deg))
+
+
+CENTRE = Cell("centre")
+CELLS = [
+    CENTRE,
+    replace(CENTRE, name="theta 3", theta_deg=3.0),
+    replace(CENTRE, name="theta 10", theta_deg=10.0),
+    replace(CENTRE, name="D -0.05", damping=-0.05),
+    replace(CENTRE, name="D -0.5", damping=-0.5),
+    replace(CENTRE, name="20 s", duration_s=20.0),
+    replace(CENTRE, name="60 s", duration_s=60.0),
+    replace(CENTRE, name="turb 1e-4", turbulence=1e-4),
+    replace(CENTRE, name="turb 1e-3", turbulence=1e-3),
+    replace(CENTRE, name="forcing 2nd order", shape="second_order"),
+    replace(CENTRE, name="no bearing", bearing="none"),
+    replace(CENTRE, name="2.5x Coulomb", bearing="2.5x"),
+    replace(CENTRE, name="no bearing, D -0.05", bearing="none", damping=-0.05),
+]
+
+
+def simulate(cell: Cell, seed: int):
+    """(frame, meta, rig constants, bearing hand-off, noise levels) of one grid run."""
+    mu, visc = BEARINGS[cell.bearing]
+    eff = copy.deepcopy(SAMPLE_EFFECTS)
+    eff.pop("spikes")
+    eff["turbulence"] = {"rms_cl": cell.turbulence, "bandwidth_hz": 8.0, "shape": cell.shape}
+    if cell.shape == "second_order":
+        eff["turbulence"].update(bandwidth_hz=4.0, damping_ratio=0.5)
+    spec = ftr_spec(
+        f"grid_{seed}",
+        aero={"model": "derivative", "cl_beta": [-0.12], "cl_p": cell.damping},
+        effects=eff,
+        seed=10_000 + seed,
+        duration_s=cell.duration_s + 5.0,
+        initial={"phi_deg": 0.0},
+        rig={"theta_deg": cell.theta_deg, "bearing_mu": mu, "viscous_nms": visc},
+    )
+    run = parse_spec({"runs": [spec]}, "validate_ml")[0]
+    frame, meta, _ = simulate_ftr_run(run)
+    frame = frame[frame.time_s >= 5.0].reset_index(drop=True)
+    phi = np.deg2rad(frame.phi_deg.to_numpy())
+    r = spec["rig"]
+    load = bearing_radial_load(
+        frame.normal_force_n.to_numpy(),
+        r["weight_n"],
+        r["counterweight_n"],
+        math.radians(cell.theta_deg),
+        phi,
+    )
+    frame = frame.assign(phi_rad=phi, cl_balance=frame.cl, radial_load_n=load)
+    bearing = BearingTorque("truth", mu * r["bearing_radius_m"], None, None, visc, None)
+    return frame, meta, bearing
+
+
+def least_squares(frame, meta) -> tuple[float, float]:
+    """(K, D) of cl on (1, phi, p_hat), p from a 0.1 s Savitzky-Golay derivative."""
+    from scipy.signal import savgol_filter
+
+    t = frame.time_s.to_numpy()
+    dt = float(t[1] - t[0])
+    phi = frame.phi_rad.to_numpy()
+    p = savgol_filter(phi, int(round(0.1 / dt)) | 1, 2, deriv=1, delta=dt)
+    beta = float(meta["span_m"]) / (2 * float(meta["velocity_mps"]))
+    X = np.column_stack([np.ones_like(phi), phi, p * beta])
+    coef = np.linalg.lstsq(X, frame.cl_balance.to_numpy(), rcond=None)[0]
+    return -float(coef[1]), float(coef[2])
+
+
+def cramer_rao(cell: Cell, meta, n: int, dt: float) -> tuple[float, float]:
+    """Standard deviations of (K, D) from Whittle's Fisher information of the linear
+    model at the truth, over the estimator's default band."""
+    rig = RigConstants.from_meta(meta)
+    sig = cell.turbulence
+    if cell.shape == "first_order":
+        a = 2 * math.pi * 8.0
+        order, forcing = 1, [math.log(a), math.log(2 * sig**2 * a / dt)]
+    else:
+        w0, z = 2 * math.pi * 4.0, 0.5
+        order, forcing = 2, [math.log(w0), math.log(z), math.log(4 * z * w0**3 * sig**2 / dt)]
+    n1 = math.radians(0.03) ** 2 + math.radians(0.0055) ** 2 / 12
+    theta = np.array([cell.stiffness, cell.damping, *forcing, math.log(n1), math.log(1e-4**2)])
+    f = np.fft.rfftfreq(n, dt)
+    band = (2.0 / (n * dt), min(0.25 / dt, 15.0))
+    w = 2 * math.pi * f[(f >= band[0]) & (f <= band[1])]
+
+    def sigma(th):
+        K, D = th[0], th[1]
+        G = 1.0 / (rig.alpha * K - w * w - 1j * w * rig.alpha * D * rig.beta)
+        v = np.stack([rig.alpha * G, -(w * w) * G])
+        S = _forcing_psd(order, th, w)
+        out = S[:, None, None] * v.T[:, :, None] * v.T.conj()[:, None, :]
+        out[:, 0, 0] += math.exp(th[-2])
+        out[:, 1, 1] += math.exp(th[-1])
+        return out
+
+    base = sigma(theta)
+    inv = np.linalg.inv(base)
+    derivs = []
+    for j in range(theta.size):
+        h = 1e-5 * max(abs(theta[j]), 1.0)
+        e = np.zeros(theta.size)
+        e[j] = h
+        derivs.append((sigma(theta + e) - sigma(theta - e)) / (2 * h))
+    fisher = np.empty((theta.size, theta.size))
+    for i in range(theta.size):
+        for j in range(i, theta.size):
+            tr = np.einsum("fab,fbc,fcd,fda->f", inv, derivs[i], inv, derivs[j]).real
+            fisher[i, j] = fisher[j, i] = float(tr.sum())
+    cov = np.linalg.inv(fisher)
+    return math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])
+
+
+def one(args: tuple[Cell, int]) -> dict:
+    cell, seed = args
+    frame, meta, bearing = simulate(cell, seed)
+    t0 = time.perf_counter()
+    ml = stationary_ml(frame, meta, float(frame.time_s.iloc[0]), bearing, 6, 0.5, 10.0)
+    seconds = time.perf_counter() - t0
+    k_ls, d_ls = least_squares(frame, meta)
+    dt = float(frame.time_s.iloc[1] - frame.time_s.iloc[0])
+    return {
+        "cell": cell.name,
+        "seed": seed,
+        "K_true": cell.stiffness,
+        "D_true": cell.damping,
+        "K": ml["stiffness_ml"],
+        "K_se": ml["stiffness_ml_se"],
+        "D": ml["damping_ml"],
+        "D_se": ml["damping_ml_se"],
+        "D_total": ml["damping_ml_total"],
+        "status": ml["ml_status"],
+        "order": ml["forcing_order"],
+        "fit_p": ml["ml_fit_p"],
+        "stuck": ml["ml_stuck_fraction"],
+        "K_ls": k_ls,
+        "D_ls": d_ls,
+        "seconds": seconds,
+        "n": len(frame),
+        "dt": dt,
+        "meta": {k: meta[k] for k in ("qbar_pa", "area_m2", "span_m", "velocity_mps", "ixx_kgm2")},
+    }
+
+
+def run_grid(cells: list[Cell], seeds: int, jobs: int, progress: bool = True) -> list[dict]:
+    tasks = [(c, s) for c in cells for s in range(seeds)]
+    out = []
+    with mp.get_context("spawn").Pool(jobs) as pool:
+        for i, row in enumerate(pool.imap_unordered(one, tasks), 1):
+            out.append(row)
+            if progress:
+                print(f"\r{i}/{len(tasks)} runs", end="", file=sys.stderr, flush=True)
+    if progress:
+        print(file=sys.stderr)
+    return out
+
+
+def cell_summary(rows: list[dict], cell: Cell) -> dict:
+    r = [x for x in rows if x["cell"] == cell.name]
+    ok = [x for x in r if x["status"] == "ok"]
+    D = np.array([x["D"] for x in ok])
+    Dse = np.array([x["D_se"] for x in ok])
+    K = np.array([x["K"] for x in ok])
+    Kse = np.array([x["K_se"] for x in ok])
+    crb_k, crb_d = cramer_rao(cell, r[0]["meta"], r[0]["n"], r[0]["dt"])
+    rms_d = float(np.sqrt(np.mean((D - cell.damping) ** 2))) if ok else math.nan
+    rms_k = float(np.sqrt(np.mean((K - cell.stiffness) ** 2))) if ok else math.nan
+    return {
+        "cell": cell,
+        "n": len(r),
+        "n_ok": len(ok),
+        "med_d": float(np.median(D / cell.damping)) if ok else math.nan,
+        "rms_d": rms_d,
+        "crb_d": crb_d,
+        "cov_d": float(np.mean(np.abs(D - cell.damping) <= 1.96 * Dse)) if ok else math.nan,
+        "med_k": float(np.median(K / cell.stiffness)) if ok else math.nan,
+        "rms_k": rms_k,
+        "crb_k": crb_k,
+        "cov_k": float(np.mean(np.abs(K - cell.stiffness) <= 1.96 * Kse)) if ok else math.nan,
+        "sign_ok": int(np.sum(D < 0)),
+        "sign_excl": int(np.sum((np.abs(D) > 1.96 * Dse) & (D < 0))),
+        "excl": int(np.sum(np.abs(D) > 1.96 * Dse)),
+        "med_d_ls": float(np.median([x["D_ls"] / cell.damping for x in r])),
+        "med_k_ls": float(np.median([x["K_ls"] / cell.stiffness for x in r])),
+        "stuck": float(np.median([x["stuck"] for x in ok])) if ok else math.nan,
+        "seconds": float(np.median([x["seconds"] for x in r])),
+        "D": D,
+    }
+
+
+def passes(s: dict) -> tuple[bool, bool]:
+    """(damping, stiffness) meet the issue's per-cell criteria."""
+    d = abs(s["med_d"] - 1) <= 0.10 and s["rms_d"] <= 1.3 * s["crb_d"]
+    k = abs(s["med_k"] - 1) <= 0.10 and s["rms_k"] <= 1.3 * s["crb_k"]
+    return bool(d), bool(k)
+
+
+def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, cmd: str) -> str:
+    sums = [cell_summary(rows, c) for c in cells]
+    lines = [
+        "# Validation: damping and stiffness on turbulence-driven runs (issue 11)",
+        "",
+        f"Written by `{cmd}` ({len(rows)} runs). The method and the grid are in",
+        "`tools/validate_ml.py`'s docstring; the estimator in `rollpipe/models/bearing_ml.py` and",
+        "`rollpipe/models/linear_ml.py`. Criteria per cell (issue 11): |median(D/D_true) - 1|",
+        "<= 0.10 and RMS error <= 1.3 x the Cramer-Rao bound, the same for K; pooled 95 %",
+        "coverage 88-98 %; the sign right on every run whose interval excludes 0.",
+        "CRB: the linear model's bound at the truth (with a bearing, the bound without it).",
+        "",
+        "| cell | runs (ok) | stuck | median D/D_true | RMS(D) | CRB(D) | RMS/CRB | cover D |"
+        " median K/K_true | RMS(K)/CRB | cover K | LS median D/D_true | LS median K/K_true |"
+        " D passes | K passes | s/fit |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in sums:
+        dp, kp = passes(s)
+        lines.append(
+            f"| {s['cell'].name} | {s['n']} ({s['n_ok']}) | {s['stuck']:.3f} | {s['med_d']:.3f} |"
+            f" {s['rms_d']:.4f} | {s['crb_d']:.4f} | {s['rms_d'] / s['crb_d']:.2f} |"
+            f" {s['cov_d']:.0%} | {s['med_k']:.3f} | {s['rms_k'] / s['crb_k']:.2f} |"
+            f" {s['cov_k']:.0%} | {s['med_d_ls']:+.2f} | {s['med_k_ls']:.2f} |"
+            f" {'yes' if dp else '**no**'} | {'yes' if kp else '**no**'} | {s['seconds']:.1f} |"
+        )
+    ok = [x for x in rows if x["status"] == "ok"]
+    cov = np.mean([abs(x["D"] - x["D_true"]) <= 1.96 * x["D_se"] for x in ok]) if ok else math.nan
+    cov_k = np.mean([abs(x["K"] - x["K_true"]) <= 1.96 * x["K_se"] for x in ok]) if ok else math.nan
+    excl = [x for x in ok if abs(x["D"]) > 1.96 * x["D_se"]]
+    sign_excl = sum(x["D"] < 0 for x in excl)
+    sign_all = sum(x["D"] < 0 for x in ok)
+    ls_wrong = sum(x["D_ls"] >= 0 for x in rows)
+    n_pass = sum(all(passes(s)) for s in sums)
+    lines += [
+        "",
+        f"Pooled: 95 % coverage D {cov:.1%}, K {cov_k:.1%} over {len(ok)} fitted runs "
+        f"({len(rows) - len(ok)} not fitted: {sorted({x['status'] for x in rows} - {'ok'})}); "
+        f"sign of D right on {sign_excl}/{len(excl)} runs whose interval excludes 0 and on "
+        f"{sign_all}/{len(ok)} of all; least squares' damping has the wrong sign (>= 0) on "
+        f"{ls_wrong}/{len(rows)}. Cells meeting both criteria: {n_pass}/{len(sums)}.",
+        "",
+        f"![D / D_true by cell]({figure.name})",
+        "",
+    ]
+    text = "\n".join(lines) + "\n"
+    out.write_text(text)
+    _figure(sums, figure)
+    return text
+
+
+def _figure(sums: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for i, s in enumerate(sums):
+        ratio = s["D"] / s["cell"].damping
+        ax.plot(
+            np.full(ratio.size, i) + np.linspace(-0.15, 0.15, ratio.size),
+            ratio,
+            "o",
+            ms=3,
+            color="C0",
+        )
+        ax.plot([i - 0.3, i + 0.3], [s["med_d"]] * 2, color="C3", lw=2)
+        ax.plot([i - 0.3, i + 0.3], [s["med_d_ls"]] * 2, color="0.5", lw=2, ls=":")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.axhspan(0.9, 1.1, color="C2", alpha=0.15)
+    ax.set_xticks(range(len(sums)), [s["cell"].name for s in sums], rotation=40, ha="right")
+    ax.set_ylabel("D / D_true")
+    ax.set_title("Maximum likelihood (dots, red: median) and least squares (dotted: median)")
+    ax.set_ylim(-0.5, 2.5)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
+    args = ap.parse_args(argv)
+    rows = run_grid(CELLS, args.seeds, args.jobs)
+    cmd = f"python tools/validate_ml.py --seeds {args.seeds} --jobs {args.jobs}"
+    print(write_report(rows, CELLS, args.out, args.out.with_name("validation_ml.png"), cmd))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
