@@ -10,8 +10,6 @@ centre cell on four seeds.
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,9 +17,7 @@ import pytest
 from rollpipe.errors import NotFittedError
 from rollpipe.models.bearing_ml import Bearing, BearingML, simulate_record
 from rollpipe.models.linear_ml import LinearRollML, RigConstants
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
-import validate_ml  # noqa: E402
+from tools import validate_ml
 
 RIG = RigConstants(alpha=30000 * 0.12 * 0.6 / 0.05, beta=0.6 / (2 * 265.0))
 #: K, D, log a (8 Hz), log s (rms 3e-4 at 200 Hz), log n1, log n2
