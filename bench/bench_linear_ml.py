@@ -3,7 +3,11 @@
 A 60 s, 200 Hz (12,001-sample) record of the linear rig driven by first-order
 turbulence (tests/models/test_linear_ml.py's simulator), both fitted in the same
 process: Whittle ML with forcing orders 1 and 2 (the default), and least squares of
-``cl`` on ``(1, phi, p_hat)``. Median of ``--repeats``.
+``cl`` on ``(1, phi, p_hat)``. Then a 60 s record of rollpipe's simulator with the
+sample bearing (tools/validate_ml.py's centre cell): the ML with the bearing taken out
+by indirect inference (models/bearing_ml.py, 6 replicas), as classify runs it, after
+one warm-up call (numba compiles the rig loop once per machine, cached on disk).
+Median of ``--repeats``.
 
 .venv/bin/python bench/bench_linear_ml.py [--repeats 5]
 """
@@ -21,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench._timing import median_time  # noqa: E402
 from rollpipe.models.linear_ml import LinearRollML  # noqa: E402
 from tests.models.test_linear_ml import D_TRUE, RIG, linear_run  # noqa: E402
+from tools import validate_ml  # noqa: E402
 
 
 def main() -> None:
@@ -42,6 +47,24 @@ def main() -> None:
     )
     print(f"| least squares (1, phi, p_hat) | {t_ls * 1000:.1f} ms | D {d_ls:+.4f} |")
     print(f"ratio ML / LS: {t_ml / t_ls:.0f}x")
+    cell = validate_ml.replace(validate_ml.CENTRE, duration_s=60.0)
+    frame, meta, bearing = validate_ml.simulate(cell, 0)
+
+    def with_bearing() -> dict:
+        t0 = float(frame.time_s.iloc[0])
+        return validate_ml.stationary_ml(frame, meta, t0, bearing, 6, 0.5, 10.0)
+
+    import time
+
+    start = time.perf_counter()
+    with_bearing()
+    first = time.perf_counter() - start
+    t_b, out = median_time(with_bearing, args.repeats)
+    print(
+        f"| ML with the sample bearing ({len(frame)} samples, indirect inference) | {t_b:.2f} s |"
+        f" D {out['damping_ml']:+.4f} +- {out['damping_ml_se']:.4f} (truth {cell.damping}) |"
+        f" first call {first:.2f} s |"
+    )
 
 
 if __name__ == "__main__":

@@ -53,6 +53,12 @@ SCHEMA: dict[str, pa.DataType] = {
     # extensions of OUTPUT_FORMAT v1 (appended, so positions of the above stay)
     "wing_drop_times_paper_s": pa.list_(pa.float64()),
     "cause_evidence": pa.string(),
+    # classify's maximum likelihood on stationary stable runs (issue 11)
+    "damping_ml": pa.float64(),
+    "damping_ml_se": pa.float64(),
+    "stiffness_ml": pa.float64(),
+    "stiffness_ml_se": pa.float64(),
+    "ml_status": pa.string(),
 }
 COLUMNS = tuple(SCHEMA)
 

@@ -294,6 +294,11 @@ SPEC = StageSpec(
         "wing_drop_times_paper_s",
         "lco_amplitude_deg",
         "lco_frequency_hz",
+        "damping_ml",
+        "damping_ml_se",
+        "stiffness_ml",
+        "stiffness_ml_se",
+        "ml_status",
     ),
     handoff=ClassifyOutcome,
 )
