@@ -34,12 +34,14 @@ Verdicts, first that holds (DOMAIN.md precedence):
 4. ``roll_off``: mean roll over the second half at least ``roll_off_min_deg`` from
    level and larger than the swing amplitude there;
 5. ``stable``. Where the record is stationary (the two halves' spreads within a factor
-   2: turbulence-driven, not a decay), evidence adds the model-free resonance of the roll
-   angle's spectrum
-   (:mod:`rollpipe.physics.spectral`: frequency, damping ratio, and the path totals
-   ``damping_total`` and ``K`` they imply, scalars ``spectral_*``) beside the model's
-   medians: on turbulence-driven runs the equation-error model's damping is biased
-   (docs/IDENTIFICATION.md), the spectrum's is not.
+   2: turbulence-driven, not a decay), the aerodynamic damping and stiffness by maximum
+   likelihood with the friction stage's bearing taken out (scalars ``*_ml``,
+   :mod:`rollpipe.stages._stationary_ml`; ``not_identifiable`` where the bearing is stuck
+   more than ``ml_max_stuck``), quoted in the evidence beside the model's medians: on
+   turbulence-driven runs the equation-error model's damping is biased, often in sign
+   (docs/IDENTIFICATION.md). The model-free resonance of the roll angle's spectrum
+   (:mod:`rollpipe.physics.spectral`, scalars ``spectral_*``) is kept beside it; it
+   assumes white forcing and reads low.
 
 Columns: ``wing_drop_event`` (True from the barrier crossing to the commitment, for
 each departure) and ``wing_drop_event_paper`` (the paper's criterion per
