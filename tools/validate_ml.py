@@ -128,10 +128,23 @@ def least_squares(frame, meta) -> tuple[float, float]:
     return -float(coef[1]), float(coef[2])
 
 
-def cramer_rao(cell: Cell, meta, n: int, dt: float) -> tuple[float, float]:
-    """Standard deviations of (K, D) from Whittle's Fisher information of the linear
-    model at the truth, over the estimator's default band."""
+def cramer_rao(
+    cell: Cell, meta, n: int, dt: float, coulomb_nm: float = 0.0, viscous_nms: float = 0.0
+) -> tuple[float, float]:
+    """Standard deviations of (K, D) from Whittle's Fisher information of the true model
+    at the truth, over the estimator's default band.
+
+    With a bearing the model is its statistical linearisation (Booton; Caughey 1963),
+    made self-consistent: the rig's damping is ``D + D_c + D_v`` with the Coulomb share
+    ``D_c = -(F/I) sqrt(2/pi) / (sigma_p alpha beta)`` at the rate spread ``sigma_p`` the
+    model itself implies, and the viscous share ``-c / (qSb beta)``; so the bound knows
+    that the split between aerodynamics and bearing is fixed only through the response's
+    level. (Within 3-7 % of the nonlinear rig's linear damping, docs/IDENTIFICATION.md.)
+    """
     rig = RigConstants.from_meta(meta)
+    ixx = float(meta["ixx_kgm2"])
+    qsb = rig.alpha * ixx
+    d_visc = -viscous_nms / (qsb * rig.beta)
     sig = cell.turbulence
     if cell.shape == "first_order":
         a = 2 * math.pi * 8.0
@@ -145,8 +158,31 @@ def cramer_rao(cell: Cell, meta, n: int, dt: float) -> tuple[float, float]:
     band = (2.0 / (n * dt), min(0.25 / dt, 15.0))
     w = 2 * math.pi * f[(f >= band[0]) & (f <= band[1])]
 
-    def sigma(th):
+    w_all = np.linspace(1e-3, math.pi / dt, 20000)
+
+    def total_damping(th) -> float:
         K, D = th[0], th[1]
+        if coulomb_nm <= 0:
+            return D + d_visc
+        S_all = _forcing_psd(order, th, w_all)
+        tot = D + d_visc
+        for _ in range(200):
+            G = 1.0 / (rig.alpha * K - w_all**2 - 1j * w_all * rig.alpha * tot * rig.beta)
+            f = (w_all * rig.alpha) ** 2 * np.abs(G) ** 2 * S_all
+            var_p = dt / math.pi * float(np.sum(f) * (w_all[1] - w_all[0]))
+            d_c = (
+                -(coulomb_nm / ixx)
+                * math.sqrt(2 / math.pi)
+                / (math.sqrt(var_p) * rig.alpha * rig.beta)
+            )
+            new = D + d_visc + d_c
+            if abs(new - tot) < 1e-10:
+                break
+            tot = 0.5 * (tot + new)
+        return tot
+
+    def sigma(th):
+        K, D = th[0], total_damping(th)
         G = 1.0 / (rig.alpha * K - w * w - 1j * w * rig.alpha * D * rig.beta)
         v = np.stack([rig.alpha * G, -(w * w) * G])
         S = _forcing_psd(order, th, w)
@@ -200,6 +236,9 @@ def one(args: tuple[Cell, int]) -> dict:
         "n": len(frame),
         "dt": dt,
         "meta": {k: meta[k] for k in ("qbar_pa", "area_m2", "span_m", "velocity_mps", "ixx_kgm2")},
+        "coulomb_nm": bearing.coulomb_torque_nm(float(np.median(frame.radial_load_n))),
+        "viscous_nms": bearing.viscous_nms,
+        "gap": ml["ml_binding_gap"],
     }
 
 
@@ -223,7 +262,14 @@ def cell_summary(rows: list[dict], cell: Cell) -> dict:
     Dse = np.array([x["D_se"] for x in ok])
     K = np.array([x["K"] for x in ok])
     Kse = np.array([x["K_se"] for x in ok])
-    crb_k, crb_d = cramer_rao(cell, r[0]["meta"], r[0]["n"], r[0]["dt"])
+    crb_k, crb_d = cramer_rao(
+        cell,
+        r[0]["meta"],
+        r[0]["n"],
+        r[0]["dt"],
+        float(np.median([x["coulomb_nm"] for x in r])),
+        r[0]["viscous_nms"],
+    )
     rms_d = float(np.sqrt(np.mean((D - cell.damping) ** 2))) if ok else math.nan
     rms_k = float(np.sqrt(np.mean((K - cell.stiffness) ** 2))) if ok else math.nan
     return {
@@ -266,7 +312,9 @@ def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, c
         "`rollpipe/models/linear_ml.py`. Criteria per cell (issue 11): |median(D/D_true) - 1|",
         "<= 0.10 and RMS error <= 1.3 x the Cramer-Rao bound, the same for K; pooled 95 %",
         "coverage 88-98 %; the sign right on every run whose interval excludes 0.",
-        "CRB: the linear model's bound at the truth (with a bearing, the bound without it).",
+        "CRB: Whittle's bound of the true model at the truth (with a bearing, its",
+        "self-consistent statistical linearisation: `cramer_rao`'s docstring).",
+        "Not fitted: `ml_status` other than ok (not_identifiable, with the reason).",
         "",
         "| cell | runs (ok) | stuck | median D/D_true | RMS(D) | CRB(D) | RMS/CRB | cover D |"
         " median K/K_true | RMS(K)/CRB | cover K | LS median D/D_true | LS median K/K_true |"

@@ -217,7 +217,7 @@ class BearingML:
     def __init__(
         self,
         replicas: int = 6,
-        iterations: int = 3,
+        iterations: int = 6,
         seed: int = 0,
         band_hz: tuple[float, float] | None = None,
         orders: tuple[int, ...] = (1, 2),
@@ -247,6 +247,7 @@ class BearingML:
             self.stiffness_se_, self.damping_se_ = aux.stiffness_se_, aux.damping_se_
             self.stuck_fraction_ = 0.0
             self.jacobian_ = np.eye(2)
+            self.binding_gap_ = np.zeros(2)
             return self
         self.method_ = "whittle+indirect"
         dt = float(np.median(np.diff(t)))
@@ -352,4 +353,5 @@ class BearingML:
             "damping_ml_total": self.total_damping_,
             "ml_method": self.method_,
             "ml_stuck_fraction": self.stuck_fraction_,
+            "ml_binding_gap": float(np.max(np.abs(self.binding_gap_))),
         }

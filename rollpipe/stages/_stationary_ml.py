@@ -46,7 +46,11 @@ NAN_SCALARS = {
     "damping_ml_total": math.nan,
     "ml_method": None,
     "ml_stuck_fraction": math.nan,
+    "ml_binding_gap": math.nan,
 }
+#: the indirect inference must meet the record's auxiliary (K, D) within this many of
+#: their standard errors, else the bearing's share and the aerodynamics did not separate
+MAX_BINDING_GAP = 1.0
 
 
 def despike(x: np.ndarray, width: int = 7, z: float = 8.0) -> np.ndarray:
@@ -121,6 +125,18 @@ def stationary_ml(
         f_se = bearing.coulomb_torque_se_nm(load)
         share = (ml.total_damping_ - ml.damping_) / f_nm
         out["damping_ml_se"] = math.hypot(ml.damping_se_, share * f_se)
+    gap = float(np.max(np.abs(ml.binding_gap_)))
+    if gap > MAX_BINDING_GAP:
+        out.update(
+            damping_ml=math.nan,
+            damping_ml_se=math.nan,
+            stiffness_ml=math.nan,
+            stiffness_ml_se=math.nan,
+            ml_status=f"not_identifiable: the bearing's share and the aerodynamic damping do "
+            f"not separate (the indirect inference misses the record's statistics by "
+            f"{gap:.1f} SE)",
+        )
+        return out
     if ml.stuck_fraction_ > max_stuck:
         out.update(
             damping_ml=math.nan,
