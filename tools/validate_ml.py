@@ -277,6 +277,7 @@ def cell_summary(rows: list[dict], cell: Cell) -> dict:
         "n": len(r),
         "n_ok": len(ok),
         "med_d": float(np.median(D / cell.damping)) if ok else math.nan,
+        "mean_d": float(np.mean(D / cell.damping)) if ok else math.nan,
         "rms_d": rms_d,
         "crb_d": crb_d,
         "cov_d": float(np.mean(np.abs(D - cell.damping) <= 1.96 * Dse)) if ok else math.nan,
@@ -316,15 +317,16 @@ def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, c
         "self-consistent statistical linearisation: `cramer_rao`'s docstring).",
         "Not fitted: `ml_status` other than ok (not_identifiable, with the reason).",
         "",
-        "| cell | runs (ok) | stuck | median D/D_true | RMS(D) | CRB(D) | RMS/CRB | cover D |"
+        "| cell | runs (ok) | stuck | median D/D_true | mean D/D_true | RMS(D) | CRB(D) | RMS/CRB | cover D |"
         " median K/K_true | RMS(K)/CRB | cover K | LS median D/D_true | LS median K/K_true |"
         " D passes | K passes | s/fit |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in sums:
         dp, kp = passes(s)
         lines.append(
             f"| {s['cell'].name} | {s['n']} ({s['n_ok']}) | {s['stuck']:.3f} | {s['med_d']:.3f} |"
+            f" {s['mean_d']:.3f} |"
             f" {s['rms_d']:.4f} | {s['crb_d']:.4f} | {s['rms_d'] / s['crb_d']:.2f} |"
             f" {s['cov_d']:.0%} | {s['med_k']:.3f} | {s['rms_k'] / s['crb_k']:.2f} |"
             f" {s['cov_k']:.0%} | {s['med_d_ls']:+.2f} | {s['med_k_ls']:.2f} |"
@@ -345,12 +347,18 @@ def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, c
         f"sign of D right on {sign_excl}/{len(excl)} runs whose interval excludes 0 and on "
         f"{sign_all}/{len(ok)} of all; least squares' damping has the wrong sign (>= 0) on "
         f"{ls_wrong}/{len(rows)}. Cells meeting both criteria: {n_pass}/{len(sums)}.",
+        "Every run's numbers: `validation_ml_runs.csv` beside this file.",
         "",
         f"![D / D_true by cell]({figure.name})",
         "",
     ]
     text = "\n".join(lines) + "\n"
     out.write_text(text)
+    import pandas as pd
+
+    pd.DataFrame([{k: v for k, v in x.items() if k != "meta"} for x in rows]).sort_values(
+        ["cell", "seed"]
+    ).to_csv(out.with_name("validation_ml_runs.csv"), index=False)
     _figure(sums, figure)
     return text
 
