@@ -32,18 +32,26 @@ stages:
     # Butterworth then central differences) or pchip (the paper's monotone cubic; it
     # interpolates encoder noise: rates 20 % wrong at 0.05 deg noise, clean data only).
     differentiator: savgol
-    # Savitzky-Golay window in periods of the run's dominant roll frequency, and order.
+    # Savitzky-Golay window in periods of the run's window frequency, and order.
     # 0.35 periods with order 5 passes harmonics to ~10x the roll frequency.
     diff_window_periods: 0.35
     diff_window_s: null          # a fixed window [s] instead, if set
     polyorder: 5
-    cutoff_factor: 10.0          # butter only: cutoff = factor x dominant frequency
+    cutoff_factor: 10.0          # butter only: cutoff = factor x window frequency
+    # The window frequency (free-to-roll): the swings' median frequency where the run
+    # has at least min_swings half-swings (extrema with swing_delta_deg of hysteresis),
+    # else the peak of the roll spectrum (f_dominant_hz). On a run that drops between
+    # wells the peak is the slow drift, the swings are the in-well oscillation whose
+    # rate the window must pass. Scalars: diff_window_source (swings | spectrum),
+    # swing_frequency_hz, window_frequency_hz. Forced oscillation: the motion's frequency.
+    min_swings: 6                # three cycles
+    swing_delta_deg: 0.5         # the discrepancy loop's hysteresis
     # Local frequency / amplitude: harmonic fits over sliding windows of this many
-    # periods of the dominant frequency (>= 1 period), every stride, interpolated.
+    # periods of the window frequency (>= 1 period), every stride, interpolated.
     harmonic_window_periods: 2.0
     harmonic_stride_s: null      # default: window / 8
     freq_min_hz: null            # search band; default: one period per window ...
-    freq_max_hz: null            # ... to 8x the dominant frequency (<= 0.2 x sample rate)
+    freq_max_hz: null            # ... to 8x the window frequency (<= 0.2 x sample rate)
     # Missing values in required columns: rows dropped and counted (then resampled
     # onto the uniform grid) if no gap is longer than this and in all no more than
     # this fraction is missing; otherwise the run is an error.

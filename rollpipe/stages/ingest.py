@@ -17,6 +17,7 @@ import pandas as pd
 from rollpipe.columns import INGEST_FO, INGEST_FTR
 from rollpipe.errors import RunDataError
 from rollpipe.options import option
+from rollpipe.physics import motion
 from rollpipe.physics.differentiate import (
     butter_derivatives,
     dominant_frequency,
@@ -42,17 +43,26 @@ class IngestConfig:
         doc="savgol (default), butter (zero-phase low-pass + differences), pchip (paper; clean signals only)",
     )
     diff_window_periods: float = option(
-        0.35, lo=0.05, hi=2.0, doc="Savitzky-Golay window in periods of the dominant frequency"
+        0.35, lo=0.05, hi=2.0, doc="Savitzky-Golay window in periods of the window frequency"
     )
     diff_window_s: float | None = option(
         None, lo=0.0, lo_open=True, doc="fixed window [s]; overrides diff_window_periods"
     )
     polyorder: int = option(5, lo=2, hi=9, doc="Savitzky-Golay polynomial order")
     cutoff_factor: float = option(
-        10.0, lo=1.0, hi=100.0, doc="butter: cutoff as a multiple of the dominant frequency"
+        10.0, lo=1.0, hi=100.0, doc="butter: cutoff as a multiple of the window frequency"
+    )
+    min_swings: int = option(
+        6,
+        lo=2,
+        hi=10_000,
+        doc="free-to-roll: fewest half-swings for the window frequency to be the swings' (else the spectrum's peak)",
+    )
+    swing_delta_deg: float = option(
+        0.5, lo=0.0, lo_open=True, doc="free-to-roll: hysteresis of a swing's extrema [deg]"
     )
     harmonic_window_periods: float = option(
-        2.0, lo=1.0, hi=20.0, doc="harmonic-fit window in periods of the dominant frequency (>= 1)"
+        2.0, lo=1.0, hi=20.0, doc="harmonic-fit window in periods of the window frequency (>= 1)"
     )
     harmonic_stride_s: float | None = option(
         None, lo=0.0, lo_open=True, doc="stride between harmonic fits [s]; default window/8"
@@ -110,6 +120,30 @@ def _frequency_scale(
     return float(f), notes
 
 
+def _window_frequency(
+    t: np.ndarray, phi_deg: np.ndarray, f_dom: float, cfg: IngestConfig
+) -> tuple[float, dict[str, Any]]:
+    """The frequency the free-to-roll windows are sized from, and where it came from.
+
+    The swings' median frequency (:func:`rollpipe.physics.motion.swings`) where the run
+    has at least ``cfg.min_swings`` half-swings of ``cfg.swing_delta_deg``, else the
+    spectrum's peak ``f_dom``. On a run that drops between wells the peak is the slow
+    drift (0.2 Hz on the 7.85 deg sample run, whose in-well swings are at 2-5 Hz); the
+    swings are the oscillation whose rate the differentiator must pass. Six half-swings
+    are three cycles, the fewest of which a median period is more than one swing's.
+    """
+    sw = motion.swings(t, phi_deg, cfg.swing_delta_deg)
+    f_sw = sw.frequency_hz if sw.n else None
+    use_swings = sw.n >= cfg.min_swings and f_sw is not None and np.isfinite(f_sw) and f_sw > 0
+    info = {
+        "diff_window_source": "swings" if use_swings else "spectrum",
+        "swing_frequency_hz": float(f_sw) if f_sw is not None else None,
+        "n_half_swings": int(sw.n),
+        "window_frequency_hz": float(f_sw) if use_swings else f_dom,
+    }
+    return info["window_frequency_hz"], info
+
+
 def _local_harmonics(
     x: np.ndarray, dt: float, f_dom: float, cfg: IngestConfig
 ) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -158,9 +192,10 @@ def _ingest_ftr(frame: pd.DataFrame, meta: dict[str, Any], cfg: IngestConfig) ->
     span, vel = float(meta["span_m"]), float(meta["velocity_mps"])
 
     f_dom, notes = _frequency_scale(phi, dt, cfg, None)
-    (_, p, pdot), diff_info = _derivatives(phi, t, dt, f_dom, cfg)
+    f_win, window_info = _window_frequency(t, np.rad2deg(phi), f_dom, cfg)
+    (_, p, pdot), diff_info = _derivatives(phi, t, dt, f_win, cfg)
     theta_varies = float(np.ptp(theta)) > 1e-9
-    thetadot = _derivatives(theta, t, dt, f_dom, cfg)[0][1] if theta_varies else 0.0
+    thetadot = _derivatives(theta, t, dt, f_win, cfg)[0][1] if theta_varies else 0.0
 
     alpha, beta = ftr_alpha_beta(phi, theta)
     alphadot, betadot = ftr_rates(phi, theta, p, thetadot)
@@ -169,14 +204,14 @@ def _ingest_ftr(frame: pd.DataFrame, meta: dict[str, Any], cfg: IngestConfig) ->
         col = f"{name}_deg"
         if col in frame.columns and np.isfinite(frame[col].to_numpy(dtype=float)).all():
             measured = np.deg2rad(frame[col].to_numpy(dtype=float))
-            rate = _derivatives(measured, t, dt, f_dom, cfg)[0][1]
+            rate = _derivatives(measured, t, dt, f_win, cfg)[0][1]
             if name == "alpha":
                 alpha, alphadot = measured, rate
             else:
                 beta, betadot = measured, rate
             sources[name] = "measured"
 
-    freq, amp, harm_info = _local_harmonics(phi, dt, f_dom, cfg)
+    freq, amp, harm_info = _local_harmonics(phi, dt, f_win, cfg)
     out = {
         "time_s": t,
         "phi_rad": phi,
@@ -211,6 +246,7 @@ def _ingest_ftr(frame: pd.DataFrame, meta: dict[str, Any], cfg: IngestConfig) ->
         "beta_source": sources["beta"],
         **diff_info,
         **harm_info,
+        **window_info,
     }
     return StageResult(result, scalars, notes)
 
