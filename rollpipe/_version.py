@@ -1,3 +1,3 @@
 """The package version (a leaf: low layers read it without importing the package root)."""
 
-__version__ = "0.3.0"
+__version__ = "0.3.1"

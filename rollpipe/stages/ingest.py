@@ -81,18 +81,18 @@ class IngestConfig:
     )
 
 
-def _derivatives(x: np.ndarray, t: np.ndarray, dt: float, f_dom: float, cfg: IngestConfig):
+def _derivatives(x: np.ndarray, t: np.ndarray, dt: float, f_hz: float, cfg: IngestConfig):
     """Smoothed signal and its two derivatives; returns them and a settings dict."""
     if cfg.differentiator == "pchip":
         return pchip_derivatives(t, x), {"differentiator": "pchip"}
     if cfg.differentiator == "butter":
-        cutoff = min(cfg.cutoff_factor * f_dom, 0.45 / dt)
+        cutoff = min(cfg.cutoff_factor * f_hz, 0.45 / dt)
         return butter_derivatives(x, dt, cutoff), {
             "differentiator": "butter",
             "diff_cutoff_hz": cutoff,
         }
     window_s = (
-        cfg.diff_window_s if cfg.diff_window_s is not None else cfg.diff_window_periods / f_dom
+        cfg.diff_window_s if cfg.diff_window_s is not None else cfg.diff_window_periods / f_hz
     )
     n = savgol_window(dt, x.size, cfg.polyorder, window_s)
     if n <= cfg.polyorder:
@@ -134,7 +134,7 @@ def _window_frequency(
     """
     sw = motion.swings(t, phi_deg, cfg.swing_delta_deg)
     f_sw = sw.frequency_hz if sw.n else None
-    use_swings = sw.n >= cfg.min_swings and f_sw is not None and np.isfinite(f_sw) and f_sw > 0
+    use_swings = sw.n >= cfg.min_swings  # then f_sw is finite and > 0 (distinct extrema)
     info = {
         "diff_window_source": "swings" if use_swings else "spectrum",
         "swing_frequency_hz": float(f_sw) if f_sw is not None else None,
@@ -145,14 +145,14 @@ def _window_frequency(
 
 
 def _local_harmonics(
-    x: np.ndarray, dt: float, f_dom: float, cfg: IngestConfig
+    x: np.ndarray, dt: float, f_hz: float, cfg: IngestConfig
 ) -> tuple[np.ndarray, np.ndarray, dict]:
-    window = int(round(cfg.harmonic_window_periods / f_dom / dt))
+    window = int(round(cfg.harmonic_window_periods / f_hz / dt))
     window = int(min(max(window, 8), x.size))
     stride_s = cfg.harmonic_stride_s if cfg.harmonic_stride_s is not None else window * dt / 8.0
     stride = max(1, int(round(stride_s / dt)))
     fmin = cfg.freq_min_hz or 1.0 / (window * dt)  # at least one period in the window
-    fmax = cfg.freq_max_hz or min(8.0 * f_dom, 0.2 / dt)
+    fmax = cfg.freq_max_hz or min(8.0 * f_hz, 0.2 / dt)
     if fmax <= fmin:
         fmax = 2.0 * fmin
     freq, amp = local_frequency_amplitude(x, dt, window, stride, fmin, fmax)
@@ -211,6 +211,8 @@ def _ingest_ftr(frame: pd.DataFrame, meta: dict[str, Any], cfg: IngestConfig) ->
                 beta, betadot = measured, rate
             sources[name] = "measured"
 
+    # the harmonic fits too: sized from the drift (a 10 s window, a band to 8 x 0.2 Hz on
+    # the 7.85 deg sample run) they fitted the drift, not the in-well swings at 2-5 Hz
     freq, amp, harm_info = _local_harmonics(phi, dt, f_win, cfg)
     out = {
         "time_s": t,
