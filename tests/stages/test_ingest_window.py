@@ -271,3 +271,25 @@ def test_few_swings_fall_back_to_the_spectrum():
     big = ingest.run(frame.assign(phi_deg=50 * phi), {"run_id": "big", **FTR_META}, CFG)
     assert big.scalars["diff_window_source"] == "swings"
     assert big.scalars["swing_frequency_hz"] == pytest.approx(1.5, rel=0.02)
+
+
+def test_local_frequency_is_the_wells_not_the_drifts():
+    """The harmonic fits are sized from the window frequency too.
+
+    On the 7.85 deg sample run (level well 2.07 Hz, banked well 5.07 Hz: linear natural
+    frequencies of the truth equilibria; drop at 42.8 s) the median local frequency in
+    each well within 20 % of the well's (the 2.3 deg swings of the level well feel its
+    stiffness soften toward the barrier at 11.5 deg; measured 1.87 and 4.77 Hz). Sized
+    from the drift the fits found 1.25 and 0.22 Hz.
+    """
+    frame, meta, truth = _load("ftr_wingdrop_a7p85", None)
+    par = truth["true_parameters"]
+    (drop,) = truth["events"]
+    t = frame["time_s"].to_numpy()
+    for res, close in ((ingest.run(frame, meta, CFG), True), (ingest.run(frame, meta, OLD), False)):
+        f_loc = res.frame["freq_local_hz"].to_numpy()
+        for well, seg in ((0.702, t < drop["t_s"] - 2), (25.12, t > drop["t_s"] + 3)):
+            (eq,) = [e for e in truth["equilibria"] if abs(e["phi_deg"] - well) < 0.01]
+            f_n = math.sqrt(eq["stiffness_k"] * par["moment_scale_nm"] / par["ixx_kgm2"])
+            ratio = float(np.median(f_loc[seg & (t > 2) & (t < t[-1] - 2)])) / (f_n / (2 * math.pi))
+            assert (abs(ratio - 1) < 0.2) is close, (well, ratio)
