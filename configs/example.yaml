@@ -143,6 +143,14 @@ stages:
     k_n_se: 2.0                  # K against the run beyond this many standard errors
     small_cl: 0.005              # paper's criterion: a "small" Cl contribution
     merge_s: 0.25                # flagged points closer than this are one instant
+    # Stationary stable runs: aerodynamic damping and stiffness by maximum likelihood
+    # (docs/CLASSIFY.md; scalars damping_ml, stiffness_ml and their _se, ml_status), the
+    # friction stage's bearing taken out by indirect inference over ml_replicas simulated
+    # records per step; not_identifiable where the bearing is stuck more than ml_max_stuck.
+    ml: true
+    ml_replicas: 6
+    ml_max_stuck: 0.5
+    ml_min_duration_s: 10.0      # shortest stationary stretch [s]
 
   discrepancy:
     # The loop (DOMAIN.md): replay the fuzzy model of cl_balance in an ideal rig over

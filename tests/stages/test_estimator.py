@@ -52,9 +52,23 @@ def test_iv_leaves_a_motion_dominated_run_alone():
 
 
 def test_auto_keeps_least_squares_where_the_instruments_are_weak():
-    _, _, scalars = _damping("ftr_wingdrop_a7p85", "auto")
+    """Instruments 1 s old (four roll periods, far beyond the turbulence's correlation
+    time and the motion's) are weak: the IV fit's residual more than 3x least squares'.
+    (Until ingest sized its window from the swings, the single-drop sample run with the
+    default 0.15 s delay was such a case; with the in-well rates right its instruments
+    are strong: test below.)"""
+    frame, meta, _ = _filtered("ftr_wingdrop_a7p85")
+    cfg = fuzzy_fit.FuzzyFitConfig(estimator="auto", iv_delay_s=1.0)
+    scalars = fuzzy_fit.run(frame, meta, cfg, Upstream()).scalars
     assert scalars["fuzzy_estimator"] == "lstsq"
-    assert scalars["fuzzy_iv_mse_increase"] > 0.25
+    assert scalars["fuzzy_iv_mse_increase"] > cfg.iv_max_mse_increase
+
+
+def test_auto_takes_iv_on_the_single_drop_run_now_its_rates_are_right():
+    iv, truth, scalars = _damping("ftr_wingdrop_a7p85", "auto")
+    assert scalars["fuzzy_estimator"] == "iv"
+    assert scalars["fuzzy_iv_mse_increase"] < 0.1
+    assert iv < 0 and truth < 0
 
 
 @pytest.mark.parametrize("estimator", ["iv", "auto"])
