@@ -360,11 +360,15 @@ class LinearRollML:
                 ]
             )
             z0[-3] = self._level(order, natural(z0), sp, rig)
+            # simplex first (robust far from the optimum: quasi-Newton alone stopped at a
+            # singular point on the stable sample run), then quasi-Newton; the simplex's
+            # tolerances 1e-6 (1e-9 before: 40 % slower, no estimate changed beyond the
+            # 5th digit on 8 seeds)
             res = optimize.minimize(
                 lambda z: fun(natural(z)),
                 z0,
                 method="Nelder-Mead",
-                options={"maxiter": 6000, "xatol": 1e-9, "fatol": 1e-9},
+                options={"maxiter": 1500, "xatol": 1e-6, "fatol": 1e-6},
             )
             res = optimize.minimize(lambda z: fun(natural(z)), res.x, method="BFGS")
             if best is None or res.fun < best.fun:

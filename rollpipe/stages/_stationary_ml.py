@@ -118,6 +118,12 @@ def stationary_ml(
         )
     except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
         return {**out, "ml_status": f"not computed: {exc}"}
+    if not (math.isfinite(ml.total_damping_se_) and ml.total_damping_se_ > 0):
+        return {
+            **out,
+            "ml_status": "not computed: the likelihood's information matrix is singular at "
+            "its optimum (no standard errors)",
+        }
     out.update(ml.summary())
     out["ml_bearing_nm"] = f_nm if bearing is not None else math.nan
     if f_nm > 0 and bearing is not None:
