@@ -132,29 +132,24 @@ def stationary_ml(
         share = (ml.total_damping_ - ml.damping_) / f_nm
         out["damping_ml_se"] = math.hypot(ml.damping_se_, share * f_se)
     gap = float(np.max(np.abs(ml.binding_gap_)))
+    why = None
     if gap > MAX_BINDING_GAP:
-        out.update(
-            damping_ml=math.nan,
-            damping_ml_se=math.nan,
-            stiffness_ml=math.nan,
-            stiffness_ml_se=math.nan,
-            ml_status=f"not_identifiable: the bearing's share and the aerodynamic damping do "
-            f"not separate (the indirect inference misses the record's statistics by "
-            f"{gap:.1f} SE)",
+        why = (
+            "the bearing's share and the aerodynamic damping do not separate (the indirect "
+            f"inference misses the record's statistics by {gap:.1f} SE)"
         )
-        return out
-    if ml.stuck_fraction_ > max_stuck:
-        out.update(
-            damping_ml=math.nan,
-            damping_ml_se=math.nan,
-            stiffness_ml=math.nan,
-            stiffness_ml_se=math.nan,
-            ml_status=f"not_identifiable: the rig with the fitted bearing is stuck "
-            f"{ml.stuck_fraction_:.0%} of the time (more than {max_stuck:.0%})",
+    elif ml.stuck_fraction_ > max_stuck:
+        why = (
+            f"the rig with the fitted bearing is stuck {ml.stuck_fraction_:.0%} of the time "
+            f"(more than {max_stuck:.0%})"
         )
-        return out
-    out["ml_status"] = "ok"
-    return out
+    if why is None:
+        return {**out, "ml_status": "ok"}
+    # the fit's diagnostics stay; the estimates go
+    nan = dict.fromkeys(
+        ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se"), math.nan
+    )
+    return {**out, **nan, "ml_status": f"not_identifiable: {why}"}
 
 
 def evidence(ml: Mapping[str, Any]) -> str:
