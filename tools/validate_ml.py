@@ -340,14 +340,21 @@ def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, c
     sign_all = sum(x["D"] < 0 for x in ok)
     ls_wrong = sum(x["D_ls"] >= 0 for x in rows)
     n_pass = sum(all(passes(s)) for s in sums)
+    reasons: dict[str, int] = {}
+    for x in rows:
+        if x["status"] != "ok":
+            key = str(x["status"]).split(" (")[0]
+            reasons[key] = reasons.get(key, 0) + 1
+    why = "; ".join(f"{n} x {k}" for k, n in sorted(reasons.items())) or "none"
     lines += [
         "",
         f"Pooled: 95 % coverage D {cov:.1%}, K {cov_k:.1%} over {len(ok)} fitted runs "
-        f"({len(rows) - len(ok)} not fitted: {sorted({x['status'] for x in rows} - {'ok'})}); "
+        f"({len(rows) - len(ok)} not fitted: {why}); "
         f"sign of D right on {sign_excl}/{len(excl)} runs whose interval excludes 0 and on "
         f"{sign_all}/{len(ok)} of all; least squares' damping has the wrong sign (>= 0) on "
         f"{ls_wrong}/{len(rows)}. Cells meeting both criteria: {n_pass}/{len(sums)}.",
-        "Every run's numbers: `validation_ml_runs.csv` beside this file.",
+        "Every run's numbers: `validation_ml_runs.csv` beside this file. What the table says",
+        "and what is tried next: docs/IDENTIFICATION.md, 'The bearing by indirect inference'.",
         "",
         f"![D / D_true by cell]({figure.name})",
         "",
@@ -385,7 +392,11 @@ def _figure(sums: list[dict], path: Path) -> None:
     ax.axhspan(0.9, 1.1, color="C2", alpha=0.15)
     ax.set_xticks(range(len(sums)), [s["cell"].name for s in sums], rotation=40, ha="right")
     ax.set_ylabel("D / D_true")
-    ax.set_title("Maximum likelihood (dots, red: median) and least squares (dotted: median)")
+    ax.set_title(
+        "Maximum likelihood (dots; triangles: off the scale; red: median) and least squares "
+        "(dotted: median)",
+        fontsize=9,
+    )
     ax.set_ylim(-0.5, 2.5)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
