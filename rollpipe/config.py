@@ -14,11 +14,18 @@ from typing import Any
 
 import yaml
 
-from rollpipe.errors import ConfigError
+from rollpipe.errors import ConfigError, did_you_mean
+from rollpipe.io.source import RunSource, build_source
 from rollpipe.options import as_dict, build, option
 from rollpipe.stages import REGISTRY, check_contracts, unknown_stage_message, validate_order
 
 __all__ = ["Config", "PipelineConfig", "ReportConfig", "as_dict", "build", "load_config", "option"]
+
+
+#: top-level keys about a campaign's own files (docs/RUN_FORMAT.md, "A campaign's own files")
+OWN_DATA = ("columns", "run_log", "meta_defaults")
+#: fields of :class:`Config` set by the loader, not by the file
+INTERNAL = ("base_dir", "source")
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,8 @@ class Config:
     report: ReportConfig = field(default_factory=ReportConfig)
     stages: dict[str, Any] = field(default_factory=dict)
     base_dir: Path = field(default=Path("."), compare=False)
+    #: the top-level ``columns:``, ``run_log:`` and ``meta_defaults:`` (docs/RUN_FORMAT.md)
+    source: RunSource = field(default_factory=RunSource, compare=False)
 
     def stage_config(self, name: str) -> Any:
         """The resolved config of stage ``name`` (defaults when not configured)."""
@@ -81,7 +90,16 @@ def load_config(path: str | Path) -> Config:
         raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
     data = dict(data)
     stages_raw = data.pop("stages", None) or {}
+    known = [f.name for f in dataclasses.fields(Config) if f.name not in INTERNAL] + list(OWN_DATA)
+    for key in data:
+        if key not in known:
+            raise ConfigError(
+                f"{path}: config.{key}: unknown key{did_you_mean(str(key), known)}; "
+                f"known keys: {', '.join(known)}"
+            )
+    own = {k: data.pop(k, None) for k in OWN_DATA}
     try:
+        source = build_source(own["columns"], own["run_log"], own["meta_defaults"], path.parent)
         top = build(Config, data, "config")
         if not isinstance(stages_raw, dict):
             raise ConfigError(
@@ -103,4 +121,4 @@ def load_config(path: str | Path) -> Config:
             )
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
-    return dataclasses.replace(top, stages=stages, base_dir=path.resolve().parent)
+    return dataclasses.replace(top, stages=stages, base_dir=path.resolve().parent, source=source)

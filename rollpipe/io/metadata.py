@@ -1,10 +1,13 @@
-"""Run metadata schema (RUN_FORMAT.md, "Metadata keys") and its validation."""
+"""Run metadata schema (docs/RUN_FORMAT.md, "Metadata keys"), its validation, and the
+safe loading of metadata YAML."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
 from typing import Any
+
+import yaml
 
 from rollpipe.errors import RunDataError
 
@@ -72,12 +75,16 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
-def validate_metadata(meta: Any, source: str, stem: str | None = None) -> dict[str, Any]:
-    """Check a run's metadata mapping against RUN_FORMAT.md; return a normalised copy.
+def validate_metadata(
+    meta: Any, source: str, stem: str | None = None, sources: dict[str, str] | None = None
+) -> dict[str, Any]:
+    """Check a run's metadata mapping against docs/RUN_FORMAT.md; return a normalised copy.
 
     Numbers become ``float``; unknown keys are kept. Raises :class:`RunDataError`
-    naming ``source`` and the key, with what was expected and what was found.
+    naming ``source`` (or the key's own origin in ``sources``: a sidecar, a run-log
+    line, ``meta_defaults``) and the key, with what was expected and what was found.
     """
+    sources = sources or {}
     if not isinstance(meta, dict):
         raise RunDataError(
             f"{source}: metadata: expected a mapping of keys, found {type(meta).__name__}"
@@ -88,7 +95,7 @@ def validate_metadata(meta: Any, source: str, stem: str | None = None) -> dict[s
         raise RunDataError(f"{source}: key 'test_type': required, missing")
     if test_type not in TEST_TYPES:
         raise RunDataError(
-            f"{source}: key 'test_type': expected one of {', '.join(TEST_TYPES)}, "
+            f"{sources.get('test_type', source)}: key 'test_type': expected one of {', '.join(TEST_TYPES)}, "
             f"found {test_type!r}"
         )
     for key in KEYS.values():
@@ -97,7 +104,7 @@ def validate_metadata(meta: Any, source: str, stem: str | None = None) -> dict[s
                 raise RunDataError(f"{source}: key '{key.name}': required for {test_type}, missing")
             continue
         value = meta[key.name]
-        where = f"{source}: key '{key.name}'"
+        where = f"{sources.get(key.name, source)}: key '{key.name}'"
         if key.kind == "str":
             if isinstance(value, bool) or not isinstance(value, str | int | float):
                 raise RunDataError(f"{where}: expected a string, found {value!r}")
@@ -149,3 +156,43 @@ def validate_metadata(meta: Any, source: str, stem: str | None = None) -> dict[s
             if name not in out:
                 raise RunDataError(f"{source}: key '{name}': required for sine forcing, missing")
     return out
+
+
+#: Most values (counted as expanded by YAML aliases) a metadata mapping may hold.
+MAX_META_NODES = 10_000
+
+
+def _too_big(obj: Any, budget: int) -> bool:
+    """Whether ``obj`` holds more than ``budget`` values, aliases expanded (stops early)."""
+    stack, seen = [obj], 0
+    while stack:
+        item = stack.pop()
+        seen += 1
+        if seen > budget:
+            return True
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, list | tuple):
+            stack.extend(item)
+    return False
+
+
+def load_yaml_text(text: str, source: str) -> Any:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or "invalid YAML"
+        raise RunDataError(f"{source}: YAML syntax error{where}: {problem}") from None
+    except RecursionError:
+        raise RunDataError(
+            f"{source}: metadata: expected plain keys and values, found nesting too deep to read"
+        ) from None
+    if _too_big(data, MAX_META_NODES):
+        raise RunDataError(
+            f"{source}: metadata: expected at most {MAX_META_NODES} values, found more "
+            "(YAML aliases expanding?)"
+        )
+    return data

@@ -1,8 +1,11 @@
-"""Read and write run files per RUN_FORMAT.md (contract version 1).
+"""Read and write run files per docs/RUN_FORMAT.md (contract version 1).
 
-A run is a data file (``<run_id>.csv`` or ``<run_id>.parquet``) plus a YAML sidecar
+A run is a data file (``<run_id>.csv``, ``.parquet`` or ``.mat``) plus a YAML sidecar
 ``<run_id>.yaml``; a Parquet file may carry the metadata in its schema metadata under
-``rollpipe.run`` instead (a sidecar, where present, wins).
+``rollpipe.run`` instead (a sidecar, where present, wins). With the config's
+``columns:``, ``run_log:`` and ``meta_defaults:`` (a :class:`RunSource`, carried by the
+:class:`RunRef`), a campaign's own column names and units are mapped and a bare data
+file takes its metadata from the run log and the defaults.
 """
 
 from __future__ import annotations
@@ -24,31 +27,25 @@ import yaml
 
 from rollpipe.errors import RunDataError
 from rollpipe.io.atomic import atomic_write_bytes, atomic_write_with
-from rollpipe.io.metadata import validate_metadata
+from rollpipe.io.matfile import read_mat
+from rollpipe.io.metadata import load_yaml_text, validate_metadata
 from rollpipe.io.plausibility import check_sampling, check_values
+from rollpipe.io.source import (
+    CANONICAL_COLUMNS,
+    RunSource,
+    convert_units,
+    mapped_from,
+    rename_columns,
+    resolve_meta,
+)
 from rollpipe.plain import plain
 
-DATA_SUFFIXES = (".csv", ".parquet")
+DATA_SUFFIXES = (".csv", ".parquet", ".mat")
 META_KEY = "rollpipe.run"
 #: Steps within this fraction of the median step count as uniform.
 UNIFORM_TOL = 0.01
-#: Columns with a fixed meaning (RUN_FORMAT.md); they must be numeric where present.
-KNOWN_NUMERIC = (
-    "time_s",
-    "phi_deg",
-    "cl",
-    "normal_force_n",
-    "theta_deg",
-    "alpha_deg",
-    "beta_deg",
-    "mach",
-    "qbar_pa",
-    "cy",
-    "cm",
-    "cn",
-    "cnorm",
-    "caxial",
-)
+#: Columns with a fixed meaning (docs/RUN_FORMAT.md); they must be numeric where present.
+KNOWN_NUMERIC = CANONICAL_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -58,6 +55,8 @@ class RunRef:
     stem: str
     data_path: Path | None
     sidecar_path: Path | None
+    #: the config's column map, run log and defaults (``None``: the run format as is)
+    source: RunSource | None = field(default=None, compare=False, repr=False)
 
     @property
     def label(self) -> str:
@@ -88,17 +87,25 @@ class Run:
     input_hash: str
     sampling: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    #: metadata key -> where its value came from (sidecar, run-log line, meta_defaults)
+    meta_sources: dict[str, str] = field(default_factory=dict)
+    #: the unit conversions applied to mapped columns, one line each
+    conversions: list[str] = field(default_factory=list)
 
     @property
     def run_id(self) -> str:
         return str(self.meta["run_id"])
 
 
-def discover_runs(patterns: list[str] | str, base: Path | None = None) -> list[RunRef]:
+def discover_runs(
+    patterns: list[str] | str, base: Path | None = None, source: RunSource | None = None
+) -> list[RunRef]:
     """Group files matched by glob ``patterns`` into runs by stem (sorted by stem).
 
-    ``*.truth.yaml`` files (simulator ground truth) and ``.*`` files are ignored.
+    ``*.truth.yaml`` files (simulator ground truth), ``.*`` files and the run log of
+    ``source`` are ignored; every reference carries ``source``.
     """
+    skip = source.run_log.resolve() if source is not None and source.run_log else None
     if isinstance(patterns, str):
         patterns = [patterns]
     found: dict[str, dict[str, Path]] = {}
@@ -111,6 +118,8 @@ def discover_runs(patterns: list[str] | str, base: Path | None = None) -> list[R
         for name in sorted(glob.glob(str(pat))):
             path = Path(name)
             if not path.is_file() or path.name.startswith(".") or path.name.endswith(".truth.yaml"):
+                continue
+            if skip is not None and path.resolve() == skip:
                 continue
             suffix = path.suffix.lower()
             if suffix in DATA_SUFFIXES:
@@ -132,58 +141,25 @@ def discover_runs(patterns: list[str] | str, base: Path | None = None) -> list[R
                 cand = data.with_suffix(suffix)
                 if cand.exists():
                     meta = cand
-        refs.append(RunRef(stem, data, meta))
+        refs.append(RunRef(stem, data, meta, source))
     return refs
 
 
-def ref_for_path(path: str | os.PathLike) -> RunRef:
+def ref_for_path(path: str | os.PathLike, source: RunSource | None = None) -> RunRef:
     """The run reference of one data file or sidecar path."""
     p = Path(path)
-    refs = discover_runs([str(p.with_suffix("")) + ".*"])
+    refs = discover_runs([glob.escape(str(p.with_suffix(""))) + ".*"], source=source)
     for ref in refs:
         if ref.stem == p.stem:
             return ref
-    return RunRef(p.stem, p if p.suffix.lower() in DATA_SUFFIXES else None, None)
+    return RunRef(p.stem, p if p.suffix.lower() in DATA_SUFFIXES else None, None, source)
 
 
-#: Most values (counted as expanded by YAML aliases) a metadata mapping may hold.
-MAX_META_NODES = 10_000
-
-
-def _too_big(obj: Any, budget: int) -> bool:
-    """Whether ``obj`` holds more than ``budget`` values, aliases expanded (stops early)."""
-    stack, seen = [obj], 0
-    while stack:
-        item = stack.pop()
-        seen += 1
-        if seen > budget:
-            return True
-        if isinstance(item, dict):
-            stack.extend(item.keys())
-            stack.extend(item.values())
-        elif isinstance(item, list | tuple):
-            stack.extend(item)
-    return False
-
-
-def _load_yaml_text(text: str, source: str) -> Any:
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise RunDataError(f"{source}: YAML syntax error{where}: {problem}") from None
-    except RecursionError:
-        raise RunDataError(
-            f"{source}: metadata: expected plain keys and values, found nesting too deep to read"
-        ) from None
-    if _too_big(data, MAX_META_NODES):
-        raise RunDataError(
-            f"{source}: metadata: expected at most {MAX_META_NODES} values, found more "
-            "(YAML aliases expanding?)"
-        )
-    return data
+def with_source(ref: RunRef, source: RunSource | None) -> RunRef:
+    """``ref`` carrying ``source`` (a reference rebuilt from a row file has none)."""
+    if ref.source is source or source is None:
+        return ref
+    return RunRef(ref.stem, ref.data_path, ref.sidecar_path, source)
 
 
 def _read_table(path: Path) -> tuple[pd.DataFrame, Any, bytes]:
@@ -197,6 +173,8 @@ def _read_table(path: Path) -> tuple[pd.DataFrame, Any, bytes]:
             f"{path}: data file: expected a header and data rows, found an empty file"
         )
     embedded = None
+    if path.suffix.lower() == ".mat":
+        return read_mat(path, raw), None, raw
     if path.suffix.lower() == ".csv":
         try:
             frame = pd.read_csv(
@@ -219,7 +197,7 @@ def _read_table(path: Path) -> tuple[pd.DataFrame, Any, bytes]:
             ) from None
         md = table.schema.metadata or {}
         if META_KEY.encode() in md:
-            embedded = _load_yaml_text(
+            embedded = load_yaml_text(
                 md[META_KEY.encode()].decode("utf-8", errors="replace"), f"{path} [{META_KEY}]"
             )
     return frame, embedded, raw
@@ -262,10 +240,12 @@ def _gap_lengths(mask: np.ndarray) -> np.ndarray:
     return edges[1::2] - edges[::2]
 
 
-def _digest(data: bytes, sidecar: bytes | None) -> str:
+def _digest(data: bytes, sidecar: bytes | None, ref: RunRef) -> str:
     hasher = hashlib.sha256(data)
     if sidecar is not None:
         hasher.update(sidecar)
+    if ref.source is not None and not ref.source.empty:
+        hasher.update(ref.source.digest_for(ref.stem).encode())
     return hasher.hexdigest()
 
 
@@ -276,61 +256,86 @@ def _sidecar_bytes(ref: RunRef) -> bytes | None:
 
 
 def input_hash(ref: RunRef) -> str | None:
-    """SHA-256 of the run's data file and sidecar bytes (``None`` if the data file is absent)."""
+    """SHA-256 of the run's data file and sidecar bytes and of what the config's column
+    map, run log and defaults say of it (``None`` if the data file is absent)."""
     if ref.data_path is None or not ref.data_path.exists():
         return None
-    return _digest(ref.data_path.read_bytes(), _sidecar_bytes(ref))
+    return _digest(ref.data_path.read_bytes(), _sidecar_bytes(ref), ref)
 
 
-def read_run(ref: RunRef | str | os.PathLike, nan_policy: NanPolicy | None = None) -> Run:
+def _own_meta(ref: RunRef, path: Path, embedded: Any) -> tuple[Any, str | None]:
+    """The run's own metadata (sidecar, else Parquet schema metadata) and its label."""
+    meta_bytes = _sidecar_bytes(ref)
+    if meta_bytes is not None:
+        text = meta_bytes.decode("utf-8", errors="replace")
+        meta, label = load_yaml_text(text, str(ref.sidecar_path)), str(ref.sidecar_path)
+    elif embedded is not None:
+        meta, label = embedded, f"{path} [{META_KEY}]"
+    else:
+        return None, None
+    if meta is None:
+        raise RunDataError(f"{label}: metadata: expected a mapping of keys, found an empty file")
+    if not isinstance(meta, dict):
+        raise RunDataError(
+            f"{label}: metadata: expected a mapping of keys, found {type(meta).__name__}"
+        )
+    return meta, label
+
+
+def read_run(
+    ref: RunRef | str | os.PathLike,
+    nan_policy: NanPolicy | None = None,
+    source: RunSource | None = None,
+) -> Run:
     """Read, validate and regularise one run (raw units, uniform time grid).
 
-    Raises :class:`RunDataError` with a one-line message naming the file and the
-    column or key for every violation of RUN_FORMAT.md.
+    ``source`` (else the one ``ref`` carries): the config's column map, run log and
+    metadata defaults. Raises :class:`RunDataError` with a one-line message naming the
+    file and the column or key for every violation of docs/RUN_FORMAT.md.
     """
     if not isinstance(ref, RunRef):
-        ref = ref_for_path(ref)
+        ref = ref_for_path(ref, source)
+    ref = with_source(ref, source)
     policy = nan_policy or NanPolicy()
     label = ref.label
     if ref.data_path is None or not ref.data_path.exists():
-        expected = f"{ref.stem}.csv or {ref.stem}.parquet"
+        expected = f"{ref.stem}.csv, {ref.stem}.parquet or {ref.stem}.mat"
         raise RunDataError(
             f"{label}: data file: expected {expected} beside the sidecar, found none"
         )
     path = ref.data_path
     frame, embedded, raw = _read_table(path)
-    meta_bytes = _sidecar_bytes(ref)
-    digest = _digest(raw, meta_bytes)
+    digest = _digest(raw, _sidecar_bytes(ref), ref)
 
-    if meta_bytes is not None:
-        meta = _load_yaml_text(meta_bytes.decode("utf-8", errors="replace"), str(ref.sidecar_path))
-        meta_source = str(ref.sidecar_path)
-    elif embedded is not None:
-        meta = embedded
-        meta_source = f"{path} [{META_KEY}]"
-    else:
+    own, own_label = _own_meta(ref, path, embedded)
+    meta, origin = resolve_meta(ref.source, ref.stem, own, own_label)
+    if meta is None:
+        log = ref.source.run_log if ref.source is not None else None
         raise RunDataError(
             f"{path}: metadata: expected a sidecar {ref.stem}.yaml"
             + (" or schema metadata 'rollpipe.run'" if path.suffix.lower() == ".parquet" else "")
-            + ", found none"
+            + (f", a row {ref.stem!r} in the run log {log}" if log else "")
+            + " or the config's meta_defaults, found none"
         )
-    if meta is None:
-        raise RunDataError(
-            f"{meta_source}: metadata: expected a mapping of keys, found an empty file"
-        )
-    meta = validate_metadata(meta, meta_source, stem=ref.stem)
+    meta_source = own_label or f"{path} (metadata from {', '.join(sorted(set(origin.values())))})"
+    meta = validate_metadata(meta, meta_source, stem=ref.stem, sources=origin)
 
     if len(frame) == 0:
         raise RunDataError(f"{path}: data rows: expected at least 2, found a header only")
+    frame = rename_columns(frame, ref.source, path)
     required = required_columns(meta)
+    converted = {c.column for c in ref.source.columns if c.unit} if ref.source else set()
     for name in required:
         if name not in frame.columns:
             present = ", ".join(map(str, frame.columns[:12]))
-            raise RunDataError(f"{path}: column '{name}': required, missing (columns: {present})")
+            raise RunDataError(
+                f"{path}: column '{name}': required, missing (columns: {present}"
+                f"{mapped_from(ref.source, name)})"
+            )
 
     numeric: dict[str, np.ndarray] = {}
     for name in frame.columns:
-        if name in KNOWN_NUMERIC or name in required:
+        if name in KNOWN_NUMERIC or name in required or name in converted:
             numeric[name] = _numeric_column(frame, name, path)
         else:
             # carried through untouched; numeric where the text is numeric
@@ -343,6 +348,7 @@ def read_run(ref: RunRef | str | os.PathLike, nan_policy: NanPolicy | None = Non
                     numeric[name] = col.to_numpy()
             else:
                 numeric[name] = col.to_numpy()
+    conversions = convert_units(numeric, ref.source, meta, path)
     check_values(numeric, meta, path)
     notes: list[str] = []
     n_rows = len(frame)
@@ -414,7 +420,8 @@ def read_run(ref: RunRef | str | os.PathLike, nan_policy: NanPolicy | None = Non
     else:
         # floating-point jitter: treat as uniform on the nominal grid
         out["time_s"] = t
-    return Run(ref, out.reset_index(drop=True), meta, digest, sampling, notes)
+    frame_out = out.reset_index(drop=True)
+    return Run(ref, frame_out, meta, digest, sampling, notes, origin, conversions)
 
 
 def _meta_text(meta: dict[str, Any]) -> str:

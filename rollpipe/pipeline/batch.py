@@ -20,7 +20,7 @@ from rollpipe.config import Config
 from rollpipe.errors import ConfigError
 from rollpipe.io.artifacts import artifact_name, read_artifact_info
 from rollpipe.io.lock import file_lock
-from rollpipe.io.runfile import RunRef, discover_runs, input_hash
+from rollpipe.io.runfile import DATA_SUFFIXES, RunRef, discover_runs, input_hash, with_source
 from rollpipe.pipeline.cache import known_test_type
 from rollpipe.pipeline.groups import process_groups
 from rollpipe.pipeline.outcomes import PipelineReport, ProgressFn, RunOutcome
@@ -37,11 +37,11 @@ LOCK_FILE = ".rollpipe.lock"
 def find_runs(cfg: Config, runs: list[str] | None = None) -> list[RunRef]:
     """The runs of ``--runs`` globs, else of the config's; none at all is an error."""
     patterns = list(runs) if runs else cfg.run_patterns()
-    refs = discover_runs(patterns)
+    refs = discover_runs(patterns, source=cfg.source)
     if not refs:
         where = "--runs" if runs else "config.runs"
         raise ConfigError(
-            f"{where}: expected run files (<run_id>.csv|.parquet + .yaml), found none matching "
+            f"{where}: expected run files (<run_id>.csv|.parquet|.mat + .yaml or a run log), found none matching "
             + ", ".join(patterns)
         )
     return refs
@@ -120,7 +120,7 @@ def run_one(
     What a Makefile rule or one task of a cluster scheduler's array job calls; a
     later :func:`merge_outputs` makes the table, the groups and the report.
     """
-    refs = discover_runs([str(run_file)])
+    refs = discover_runs([str(run_file)], source=cfg.source)
     if len(refs) != 1:
         raise ConfigError(f"{run_file}: expected one run's data file or sidecar, found {len(refs)}")
     out = output_dir(cfg, out_dir)
@@ -207,7 +207,7 @@ def other_runs(
         return [o for o in others if o.status == "ok" and o.complete]
     others = []
     for rec in records:
-        o, ref = rec.outcome, rec.ref
+        o, ref = rec.outcome, with_source(rec.ref, cfg.source)
         if o.run_id in exclude or ref.data_path is None or not ref.data_path.exists():
             continue
         if o.status == "error" and input_hash(ref) == rec.input_hash:
@@ -231,7 +231,7 @@ def _earlier_runs(out_dir: Path, exclude: set[str]) -> list[RunRef]:
         info = read_artifact_info(first) or {}
         files = [Path(f) for f in info.get("input_files", [])]
         if files and all(f.exists() for f in files):
-            data = next((f for f in files if f.suffix.lower() in (".csv", ".parquet")), None)
+            data = next((f for f in files if f.suffix.lower() in DATA_SUFFIXES), None)
             side = next((f for f in files if f.suffix.lower() in (".yaml", ".yml")), None)
             if data is not None and data.stem == stem:
                 refs.append(RunRef(stem, data, side))

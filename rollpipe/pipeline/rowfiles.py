@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from rollpipe.io.atomic import atomic_write_text
-from rollpipe.io.runfile import RunRef
+from rollpipe.io.runfile import DATA_SUFFIXES, RunRef
 from rollpipe.pipeline.outcomes import RunOutcome
 from rollpipe.plain import plain
 
@@ -85,6 +85,6 @@ def _outcome(fields: dict[str, Any]) -> RunOutcome:
 
 def _ref(record: dict[str, Any], stem: str) -> RunRef:
     files = [Path(f) for f in record.get("input_files", [])]
-    data = next((f for f in files if f.suffix.lower() in (".csv", ".parquet")), None)
+    data = next((f for f in files if f.suffix.lower() in DATA_SUFFIXES), None)
     side = next((f for f in files if f.suffix.lower() in (".yaml", ".yml")), None)
     return RunRef(stem, data, side)

@@ -15,7 +15,7 @@ import pandas as pd
 from rollpipe.config import Config
 from rollpipe.io.artifacts import artifact_name, read_artifact
 from rollpipe.io.metadata import TEST_TYPES
-from rollpipe.io.runfile import NanPolicy, RunRef, input_hash, read_run
+from rollpipe.io.runfile import NanPolicy, RunRef, input_hash, read_run, with_source
 from rollpipe.options import as_dict
 from rollpipe.pipeline.cache import (
     SavedModels,
@@ -60,7 +60,7 @@ def run_level(names: tuple[str, ...]) -> tuple[str, ...]:
 def final_key(ref: RunRef, cfg: Config, test_type: str) -> str | None:
     """The stage key the last run-level stage of ``test_type`` would have for ``ref`` now
     (``None`` if the input is missing): a recorded outcome with this key is up to date."""
-    digest = input_hash(ref)
+    digest = input_hash(with_source(ref, cfg.source))
     if digest is None or test_type not in TEST_TYPES:
         return None
     names = run_level(tuple(getattr(cfg.pipeline, test_type)))
@@ -166,6 +166,7 @@ def process_run(
     progress: ProgressFn | None = None,
 ) -> RunOutcome:
     """Run the configured run-level stages over one run; never raises for bad input."""
+    ref = with_source(ref, cfg.source)  # a reference rebuilt from a row file has none
     outcome = RunOutcome(ref.stem, ref.label, "", "ok")
     note = progress or (lambda *_: None)
     work = _RunWork(ref, cfg, out_dir, outcome)
