@@ -204,18 +204,51 @@ def validate(
 @app.command()
 def inspect(
     runfile: Annotated[Path, typer.Argument(help="A run's data file or sidecar.")],
+    config: Annotated[
+        Path | None,
+        typer.Option("--config", help="Config whose columns:, run_log: and meta_defaults: apply."),
+    ] = None,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
-    """Summarise one run: duration, rate, ranges, metadata, problems found."""
+    """Summarise one run: columns and units applied, metadata and where each key came
+    from, problems found; for a file without run-file column names, a suggested
+    columns: map (exit 2 if the file cannot be read as a run)."""
     STATE["debug"] = debug
-    from rollpipe.cli_output import print_inspect
-    from rollpipe.io.runfile import read_run
+    from rollpipe.cli_output import print_inspect, print_raw_inspect
+    from rollpipe.io.runfile import NanPolicy, raw_table, read_run, ref_for_path
+    from rollpipe.io.suggest import suggest_columns
 
     try:
-        r = read_run(runfile)
+        source, policy = None, NanPolicy()
+        if config is not None:
+            from rollpipe.config import load_config
+
+            cfg = load_config(config)
+            ingest = cfg.stage_config("ingest")
+            source = cfg.source
+            policy = NanPolicy(ingest.max_gap_samples, ingest.max_missing_fraction)
+        ref = ref_for_path(runfile, source)
     except Exception as exc:
         _fail(exc)
-    print_inspect(r)
+    try:
+        r = read_run(ref, policy)
+    except RollpipeError as exc:
+        if ref.data_path is None or not ref.data_path.exists():
+            _fail(exc)
+        try:
+            frame = raw_table(ref.data_path)
+        except Exception:
+            _fail(exc)
+        mapped = {c.source for c in source.columns} if source is not None else set()
+        hints = [s for s in suggest_columns(frame) if s.source not in mapped]
+        print_raw_inspect(ref.data_path, frame, hints, one_line(exc))
+        typer.echo(f"error: {one_line(exc)}", err=True)
+        raise typer.Exit(2) from None
+    except Exception as exc:
+        _fail(exc)
+    raw = raw_table(r.ref.data_path)
+    mapped = {c.source for c in source.columns} if source is not None else set()
+    print_inspect(r, [s for s in suggest_columns(raw) if s.source not in mapped])
 
 
 @app.command()

@@ -6,6 +6,7 @@ import sys
 from typing import Any
 
 import numpy as np
+import pandas as pd
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
@@ -105,8 +106,49 @@ def print_summary(report) -> None:
         console.print(f"report:   {report.report_path}")
 
 
-def print_inspect(run) -> None:
-    """Summary of one run file."""
+def _column_table(frame, title: str = "columns") -> Table:
+    table = Table(title=title)
+    for col in ("column", "min", "max", "mean", "missing"):
+        table.add_column(col)
+    for name in frame.columns:
+        values = frame[name]
+        if not np.issubdtype(values.dtype, np.number):
+            values = pd.to_numeric(values.replace("", None), errors="coerce")
+            if values.notna().sum() == 0:
+                table.add_row(str(name), "-", "-", "-", "-")
+                continue
+        v = values.to_numpy(dtype=float)
+        if np.isfinite(v).any():
+            lo, hi, mean = np.nanmin(v), np.nanmax(v), np.nanmean(v)
+            table.add_row(
+                str(name), f"{lo:.6g}", f"{hi:.6g}", f"{mean:.6g}", str(int(np.isnan(v).sum()))
+            )
+        else:
+            table.add_row(str(name), "-", "-", "-", str(len(v)))
+    return table
+
+
+def print_suggestion(console: Console, suggestions: list) -> None:
+    """A ``columns:`` map to paste into the config, one reason per entry."""
+    if not suggestions:
+        return
+    console.print("suggested columns: map (check it, then put it in the config):", soft_wrap=True)
+    console.print("columns:", soft_wrap=True, markup=False)
+    for s in suggestions:
+        console.print(f"{s.yaml():<48}  # {s.why}", soft_wrap=True, markup=False)
+
+
+def print_raw_inspect(path, frame, suggestions: list, problem: str) -> None:
+    """What was found in a data file rollpipe could not read as a run."""
+    console = Console(file=sys.stdout)
+    console.print(f"[bold]{path}[/bold]: {len(frame)} rows, {len(frame.columns)} columns")
+    console.print(_column_table(frame, "columns as found"))
+    print_suggestion(console, suggestions)
+    console.print(f"not readable as a run: {problem}", soft_wrap=True, markup=False)
+
+
+def print_inspect(run, suggestions: list | None = None) -> None:
+    """Summary of one run file: columns, units applied, metadata and where it came from."""
     console = Console(file=sys.stdout)
     m, f, s = run.meta, run.frame, run.sampling
     t = f["time_s"].to_numpy()
@@ -115,29 +157,29 @@ def print_inspect(run) -> None:
         f"duration {t[-1] - t[0]:.3f} s, {len(f)} samples, {s['rate_hz']:.6g} Hz"
         + (" (resampled)" if s.get("resampled") else "")
     )
-    table = Table(title="columns")
-    for col in ("column", "min", "max", "mean", "missing"):
-        table.add_column(col)
-    for name in f.columns:
-        values = f[name]
-        if np.issubdtype(values.dtype, np.number):
-            v = values.to_numpy(dtype=float)
-            table.add_row(
-                name,
-                f"{np.nanmin(v):.6g}",
-                f"{np.nanmax(v):.6g}",
-                f"{np.nanmean(v):.6g}",
-                str(int(np.isnan(v).sum())),
+    source = run.ref.source
+    if source is not None and source.columns:
+        mapped = [c for c in source.columns if c.column in f.columns]
+        console.print(
+            f"column map: {len(mapped)} of {len(source.columns)} entries apply", soft_wrap=True
+        )
+        for c in source.columns:
+            status = "applied" if c.column in f.columns else "not in this file"
+            unit = f" [{c.unit}]" if c.unit else ""
+            console.print(
+                f"  {c.source}{unit} -> {c.column}: {status}", soft_wrap=True, markup=False
             )
-        else:
-            table.add_row(name, "-", "-", "-", "-")
-    console.print(table)
+    for line in run.conversions:
+        console.print(f"  unit: {line}", soft_wrap=True, markup=False)
+    console.print(_column_table(f))
     meta = Table(title="metadata")
     meta.add_column("key")
     meta.add_column("value")
+    meta.add_column("from")
     for k, v in m.items():
-        meta.add_row(str(k), str(v))
+        meta.add_row(str(k), str(v), run.meta_sources.get(k, ""))
     console.print(meta)
+    print_suggestion(console, suggestions or [])
     if run.notes:
         console.print("[bold]problems found:[/bold]")
         for n in run.notes:

@@ -203,6 +203,11 @@ def _read_table(path: Path) -> tuple[pd.DataFrame, Any, bytes]:
     return frame, embedded, raw
 
 
+def raw_table(path: str | os.PathLike) -> pd.DataFrame:
+    """A data file's table as found (source names; CSV cells as text)."""
+    return _read_table(Path(path))[0]
+
+
 def _numeric_column(frame: pd.DataFrame, name: str, path: Path) -> np.ndarray:
     col = frame[name]
     if col.dtype == object or pd.api.types.is_string_dtype(col):
