@@ -112,7 +112,7 @@ def _column_table(frame, title: str = "columns") -> Table:
         table.add_column(col)
     for name in frame.columns:
         values = frame[name]
-        if not np.issubdtype(values.dtype, np.number):
+        if not pd.api.types.is_numeric_dtype(values) or pd.api.types.is_bool_dtype(values):
             values = pd.to_numeric(values.replace("", None), errors="coerce")
             if values.notna().sum() == 0:
                 table.add_row(str(name), "-", "-", "-", "-")
@@ -175,10 +175,15 @@ def print_inspect(run, suggestions: list | None = None) -> None:
     meta = Table(title="metadata")
     meta.add_column("key")
     meta.add_column("value")
-    meta.add_column("from")
     for k, v in m.items():
-        meta.add_row(str(k), str(v), run.meta_sources.get(k, ""))
+        meta.add_row(str(k), str(v))
     console.print(meta)
+    origins: dict[str, list[str]] = {}
+    for k in m:
+        origins.setdefault(run.meta_sources.get(k, "?"), []).append(str(k))
+    console.print("metadata from (sidecar > run log > meta_defaults):", soft_wrap=True)
+    for where, keys in origins.items():
+        console.print(f"  {where}: {', '.join(keys)}", soft_wrap=True, markup=False)
     print_suggestion(console, suggestions or [])
     if run.notes:
         console.print("[bold]problems found:[/bold]")

@@ -63,8 +63,10 @@ def unit_kind(column: str) -> UnitKind | None:
         return UnitKind("moment coefficient", COEFFICIENT, _DIMENSIONLESS | _MOMENT, "moment")
     if name in FORCE_COEFFICIENTS:
         return UnitKind("force coefficient", COEFFICIENT, _DIMENSIONLESS | _FORCE, "force")
-    if name == "cm" or name == "mach":
-        return UnitKind("dimensionless", COEFFICIENT, dict(_DIMENSIONLESS))
+    if name == "cm":  # its reference length, the chord, is no metadata key: no N m
+        return UnitKind("pitching-moment coefficient", COEFFICIENT, dict(_DIMENSIONLESS))
+    if name == "mach":
+        return UnitKind("Mach number", COEFFICIENT, dict(_DIMENSIONLESS))
     suffixes = [
         ("_rad_s", UnitKind("angular rate", "rad/s", _RATE_RAD)),
         ("_deg_s", UnitKind("angular rate", "deg/s", _RATE_DEG)),
@@ -101,7 +103,7 @@ def unit_names(kind: UnitKind) -> str:
     skip = {"", "-", "1", "none", "degree", "degrees", "radian", "radians", "dps", "rps"}
     skip |= {"lbfft", "lbfin", "mps", "fps", "kt", "sec"}
     names = [shown.get(u, u) for u in kind.factors if u not in skip]
-    return ", ".join(names)
+    return ", ".join(names) or COEFFICIENT
 
 
 def unit_factor(column: str, unit: str) -> tuple[float | None, str | None]:
