@@ -5,7 +5,7 @@
 # line are relative to the current folder. A misspelt key is an error, not ignored.
 
 # Run files to process: globs of data files and/or sidecars. A run is
-# <run_id>.csv|.parquet plus <run_id>.yaml (RUN_FORMAT.md); *.truth.yaml is ignored.
+# <run_id>.csv|.parquet plus <run_id>.yaml (docs/RUN_FORMAT.md); *.truth.yaml is ignored.
 runs:
   - ../sample_runs/*
 
@@ -19,7 +19,7 @@ jobs: 1
 # Design card: free_to_roll: ingest -> friction -> filter -> fuzzy_fit -> derivatives
 # -> classify; forced_oscillation: ingest -> frequency_response -> atf_fit -> compare.
 # Forced-oscillation runs of one frequency series (series_id, or the default key of
-# RUN_FORMAT.md) are fitted together by the group stages atf_fit and compare, whose
+# docs/RUN_FORMAT.md) are fitted together by the group stages atf_fit and compare, whose
 # results go to <out>/series/<series_id>.parquet and onto every run of the series.
 pipeline:
   free_to_roll: [ingest, friction, filter, fuzzy_fit, derivatives, classify, discrepancy]

@@ -1,4 +1,4 @@
-"""Canonical column names and units of rollpipe's artifacts (OUTPUT_FORMAT.md)."""
+"""Canonical column names and units of rollpipe's artifacts (docs/OUTPUT_FORMAT.md)."""
 
 from __future__ import annotations
 

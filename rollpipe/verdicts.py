@@ -1,4 +1,4 @@
-"""The campaign verdict table (OUTPUT_FORMAT.md): one row per run, whatever happened."""
+"""The campaign verdict table (docs/OUTPUT_FORMAT.md): one row per run, whatever happened."""
 
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ SCHEMA: dict[str, pa.DataType] = {
     "atf_c_att_se": pa.float64(),
     "qs_rms": pa.float64(),
     "atf_rms": pa.float64(),
-    # extensions of OUTPUT_FORMAT v1 (appended, so positions of the above stay)
+    # extensions of docs/OUTPUT_FORMAT.md v1 (appended, so positions of the above stay)
     "wing_drop_times_paper_s": pa.list_(pa.float64()),
     "cause_evidence": pa.string(),
     # classify's maximum likelihood on stationary stable runs (issue 11)

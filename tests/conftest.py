@@ -40,7 +40,7 @@ FO_META = {
 
 
 def ftr_frame(duration_s: float = 5.0, rate_hz: float = 100.0, freq_hz: float = 2.0, seed: int = 0):
-    """A small free-to-roll time history in RUN_FORMAT units."""
+    """A small free-to-roll time history in docs/RUN_FORMAT.md units."""
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, duration_s, 1.0 / rate_hz)
     phi = 15.0 * np.sin(2 * np.pi * freq_hz * t)

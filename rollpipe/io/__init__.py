@@ -1,1 +1,1 @@
-"""File I/O: run files (RUN_FORMAT.md), artifacts (OUTPUT_FORMAT.md), atomic writes."""
+"""File I/O: run files (docs/RUN_FORMAT.md), artifacts (docs/OUTPUT_FORMAT.md), atomic writes."""

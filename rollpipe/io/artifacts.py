@@ -1,4 +1,4 @@
-"""Stage artifacts per OUTPUT_FORMAT.md: Parquet with JSON metadata under ``rollpipe``."""
+"""Stage artifacts per docs/OUTPUT_FORMAT.md: Parquet with JSON metadata under ``rollpipe``."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Physical plausibility of a run's columns and sampling (docs/RUN_RULES.md).
 
-RUN_FORMAT.md fixes the columns and their units; these rules refuse values no
+docs/RUN_FORMAT.md fixes the columns and their units; these rules refuse values no
 wind-tunnel run can have: an infinity, a magnitude past any instrument's range, a
 rolling-moment coefficient beyond 1, a roll angle beyond what a roll rig can reach, a
 pitch attitude at or past +-90 deg, a sampling rate below ten samples per motion
@@ -63,7 +63,7 @@ def check_values(columns: Mapping[str, np.ndarray], meta: Mapping[str, Any], pat
     Parameters
     ----------
     columns : mapping of str to ndarray
-        The run's columns as read (RUN_FORMAT units: angles [deg], forces [N],
+        The run's columns as read (docs/RUN_FORMAT.md units: angles [deg], forces [N],
         pressures [Pa]); non-numeric columns are skipped, NaN is missing, not wrong.
     meta : mapping
         The validated metadata (``roll_stop_deg``, ``test_type``).

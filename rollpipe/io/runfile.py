@@ -441,12 +441,12 @@ def write_run(
     embed_metadata: bool = False,
     float_format: str = "%.10g",
 ) -> Path:
-    """Write a run per RUN_FORMAT.md; return the data file's path.
+    """Write a run per docs/RUN_FORMAT.md; return the data file's path.
 
     Parameters
     ----------
     frame : DataFrame
-        Columns in RUN_FORMAT units (``time_s``, ``phi_deg``, ``cl``...).
+        Columns in docs/RUN_FORMAT.md units (``time_s``, ``phi_deg``, ``cl``...).
     meta : dict
         Metadata; must contain ``run_id`` (the file stem).
     fmt : {"csv", "parquet"}

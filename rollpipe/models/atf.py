@@ -457,7 +457,7 @@ class TransferFunctionModel(_Base):
         return normalised_form(self.c_att_, self.c_sep_, self.T_, self.c_dot_)
 
     def summary(self, velocity_mps: float | None = None, length_m: float | None = None) -> dict:
-        """Scalars in the verdict table's ATF names (OUTPUT_FORMAT.md)."""
+        """Scalars in the verdict table's ATF names (docs/OUTPUT_FORMAT.md)."""
         _check_fitted(self, "c_att_")
         nan = float("nan")
 

@@ -67,7 +67,7 @@ def candidate_rig(
     Parameters
     ----------
     meta : mapping
-        Run metadata (RUN_FORMAT.md keys, :func:`rollpipe.physics.rig.rig_from_metadata`).
+        Run metadata (docs/RUN_FORMAT.md keys, :func:`rollpipe.physics.rig.rig_from_metadata`).
     cause : str or None
         ``inertia_error`` (inertia times ``value["inertia"]``), ``bearing_friction``
         (Coulomb ``mu r = value["coulomb"]`` [m] with the radius set to 1 m, viscous
@@ -104,7 +104,7 @@ class ReplayLoop:
         ``radial_load_n``, ``normal_force_n``, ``alpha_rad``).
     meta : mapping
         Run metadata; ``qbar_pa`` is replaced by the median of the column (the column
-        wins over the metadata, RUN_FORMAT.md).
+        wins over the metadata, docs/RUN_FORMAT.md).
     cfg : LoopSettings
         Window length, blocks, identity corner and IV delay.
     model : FuzzyModel
@@ -128,7 +128,7 @@ class ReplayLoop:
         nodes: Mapping[str, Any],
         f_dominant_hz: float,
     ) -> None:
-        # the column wins over the metadata (RUN_FORMAT): the rig gets the run's median
+        # the column wins over the metadata (docs/RUN_FORMAT.md): the rig gets the run's median
         qbar = float(np.median(frame["qbar_pa"].to_numpy(dtype=float)))
         meta = {**meta, "qbar_pa": qbar}
         self.frame, self.meta, self.cfg, self.model = frame, meta, cfg, model

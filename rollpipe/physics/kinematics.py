@@ -1,4 +1,4 @@
-"""Kinematics of the free-to-roll rig (RUN_FORMAT.md) and the bearing radial load."""
+"""Kinematics of the free-to-roll rig (docs/RUN_FORMAT.md) and the bearing radial load."""
 
 from __future__ import annotations
 

@@ -166,7 +166,7 @@ class FrequencyResponse:
         return self.g.imag * self.amplitude_rad
 
     def columns(self) -> dict[str, NDArray]:
-        """Columns of the series artifact (OUTPUT_FORMAT.md) that this holds."""
+        """Columns of the series artifact (docs/OUTPUT_FORMAT.md) that this holds."""
         return {
             "frequency_hz": self.frequency_hz,
             "omega_hat": self.omega_hat,

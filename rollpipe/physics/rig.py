@@ -143,7 +143,7 @@ def friction_torque(
     p_rad_s : array_like
         Roll rate [rad/s].
     radial_load_n : array_like
-        Radial bearing load ``N`` [N] (RUN_FORMAT.md).
+        Radial bearing load ``N`` [N] (docs/RUN_FORMAT.md).
     bearing_mu : float
         Coulomb friction coefficient [-].
     bearing_radius_m : float
@@ -244,7 +244,7 @@ def roll_acceleration(
 
 
 def rig_from_metadata(meta: dict[str, Any], friction: bool = False) -> RigParams:
-    """Rig constants from a free-to-roll run's metadata (RUN_FORMAT.md keys).
+    """Rig constants from a free-to-roll run's metadata (docs/RUN_FORMAT.md keys).
 
     The default is the discrepancy loop's baseline, an ideal rig: the stated inertia
     and no bearing friction. ``friction=True`` adds the Coulomb part from

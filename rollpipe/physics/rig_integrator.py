@@ -1,7 +1,7 @@
 """Free-to-roll rig equation of motion: fixed-step RK4 with Coulomb stick-slip.
 
 ``Ixx phi'' = qbar S b (Cl_aero + Cl_forcing) - T_f``, ``T_f = mu r N sign(phi') + c phi'``
-with ``N`` the radial bearing load of RUN_FORMAT.md (aerodynamic normal force and
+with ``N`` the radial bearing load of docs/RUN_FORMAT.md (aerodynamic normal force and
 weights). The integrator is a tight scalar loop (RK4 on a fine internal grid, the
 output taken every ``substeps`` steps); a sign change of ``phi'`` inside a step is
 located by regula falsi, and the model sticks there when the aerodynamic torque is

@@ -3,7 +3,7 @@
 Entry points:
 
 - :func:`simulate_spec` expands a spec file (docs/SIMULATOR.md) into runs and writes
-  each run (RUN_FORMAT.md, via :func:`rollpipe.io.runfile.write_run`) plus a
+  each run (docs/RUN_FORMAT.md, via :func:`rollpipe.io.runfile.write_run`) plus a
   ``<run_id>.truth.yaml`` beside it.
 - :func:`simulate_run` gives one validated run spec's frame, metadata and truth.
 
@@ -69,7 +69,7 @@ def simulate_spec(
     """Simulate every run of a spec into ``out_dir``; return the data file paths.
 
     Each run is written as ``<run_id>.csv`` (or ``.parquet``) + ``<run_id>.yaml``
-    (RUN_FORMAT.md) and ``<run_id>.truth.yaml`` (every true parameter, the verdict it
+    (docs/RUN_FORMAT.md) and ``<run_id>.truth.yaml`` (every true parameter, the verdict it
     was built to show, events and true totals), all atomically. The same spec and
     seeds give the same bytes.
 

@@ -155,7 +155,7 @@ def true_motion(run: Any, rng: np.random.Generator | None = None) -> TrueMotion:
 
 
 def simulate_ftr_run(run: Any) -> tuple[pd.DataFrame, dict[str, Any], dict[str, Any]]:
-    """Frame (RUN_FORMAT columns), metadata and truth of one free-to-roll run spec."""
+    """Frame (docs/RUN_FORMAT.md columns), metadata and truth of one free-to-roll run spec."""
     rngs = fx.streams(run.seed)
     eff = run.effects
     mo = true_motion(run, rngs["turbulence"])

@@ -10,7 +10,7 @@ from rollpipe.physics.oscillation import FrequencyResponse
 
 
 def series_id(meta: dict[str, Any]) -> str:
-    """RUN_FORMAT ``series_id``, else the default key of the run's metadata.
+    """docs/RUN_FORMAT.md ``series_id``, else the default key of the run's metadata.
 
     Default key: ``model``, ``motion``, ``motion_variable``, ``response``, ``alpha_deg``
     to 0.1 deg and ``mach`` to 0.01.

@@ -4,7 +4,7 @@ On a turbulence-driven run equation error cannot see the damping (docs/IDENTIFIC
 issue 11); :class:`rollpipe.models.bearing_ml.BearingML` can: Whittle's likelihood of the
 linear rig on the stationary stretch (from where the release transient has died out to
 the end), the friction stage's bearing entering as a torque in the rig simulated for the
-indirect inference. Scalars (OUTPUT_FORMAT, classify):
+indirect inference. Scalars (docs/OUTPUT_FORMAT.md, classify):
 
 - ``damping_ml``, ``damping_ml_se``: the aerodynamic ``damping_total`` (per p_hat, the
   bearing excluded) and its standard error (Cramer-Rao through the binding function, plus

@@ -1,6 +1,6 @@
 """Group stage ``atf_fit``: derivative model and aerodynamic transfer function per series.
 
-The runs of one frequency series (RUN_FORMAT ``series_id`` or its default key) are
+The runs of one frequency series (docs/RUN_FORMAT.md ``series_id`` or its default key) are
 joined into one derivatives-versus-frequency table and fitted with
 
 - the conventional derivative model ``G(s) = C_x + C_xdot s`` (least squares), and
@@ -54,7 +54,7 @@ def _series_fr(members: list[GroupMember]) -> tuple[FrequencyResponse, list[str]
 
 
 def run_group(members: list[GroupMember], cfg: AtfFitConfig, state: dict[str, Any]) -> GroupResult:
-    """Fit both models to the series; table one row per frequency (OUTPUT_FORMAT.md)."""
+    """Fit both models to the series; table one row per frequency (docs/OUTPUT_FORMAT.md)."""
     sid = series_id(members[0].meta)
     meta = members[0].meta
     vel, length = float(meta["velocity_mps"]), float(meta["span_m"])

@@ -126,7 +126,7 @@ class StageSpec:
     run: StageFn | None
     config_cls: type
     test_types: tuple[str, ...]
-    #: columns the stage guarantees per OUTPUT_FORMAT.md, by test type
+    #: columns the stage guarantees per docs/OUTPUT_FORMAT.md, by test type
     columns: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     doc: str = ""
     level: str = "run"  # "run" or "group"

@@ -164,7 +164,7 @@ def run(
         if have_partials
         else None
     )
-    if "qbar_pa" in frame.columns:  # the column wins over the metadata (RUN_FORMAT)
+    if "qbar_pa" in frame.columns:  # the column wins over the metadata (docs/RUN_FORMAT.md)
         meta = {**meta, "qbar_pa": float(np.median(frame["qbar_pa"].to_numpy(dtype=float)))}
     d = diagnose(
         frame["time_s"].to_numpy(dtype=float),

@@ -1,8 +1,8 @@
 """Stage ``ingest``: SI/radian conversion, rig kinematics, rates, local frequency.
 
-Input is a validated run frame in RUN_FORMAT units (:func:`rollpipe.io.runfile.read_run`
+Input is a validated run frame in docs/RUN_FORMAT.md units (:func:`rollpipe.io.runfile.read_run`
 does the file checks and the sampling rule); output has the canonical columns of
-OUTPUT_FORMAT.md plus every other input column carried through.
+docs/OUTPUT_FORMAT.md plus every other input column carried through.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Run files per RUN_FORMAT.md: formats, precedence, sampling rule."""
+"""Run files per docs/RUN_FORMAT.md: formats, precedence, sampling rule."""
 
 from __future__ import annotations
 
@@ -109,7 +109,7 @@ def test_writer_is_deterministic(tmp_path):
     fmt=st.sampled_from(["csv", "parquet"]),
 )
 def test_round_trip_property(tmp_path_factory, n, dt, t0, seed, fmt):
-    """Any uniform run written per RUN_FORMAT reads back unchanged (CSV to 10 digits)."""
+    """Any uniform run written per docs/RUN_FORMAT.md reads back unchanged (CSV to 10 digits)."""
     rng = np.random.default_rng(seed)
     frame = ftr_frame().iloc[:0].copy()
     frame = frame.reindex(range(n))

@@ -19,7 +19,7 @@ def test_alpha_beta_satisfy_rig_relations(theta_deg):
     alpha, beta = ftr_alpha_beta(phi, theta)
     np.testing.assert_allclose(np.sin(beta), np.sin(phi) * np.sin(theta), atol=1e-12)
     np.testing.assert_allclose(np.tan(alpha), np.cos(phi) * np.tan(theta), atol=1e-12)
-    # every sample lies on the surface of RUN_FORMAT.md
+    # every sample lies on the surface of docs/RUN_FORMAT.md
     lhs = np.sin(beta) * np.sqrt(np.cos(phi) ** 2 + np.tan(alpha) ** 2)
     np.testing.assert_allclose(lhs, np.sin(phi) * np.tan(alpha), atol=1e-12)
 

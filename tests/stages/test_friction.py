@@ -66,7 +66,7 @@ def test_columns_and_sign_conventions(wing_rock_runs):
     np.testing.assert_allclose(f["cl_corr"], f["cl_balance"] - f["cl_friction"])
     scale = f["qbar_pa"] * meta["area_m2"] * meta["span_m"]
     np.testing.assert_allclose(f["cl_friction"] * scale, f["friction_torque_nm"])
-    # the radial load follows RUN_FORMAT.md from the balance normal force
+    # the radial load follows docs/RUN_FORMAT.md from the balance normal force
     assert 3000 < f["radial_load_n"].median() < 8000
 
 
