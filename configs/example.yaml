@@ -5,9 +5,19 @@
 # line are relative to the current folder. A misspelt key is an error, not ignored.
 
 # Run files to process: globs of data files and/or sidecars. A run is
-# <run_id>.csv|.parquet plus <run_id>.yaml (docs/RUN_FORMAT.md); *.truth.yaml is ignored.
+# <run_id>.csv|.parquet|.mat plus <run_id>.yaml (docs/RUN_FORMAT.md), or a bare data file
+# whose metadata the run log / meta_defaults supply; *.truth.yaml is ignored.
 runs:
   - ../sample_runs/*
+
+# A campaign's own files (docs/RUN_FORMAT.md, "A campaign's own files"); all optional:
+# columns:          source column -> run-file column, or {column: ..., unit: <source unit>}
+#   t: time_s       (units: deg/rad, deg/s / rad/s, s/ms, Pa/psf, m/s / ft/s, N/lbf,
+#   Roll: {column: phi_deg, unit: rad}     and N m for cl and cn: divided by qbar S b)
+# run_log: campaign_log.csv   one row per run: run_id + metadata keys
+# meta_defaults: {bearing_radius_m: 0.02}   keys shared by every run
+# Key by key: a run's sidecar > its run-log row > meta_defaults. `rollpipe inspect FILE
+# --config CONFIG` shows what applied and suggests a columns: map.
 
 # Output folder: <out>/<run_id>/NN_<stage>.parquet and <out>/verdicts.{parquet,csv}.
 out: ../out
