@@ -107,27 +107,49 @@ def mat_table(variables: dict[str, Any], path: Path) -> pd.DataFrame:
     return pd.DataFrame(kept)
 
 
+def _h5_value(f: Any, ds: Any) -> Any:
+    """A v7.3 dataset as loadmat would give it (numeric array, strings), else ``None``."""
+    kind = ds.attrs.get("MATLAB_class", b"")
+    kind = kind.decode() if isinstance(kind, bytes) else str(kind)
+    data = ds[()]
+    if kind == "char":
+        return np.array(["".join(map(chr, row)) for row in np.atleast_2d(data).T])
+    if kind == "cell":
+        refs = np.asarray(data).T.ravel()
+        return np.array(["".join(map(chr, np.ravel(f[r][()]))) for r in refs])
+    if np.asarray(data).dtype.kind in "fiub":
+        return np.asarray(data).T  # MATLAB stores column-major
+    return None
+
+
 def _read_h5(path: Path) -> dict[str, Any]:
-    """The top-level datasets of a v7.3 file (numeric arrays, char arrays, cellstr)."""
+    """The top-level variables of a v7.3 file: numeric arrays, char arrays, cell arrays
+    of strings, and the numeric fields of structs (as variables of their own)."""
     try:
         import h5py  # noqa: PLC0415 - optional
     except ImportError:
         raise RunDataError(f"{path}: data file: {H5PY_MISSING}") from None
     out: dict[str, Any] = {}
-    with h5py.File(path, "r") as f:
-        for name, ds in f.items():
-            if not isinstance(ds, h5py.Dataset) or name.startswith("#"):
-                continue
-            kind = ds.attrs.get("MATLAB_class", b"")
-            kind = kind.decode() if isinstance(kind, bytes) else str(kind)
-            data = ds[()]
-            if kind == "char":
-                out[name] = np.array(["".join(map(chr, row)) for row in np.atleast_2d(data)])
-            elif kind == "cell":
-                refs = np.asarray(data).T.ravel()
-                out[name] = np.array(["".join(map(chr, np.ravel(f[r][()]))) for r in refs])
-            elif np.asarray(data).dtype.kind in "fiub":
-                out[name] = np.asarray(data).T  # MATLAB stores column-major
+    try:
+        with h5py.File(path, "r") as f:
+            for name, node in f.items():
+                if name.startswith("#"):
+                    continue
+                if isinstance(node, h5py.Group):  # a struct: its fields
+                    for field_name, ds in node.items():
+                        if isinstance(ds, h5py.Dataset):
+                            value = _h5_value(f, ds)
+                            if value is not None:
+                                out[field_name] = value
+                    continue
+                value = _h5_value(f, node)
+                if value is not None:
+                    out[name] = value
+    except (OSError, KeyError, ValueError) as exc:
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        raise RunDataError(
+            f"{path}: data file: expected a MATLAB v7.3 (HDF5) file, found unreadable data ({msg})"
+        ) from None
     return out
 
 

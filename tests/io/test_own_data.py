@@ -245,3 +245,49 @@ def test_suggestion_on_renamed_columns():
         "alph_d": ("alpha_deg", None),
         "croll": ("cl", None),
     }
+
+
+def _write_v73(path: Path, t: np.ndarray, roll: np.ndarray, cl: np.ndarray) -> None:
+    """A MATLAB v7.3 file as MATLAB writes one: HDF5 behind a 512-byte user block with
+    the MAT header, arrays transposed, a cell array of label strings by reference."""
+    h5py = pytest.importorskip("h5py")
+    with h5py.File(path, "w", userblock_size=512) as f:
+        f.create_dataset("dat", data=np.column_stack([t, roll, cl]).T)
+        f["dat"].attrs["MATLAB_class"] = np.bytes_("double")
+        refs = f.create_group("#refs#")
+        labels = []
+        for i, name in enumerate(["t", "Roll", "Cl"]):
+            ds = refs.create_dataset(f"l{i}", data=np.array([[ord(c)] for c in name], np.uint16))
+            ds.attrs["MATLAB_class"] = np.bytes_("char")
+            labels.append(ds.ref)
+        lab = f.create_dataset("lab", data=np.array(labels).reshape(3, 1), dtype=h5py.ref_dtype)
+        lab.attrs["MATLAB_class"] = np.bytes_("cell")
+    header = b"MATLAB 7.3 MAT-file, HDF5 schema 1.00 .".ljust(116, b" ") + b"\0" * 8
+    with open(path, "r+b") as fh:
+        fh.write(header + b"\x00\x02IM")
+
+
+def test_mat_v73_with_h5py(tmp_path):
+    f = ftr_frame()
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    t, cl = f["time_s"].to_numpy(), f["cl"].to_numpy()
+    _write_v73(runs / "m1.mat", t, np.deg2rad(f["phi_deg"].to_numpy()), cl)
+    defaults = "".join(f"  {k}: {v}\n" for k, v in FTR_META.items() if k != "model")
+    cols = "columns:\n  t: time_s\n  Roll: {column: phi_deg, unit: rad}\n  Cl: cl\n"
+    cfg = load_config(_config(tmp_path, cols + "meta_defaults:\n" + defaults))
+    (ref,) = discover_runs(cfg.run_patterns(), source=cfg.source)
+    run = read_run(ref)
+    for name in ("time_s", "phi_deg", "cl"):
+        np.testing.assert_allclose(run.frame[name], f[name], rtol=1e-12, atol=1e-12)
+
+
+def test_the_run_log_in_the_runs_folder_is_no_run(tmp_path):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    own_frame().to_csv(runs / "r1.csv", index=False)
+    write_log(runs / "log.csv", [{"run_id": "r1", **FTR_META}])
+    cfg = load_config(_config(tmp_path, OWN_COLUMNS + "run_log: runs/log.csv\n"))
+    refs = discover_runs(cfg.run_patterns(), source=cfg.source)
+    assert [r.stem for r in refs] == ["r1"]
+    assert read_run(refs[0]).meta["theta_deg"] == FTR_META["theta_deg"]
