@@ -18,7 +18,16 @@ from rollpipe.errors import ConfigError
 from rollpipe.options import as_dict, build, option
 from rollpipe.stages import REGISTRY, check_contracts, unknown_stage_message, validate_order
 
-__all__ = ["Config", "PipelineConfig", "ReportConfig", "as_dict", "build", "load_config", "option"]
+__all__ = [
+    "Config",
+    "PipelineConfig",
+    "ReportConfig",
+    "as_dict",
+    "build",
+    "config_from_dict",
+    "load_config",
+    "option",
+]
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,14 @@ def load_config(path: str | Path) -> Config:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+    return config_from_dict(data, path.resolve().parent, source=str(path))
+
+
+def config_from_dict(
+    data: dict[str, Any], base_dir: str | Path = ".", source: str | None = None
+) -> Config:
+    """Validate a config given as a mapping (the YAML file's content); paths in it are
+    relative to ``base_dir``. Errors name ``source`` (the file) when given."""
     data = dict(data)
     stages_raw = data.pop("stages", None) or {}
     try:
@@ -102,5 +119,5 @@ def load_config(path: str | Path) -> Config:
                 lambda n: stages.get(n) or REGISTRY[n].config_cls(),
             )
     except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-    return dataclasses.replace(top, stages=stages, base_dir=path.resolve().parent)
+        raise ConfigError(f"{source}: {exc}" if source else str(exc)) from None
+    return dataclasses.replace(top, stages=stages, base_dir=Path(base_dir).resolve())

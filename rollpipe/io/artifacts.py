@@ -11,7 +11,7 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from rollpipe._version import __version__
+from rollpipe._version import __version__, code_hash
 from rollpipe.io.atomic import atomic_write_with
 from rollpipe.plain import plain
 
@@ -25,8 +25,11 @@ def to_json(value: Any) -> str:
 
 
 def stage_key(input_hash: str, chain: list[tuple[str, dict[str, Any]]]) -> str:
-    """Hash identifying a stage's output: input file, package version, configs so far."""
-    text = to_json({"input": input_hash, "version": __version__, "chain": chain})
+    """Hash identifying a stage's output: input file, package version and code, configs
+    so far."""
+    text = to_json(
+        {"input": input_hash, "version": __version__, "code": code_hash(), "chain": chain}
+    )
     return hashlib.sha256(text.encode()).hexdigest()
 
 

@@ -1,19 +1,21 @@
 """Up-to-date logic: stage keys, fresh artifacts, fitted objects saved beside them.
 
-An artifact whose stored ``stage_key`` (input hash, package version, the configs of the
-stage and all before it; for a group, its members' keys and the group stages' configs)
-equals the key of the work about to be done is up to date and is not recomputed.
+An artifact whose stored ``stage_key`` (input hash, package version and code hash, the
+configs of the stage and all before it; for a group, its members' keys and the group
+stages' configs) equals the key of the work about to be done is up to date and is not
+recomputed; :func:`stale_reason` says which part changed when it is not.
 """
 
 from __future__ import annotations
 
 import importlib
+import json
 from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from rollpipe._version import __version__
-from rollpipe.io.artifacts import artifact_name, read_artifact_info, stage_key
+from rollpipe._version import __version__, code_hash
+from rollpipe.io.artifacts import artifact_name, read_artifact_info, stage_key, to_json
 from rollpipe.io.runfile import RunRef
 
 __all__ = [
@@ -24,6 +26,7 @@ __all__ = [
     "SavedModels",
     "save_objects",
     "stage_key",
+    "stale_reason",
 ]
 
 
@@ -37,10 +40,31 @@ def is_fresh(info: dict[str, Any] | None, key: str) -> bool:
     return info is not None and info.get("stage_key") == key
 
 
+def stale_reason(
+    info: dict[str, Any] | None, key: str, input_hash: str, config: dict[str, Any]
+) -> str:
+    """Why a run-level artifact (metadata ``info``) is or is not up to date for ``key``:
+    ``up to date``, ``missing artifact``, ``input changed``, ``code changed`` (version
+    or code hash), ``config changed`` (this stage's) or ``config changed (earlier
+    stage)``."""
+    if info is None:
+        return "missing artifact"
+    if is_fresh(info, key):
+        return "up to date"
+    if info.get("input_hash") != input_hash:
+        return "input changed"
+    if info.get("version") != __version__ or info.get("code_hash") != code_hash():
+        return "code changed"
+    if info.get("config") != json.loads(to_json(config)):
+        return "config changed"
+    return "config changed (earlier stage)"
+
+
 def base_info(key: str, scalars: dict[str, Any], notes: list[str], config: Any) -> dict:
     """The metadata fields every artifact carries (run or group)."""
     return {
         "version": __version__,
+        "code_hash": code_hash(),
         "stage_key": key,
         "scalars": scalars,
         "notes": notes,

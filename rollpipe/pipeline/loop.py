@@ -6,6 +6,8 @@ A :class:`Step` is a unit of work with one artifact: a run-level stage
 metadata once, reuses it when it is up to date (or when the step lies before
 ``--from``), otherwise computes, writes the artifact atomically and draws the step's
 figures. Freshness, the artifact metadata and the figures are handled here only.
+A step without a path (the Python API's in-memory analysis) is always computed and
+nothing is written; :func:`plan_steps` says what :func:`run_steps` would do, and why.
 """
 
 from __future__ import annotations
@@ -56,8 +58,8 @@ class Step:
         The stage(s) the step runs (one run-level stage, or a group's chain).
     key : str
         The stage key the artifact must carry to be up to date.
-    path : Path
-        The artifact.
+    path : Path or None
+        The artifact; ``None``: computed in memory, nothing read or written.
     compute : callable
         ``compute() -> Produced``: run the stage(s).
     reuse : callable
@@ -69,15 +71,49 @@ class Step:
         ``redraw(info) -> [Figures]``: the step's figures drawn from its saved outputs,
         for an up-to-date artifact whose figures are missing or older (plots turned on
         after a run without them): no stage runs.
+    explain : callable, optional
+        ``explain(info) -> str``: why the artifact is or is not up to date (a dry run).
     """
 
     names: tuple[str, ...]
     key: str
-    path: Path
+    path: Path | None
     compute: Callable[[], Produced]
     reuse: Callable[[dict[str, Any]], None]
     required: bool = False
     redraw: Callable[[dict[str, Any]], list[Figures]] | None = None
+    explain: Callable[[dict[str, Any] | None], str] | None = None
+
+
+def _decide(step: Step, info: dict[str, Any] | None, force: bool) -> str:
+    """``required`` (before --from), ``reuse`` (up to date) or ``compute``."""
+    if step.path is None:
+        return "compute"
+    if step.required:
+        if info is None:
+            raise RunDataError(
+                f"{step.path}: artifact: expected an earlier run's output for --from, found none"
+            )
+        return "required"
+    return "reuse" if is_fresh(info, step.key) and not force else "compute"
+
+
+def plan_steps(steps: Iterable[Step], *, force: bool) -> list[tuple[str, str, str]]:
+    """What :func:`run_steps` would do, writing nothing: ``(stage, action, reason)`` with
+    action ``run`` / ``skip`` / ``reuse`` (before --from) and the reason from the step's
+    ``explain`` (``forced`` with ``force``)."""
+    plan = []
+    for step in steps:
+        info = artifact_info(step.path) if step.path is not None else None
+        action = _decide(step, info, force)
+        why = step.explain(info) if step.explain else ""
+        if action == "compute" and force and why == "up to date":
+            why = "forced"
+        name = {"compute": "run", "reuse": "skip", "required": "reuse"}[action]
+        if action == "required":
+            why = "before --from"
+        plan += [(stage, name, why) for stage in step.names]
+    return plan
 
 
 def run_steps(
@@ -91,16 +127,12 @@ def run_steps(
 ) -> None:
     """Run ``steps`` in order (see the module docstring); raises what a stage raises."""
     for step in steps:
-        info = artifact_info(step.path)
-        if step.required:
-            if info is None:
-                raise RunDataError(
-                    f"{step.path}: artifact: expected an earlier run's output for --from, "
-                    "found none"
-                )
+        info = artifact_info(step.path) if step.path is not None else None
+        action = _decide(step, info, force)
+        if action == "required":
             step.reuse(info)
             continue
-        if is_fresh(info, step.key) and not force:
+        if action == "reuse":
             step.reuse(info)
             if plots and step.redraw is not None and not figures_current(step.path, step.key):
                 _draw(step, step.redraw(info), dpi, figure_failed)
@@ -108,9 +140,10 @@ def run_steps(
                 status(name, "up to date")
             continue
         produced = step.compute()
-        write_artifact(step.path, produced.frame, produced.info)
-        if plots:
-            _draw(step, produced.figures, dpi, figure_failed)
+        if step.path is not None:
+            write_artifact(step.path, produced.frame, produced.info)
+            if plots:
+                _draw(step, produced.figures, dpi, figure_failed)
         for name in step.names:
             status(name, "ran")
 

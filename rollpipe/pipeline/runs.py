@@ -2,6 +2,9 @@
 
 Data flow per run: run file -> :func:`read_run` -> ingest frame -> each stage adds
 columns and scalars -> ``<out>/<run_id>/NN_<stage>.parquet`` -> a verdict row.
+:func:`analyze_frame` (the Python API's ``analyze``) runs the same steps on a frame in
+memory, writing nothing; :func:`plan_run` (``rollpipe run --dry-run``) says what
+:func:`process_run` would do and why.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import pandas as pd
 from rollpipe.config import Config
 from rollpipe.io.artifacts import artifact_name, read_artifact
 from rollpipe.io.metadata import TEST_TYPES
-from rollpipe.io.runfile import NanPolicy, RunRef, input_hash, read_run
+from rollpipe.io.runfile import NanPolicy, Run, RunRef, input_hash, read_run
 from rollpipe.options import as_dict
 from rollpipe.pipeline.cache import (
     SavedModels,
@@ -23,9 +26,10 @@ from rollpipe.pipeline.cache import (
     known_test_type,
     save_objects,
     stage_key,
+    stale_reason,
 )
 from rollpipe.pipeline.failures import classify_failure
-from rollpipe.pipeline.loop import Figures, Produced, Step, run_steps
+from rollpipe.pipeline.loop import Figures, Produced, Step, plan_steps, run_steps
 from rollpipe.pipeline.outcomes import ProgressFn, RunOutcome
 from rollpipe.plots import run_figures
 from rollpipe.stages import REGISTRY
@@ -71,9 +75,16 @@ def final_key(ref: RunRef, cfg: Config, test_type: str) -> str | None:
 class _RunWork:
     """The state one run's steps share: the frame, the upstream results, saved objects."""
 
-    def __init__(self, ref: RunRef, cfg: Config, out_dir: Path, outcome: RunOutcome) -> None:
+    def __init__(
+        self, ref: RunRef, cfg: Config, out_dir: Path | None, outcome: RunOutcome, keep=False
+    ) -> None:
         self.ref, self.cfg, self.outcome = ref, cfg, outcome
-        self.run_dir = out_dir / ref.stem
+        #: ``None``: in memory (the Python API), nothing read from or written to disk
+        self.run_dir = out_dir / ref.stem if out_dir is not None else None
+        #: ``keep``: every stage's frame and fitted objects are kept (the Python API)
+        self.keep = keep
+        self.frames: dict[str, pd.DataFrame] = {}
+        self.models: dict[str, dict[str, Any]] = {}
         self.current = "read"
         self.run = None  # the RunData, once read
         self.meta: dict[str, Any] = {}
@@ -107,7 +118,7 @@ class _RunWork:
         self.frame = None
         self.outcome.last_artifact, self.outcome.last_key = path, key
 
-    def compute(self, i: int, key: str, path: Path, cfg_dict: dict) -> Produced:
+    def compute(self, i: int, key: str, path: Path | None, cfg_dict: dict) -> Produced:
         name = self.names[i]
         self.current = name
         spec, stage_cfg = REGISTRY[name], self.cfg.stage_config(name)
@@ -126,7 +137,9 @@ class _RunWork:
             stage_scalars["sampling"] = self.run.sampling
         notes = (self.run.notes if first_read else []) + result.notes
         self.outcome.notes += result.notes
-        saved = save_objects(result.models, path)
+        saved = save_objects(result.models, path) if path is not None else {}
+        if self.keep:
+            self.frames[name], self.models[name] = result.frame, dict(result.models)
         info = {
             **base_info(key, stage_scalars, notes, cfg_dict),
             "stage": name,
@@ -156,6 +169,76 @@ class _RunWork:
         return Figures(draw, self.run_dir, name, name)
 
 
+def _prepare(
+    work: _RunWork,
+    out_dir: Path | None,
+    from_stage: str | None,
+    to_stage: str | None,
+    force: bool,
+) -> tuple[list[Step], int]:
+    """The run's test type, metadata and input hash (from an earlier ingest of the same
+    input, else by reading it), and its steps up to ``--to``; also the stop position."""
+    ref, cfg, outcome = work.ref, work.cfg, work.outcome
+    if work.run is None:
+        digest = input_hash(ref)
+        test_type, meta = known_test_type(ref, out_dir, digest) if out_dir else (None, None)
+        if test_type is None or force:
+            work.read()
+    if work.run is not None:
+        meta, test_type, digest = work.run.meta, work.run.meta["test_type"], work.run.input_hash
+    outcome.test_type, outcome.meta = test_type, meta
+    work.meta, work.digest = meta, digest
+    all_names = tuple(getattr(cfg.pipeline, test_type))
+    work.names = names = run_level(all_names)
+    start, stop = stage_range(all_names, from_stage, to_stage)
+    stop, start = min(stop, len(names)), min(start, len(names))
+    chain: list[tuple[str, dict]] = []
+    steps = []
+    for i, name in enumerate(names[:stop]):
+        cfg_dict = as_dict(cfg.stage_config(name))
+        chain.append((name, cfg_dict))
+        key = stage_key(digest, chain)
+        path = work.run_dir / artifact_name(i + 1, name) if work.run_dir is not None else None
+        steps.append(
+            Step(
+                names=(name,),
+                key=key,
+                path=path,
+                compute=lambda i=i, key=key, path=path, c=cfg_dict: work.compute(i, key, path, c),
+                reuse=lambda info, i=i, key=key, path=path: work.reuse(
+                    i, key, path, info, report=i >= start
+                ),
+                required=i < start,
+                redraw=lambda info, name=name, path=path: [work.redraw(name, path, info)],
+                explain=lambda info, key=key, c=cfg_dict: stale_reason(info, key, digest, c),
+            )
+        )
+    return steps, stop
+
+
+def _run(work: _RunWork, steps: list[Step], stop: int, force: bool, progress: ProgressFn) -> None:
+    """The stage loop over ``steps``, then the run's verdict row."""
+    ref, cfg, outcome = work.ref, work.cfg, work.outcome
+
+    def status(stage: str, what: str) -> None:
+        outcome.stages.append((stage, what))
+        progress(ref.stem, stage, what)
+
+    run_steps(
+        steps,
+        force=force,
+        plots=cfg.report.plots and work.run_dir is not None,
+        dpi=cfg.report.dpi,
+        status=status,
+        figure_failed=outcome.notes.append,
+    )
+    outcome.complete = stop == len(work.names)
+    outcome.scalars = {k: v for s in outcome.stage_scalars.values() for k, v in s.items()}
+    outcome.row = verdict_row(
+        ref.stem, outcome.test_type, "ok", "", outcome.verdict_fields, outcome.meta
+    )
+
+
 def process_run(
     ref: RunRef,
     cfg: Config,
@@ -170,55 +253,8 @@ def process_run(
     note = progress or (lambda *_: None)
     work = _RunWork(ref, cfg, out_dir, outcome)
     try:
-        digest = input_hash(ref)
-        test_type, meta = known_test_type(ref, out_dir, digest)
-        if test_type is None or force:
-            work.read()
-            meta, test_type, digest = work.run.meta, work.run.meta["test_type"], work.run.input_hash
-        outcome.test_type, outcome.meta = test_type, meta
-        work.meta, work.digest = meta, digest
-        all_names = tuple(getattr(cfg.pipeline, test_type))
-        work.names = names = run_level(all_names)
-        start, stop = stage_range(all_names, from_stage, to_stage)
-        stop, start = min(stop, len(names)), min(start, len(names))
-        chain: list[tuple[str, dict]] = []
-        steps = []
-        for i, name in enumerate(names[:stop]):
-            cfg_dict = as_dict(cfg.stage_config(name))
-            chain.append((name, cfg_dict))
-            key = stage_key(digest, chain)
-            path = work.run_dir / artifact_name(i + 1, name)
-            steps.append(
-                Step(
-                    names=(name,),
-                    key=key,
-                    path=path,
-                    compute=lambda i=i, key=key, path=path, c=cfg_dict: work.compute(
-                        i, key, path, c
-                    ),
-                    reuse=lambda info, i=i, key=key, path=path: work.reuse(
-                        i, key, path, info, report=i >= start
-                    ),
-                    required=i < start,
-                    redraw=lambda info, name=name, path=path: [work.redraw(name, path, info)],
-                )
-            )
-
-        def status(stage: str, what: str) -> None:
-            outcome.stages.append((stage, what))
-            note(ref.stem, stage, what)
-
-        run_steps(
-            steps,
-            force=force,
-            plots=cfg.report.plots,
-            dpi=cfg.report.dpi,
-            status=status,
-            figure_failed=outcome.notes.append,
-        )
-        outcome.complete = stop == len(names)
-        outcome.scalars = {k: v for s in outcome.stage_scalars.values() for k, v in s.items()}
-        outcome.row = verdict_row(ref.stem, test_type, "ok", "", outcome.verdict_fields, meta)
+        steps, stop = _prepare(work, out_dir, from_stage, to_stage, force)
+        _run(work, steps, stop, force, note)
     except Exception as exc:  # bad input or a bug: the run's error, the batch goes on
         failure = classify_failure(exc, ref.label, work.current, str(ref.stem))
         outcome.status, outcome.error, outcome.error_kind = "error", failure.message, failure.kind
@@ -227,3 +263,41 @@ def process_run(
         note(ref.stem, work.current, "error")
     note(ref.stem, "", "done")
     return outcome
+
+
+def plan_run(
+    ref: RunRef,
+    cfg: Config,
+    out_dir: Path,
+    from_stage: str | None = None,
+    to_stage: str | None = None,
+    force: bool = False,
+) -> list[tuple[str, str, str]]:
+    """What :func:`process_run` would do to each stage, writing nothing:
+    ``(stage, run | skip | reuse, reason)`` (:func:`~rollpipe.pipeline.cache.stale_reason`).
+    Raises what reading the run raises (a run never ingested is read)."""
+    work = _RunWork(ref, cfg, out_dir, RunOutcome(ref.stem, ref.label, "", "ok"))
+    steps, _ = _prepare(work, out_dir, from_stage, to_stage, force)
+    return plan_steps(steps, force=force)
+
+
+def analyze_frame(
+    frame: pd.DataFrame,
+    meta: dict[str, Any],
+    cfg: Config,
+    to_stage: str | None = None,
+    sampling: dict[str, Any] | None = None,
+    notes: list[str] | None = None,
+) -> _RunWork:
+    """The run-level stages over a run in memory (``frame`` and ``meta`` as
+    :func:`~rollpipe.io.runfile.read_run` gives them), through the same steps and loop
+    as :func:`process_run`, nothing written; raises what a stage raises. The returned
+    work holds ``frames``, ``models`` and ``outcome`` (scalars by stage, verdict row)."""
+    ref = RunRef(str(meta["run_id"]), None, None)
+    outcome = RunOutcome(ref.stem, ref.label, "", "ok")
+    work = _RunWork(ref, cfg, None, outcome, keep=True)
+    work.run = Run(ref, frame, dict(meta), "in memory", dict(sampling or {}), list(notes or []))
+    outcome.notes += work.run.notes
+    steps, stop = _prepare(work, None, None, to_stage, True)
+    _run(work, steps, stop, True, lambda *_: None)
+    return work
