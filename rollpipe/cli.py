@@ -71,11 +71,17 @@ def run(
     jobs: Annotated[
         int | None, typer.Option("--jobs", "-j", min=1, help="Runs processed in parallel.")
     ] = None,
+    dry_run: Annotated[
+        bool,
+        typer.Option(
+            "--dry-run", help="List per run and stage what would run and why; write nothing."
+        ),
+    ] = False,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
     """Run the configured stages over every run; write artifacts and the verdict table."""
     STATE["debug"] = debug
-    from rollpipe.cli_output import ProgressView, print_summary
+    from rollpipe.cli_output import ProgressView, print_plan, print_summary
     from rollpipe.config import load_config
     from rollpipe.pipeline import run_pipeline
     from rollpipe.stages import check_stage_name
@@ -85,20 +91,28 @@ def run(
         for flag, name in (("--from", from_stage), ("--to", to_stage)):
             if name is not None:
                 check_stage_name(name, cfg, flag)
-        with ProgressView(enabled=_interactive()) as view:
-            report = run_pipeline(
-                cfg,
-                runs=runs,
-                out_dir=out,
-                from_stage=from_stage,
-                to_stage=to_stage,
-                force=force,
-                jobs=jobs,
-                progress=view.update,
-                on_start=view.start,
-            )
+        if dry_run:
+            from rollpipe.api import plan
+
+            entries = plan(cfg, runs, out, from_stage=from_stage, to_stage=to_stage, force=force)
+            code = print_plan(entries)
+        else:
+            with ProgressView(enabled=_interactive()) as view:
+                report = run_pipeline(
+                    cfg,
+                    runs=runs,
+                    out_dir=out,
+                    from_stage=from_stage,
+                    to_stage=to_stage,
+                    force=force,
+                    jobs=jobs,
+                    progress=view.update,
+                    on_start=view.start,
+                )
     except Exception as exc:
         _fail(exc)
+    if dry_run:
+        raise typer.Exit(code)
     for outcome in report.outcomes:
         if outcome.status == "error":
             typer.echo(f"error: {outcome.error}", err=True)

@@ -105,6 +105,18 @@ def print_summary(report) -> None:
         console.print(f"report:   {report.report_path}")
 
 
+def print_plan(entries) -> int:
+    """A dry run (``rollpipe.api.plan``): one line per run and stage, then the count;
+    returns the exit code (2 if a run could not be read)."""
+    width = max((len(e.run_id) for e in entries), default=0)
+    for e in entries:
+        print(f"{e.run_id:<{width}}  {e.stage or '-':<18}  {e.action:<5}  {e.reason}")
+    n_run = sum(e.action == "run" for e in entries)
+    n_runs = len({e.run_id for e in entries})
+    print(f"dry run: {n_run} of {len(entries)} stages of {n_runs} runs would run; nothing written")
+    return 2 if any(e.action == "error" for e in entries) else 0
+
+
 def print_inspect(run) -> None:
     """Summary of one run file."""
     console = Console(file=sys.stdout)
