@@ -5,9 +5,6 @@ A leaf: low layers read both without importing the package root.
 
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
-
 __version__ = "0.3.1"
 
 
@@ -27,6 +24,9 @@ def code_hash() -> str:
 
 
 def _hash_sources() -> str:
+    import hashlib  # here: ``import rollpipe`` stays cheap
+    from pathlib import Path
+
     root = Path(__file__).resolve().parent
     digest = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
