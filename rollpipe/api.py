@@ -143,6 +143,13 @@ class Result:
     notes: list[str] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        v = self.verdict
+        return (
+            f"Result(run_id={v.get('run_id')!r}, stages={list(self.frames)}, "
+            f"status={v.get('status')!r}, verdict={v.get('verdict')!r})"
+        )
+
 
 def analyze(
     frame: pd.DataFrame,
@@ -178,8 +185,8 @@ def analyze(
     >>> import rollpipe
     >>> cfg = rollpipe.load_config({"pipeline": {"free_to_roll": ["ingest", "friction"]}})
     >>> result = rollpipe.analyze(*rollpipe.read_run("sample_runs/ftr_wingrock_a4p85.csv"), cfg)
-    >>> list(result.frames)
-    ['ingest', 'friction']
+    >>> result
+    Result(run_id='ftr_wingrock_a4p85', stages=['ingest', 'friction'], status='ok', verdict=None)
     >>> result.verdict["run_id"], result.verdict["status"]
     ('ftr_wingrock_a4p85', 'ok')
     """

@@ -112,9 +112,14 @@ def print_plan(entries) -> int:
     for e in entries:
         print(f"{e.run_id:<{width}}  {e.stage or '-':<18}  {e.action:<5}  {e.reason}")
     n_run = sum(e.action == "run" for e in entries)
+    n_bad = sum(e.action == "error" for e in entries)
     n_runs = len({e.run_id for e in entries})
-    print(f"dry run: {n_run} of {len(entries)} stages of {n_runs} runs would run; nothing written")
-    return 2 if any(e.action == "error" for e in entries) else 0
+    bad = f", {n_bad} run{'s' * (n_bad != 1)} unreadable" if n_bad else ""
+    print(
+        f"dry run: {n_run} of {len(entries) - n_bad} stages of {n_runs} runs would run{bad}; "
+        "nothing written"
+    )
+    return 2 if n_bad else 0
 
 
 def print_inspect(run) -> None:

@@ -196,3 +196,18 @@ def test_docstring_examples_run(monkeypatch):
     monkeypatch.chdir(ROOT)  # the examples read sample_runs/
     failed, attempted = doctest.testmod(rollpipe.api, optionflags=doctest.ELLIPSIS)
     assert attempted > 10 and failed == 0
+
+
+def test_dry_run_names_an_unreadable_run(tmp_path: Path):
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    (runs / "bad.csv").write_text("time_s,phi_deg,cl\n")
+    sidecar = (ROOT / "sample_runs" / f"{RUN}.yaml").read_text()
+    (runs / "bad.yaml").write_text(sidecar.replace(RUN, "bad"))
+    config = tmp_path / "c.yaml"
+    config.write_text("runs: [runs/*]\nreport: {plots: false}\n")
+    result = runner.invoke(app, ["run", str(config), "--out", str(tmp_path / "out"), "--dry-run"])
+    assert result.exit_code == 2
+    assert re.search(r"^bad\s+-\s+error\s+.*bad\.csv", result.output, flags=re.M), result.output
+    assert "1 run unreadable" in result.output
+    assert not (tmp_path / "out").exists()

@@ -1,0 +1,3 @@
+from rollpipe.cli import main
+
+main()

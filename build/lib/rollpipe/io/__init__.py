@@ -1,0 +1,1 @@
+"""File I/O: run files (RUN_FORMAT.md), artifacts (OUTPUT_FORMAT.md), atomic writes."""

@@ -1,0 +1,361 @@
+"""The discrepancy loop's machinery: the baseline replay, the candidates, the held-out gain.
+
+DOMAIN.md, "Simulation, discrepancy and extension"; docs/LOOP.md. The stage
+:mod:`rollpipe.stages.discrepancy` drives these pieces and words the verdict:
+
+- :class:`ReplayLoop`: one run's data, the baseline (the fuzzy model of
+  ``cl_balance`` in the ideal rig of the metadata), its replay over consecutive
+  windows (:mod:`rollpipe.models.replay`), the balance-vs-inertia identity
+  (:mod:`rollpipe.physics.identity`) and the extensions of the baseline by one cause;
+- :data:`CAUSES` and :func:`candidate_rig`: the rig causes and the rig each one gives;
+  :func:`significant`: whether the identity makes a cause a candidate;
+- :func:`heldout_score`, :func:`heldout_rig_gain`, :func:`heldout_turbulence_gain`:
+  ``gain_pct = 100 (1 - SSE_ext / SSE_base)`` over the windows of held-out time
+  blocks (:func:`rollpipe.models.blocks.block_labels`), its standard error from the
+  spread over blocks, and the jackknife standard error of the cause's parameter;
+- :func:`spectral_check`: the model's damping against the spectrum's.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import replace
+from functools import cached_property
+from typing import Any, Protocol
+
+import numpy as np
+import pandas as pd
+
+from rollpipe.models.blocks import block_labels
+from rollpipe.models.fuzzy_fitting import fit_fixed, iv_refit
+from rollpipe.models.model_derivatives import directional_derivative
+from rollpipe.models.replay import TabulatedAero, Window, replay_windows, window_starts
+from rollpipe.physics import motion
+from rollpipe.physics.derivatives import path_directions
+from rollpipe.physics.identity import IdentityFit, identity_regression
+from rollpipe.physics.rig import RigParams, normal_force_coefficients, rig_from_metadata
+
+#: cause -> (identity terms it needs significant, parameter name, identity term of it)
+CAUSES = {
+    "bearing_friction": (("coulomb", "viscous"), "friction_coulomb_m", "coulomb"),
+    "inertia_error": (("inertia",), "ixx_ratio", "inertia"),
+    "time_skew": (("skew",), "skew_s", "skew"),
+}
+
+
+class LoopSettings(Protocol):
+    """The settings :class:`ReplayLoop` reads.
+
+    The discrepancy stage's config has them (their meaning and units are documented
+    there): ``window_periods``, ``min_window_s`` [s], ``n_blocks``, ``cutoff_factor``,
+    ``iv_delay_s`` [s].
+    """
+
+    window_periods: float
+    min_window_s: float
+    n_blocks: int
+    cutoff_factor: float
+    iv_delay_s: float
+
+
+def candidate_rig(
+    meta: Mapping[str, Any], cause: str | None, value: Mapping[str, float], cn: tuple[float, float]
+) -> RigParams:
+    """The ideal rig of the metadata, extended by one rig cause.
+
+    Parameters
+    ----------
+    meta : mapping
+        Run metadata (RUN_FORMAT.md keys, :func:`rollpipe.physics.rig.rig_from_metadata`).
+    cause : str or None
+        ``inertia_error`` (inertia times ``value["inertia"]``), ``bearing_friction``
+        (Coulomb ``mu r = value["coulomb"]`` [m] with the radius set to 1 m, viscous
+        ``value["viscous"]`` [N m s/rad], both clipped at 0, and the normal force
+        ``cn``); anything else gives the ideal rig.
+    value : mapping
+        Identity estimates per term (:attr:`rollpipe.physics.identity.IdentityFit.value`).
+    cn : (float, float)
+        ``(CN0 [-], CN_alpha [1/rad])`` of the radial load of the friction rig.
+    """
+    base = rig_from_metadata(dict(meta))
+    if cause == "inertia_error":
+        return replace(base, ixx_kgm2=base.ixx_kgm2 * value["inertia"])
+    if cause == "bearing_friction":
+        return replace(
+            base,
+            bearing_radius_m=1.0,
+            bearing_mu=max(value["coulomb"], 0.0),
+            viscous_nms=max(value["viscous"], 0.0),
+            cn0=cn[0],
+            cn_alpha=cn[1],
+        )
+    return base
+
+
+class ReplayLoop:
+    """One run's data and its baseline model, shared by every candidate.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        The run after ``fuzzy_fit`` (columns ``time_s``, ``phi_rad``, ``p_rad_s``,
+        ``theta_rad``, ``cl_balance``, ``qbar_pa``, the model inputs; optionally
+        ``radial_load_n``, ``normal_force_n``, ``alpha_rad``).
+    meta : mapping
+        Run metadata; ``qbar_pa`` is replaced by the median of the column (the column
+        wins over the metadata, RUN_FORMAT.md).
+    cfg : LoopSettings
+        Window length, blocks, identity corner and IV delay.
+    model : FuzzyModel
+        The baseline: the fitted model of ``cl_balance``.
+    kept : ndarray of bool
+        The points the baseline was fitted on (refits use the same).
+    nodes : mapping
+        The baseline's node positions per input (refits keep them).
+    f_dominant_hz : float
+        The spectrum's dominant frequency [Hz] (0: unknown); the swings' frequency
+        wins when the motion has at least four of them.
+    """
+
+    def __init__(
+        self,
+        frame: pd.DataFrame,
+        meta: Mapping[str, Any],
+        cfg: LoopSettings,
+        model: Any,
+        kept: np.ndarray,
+        nodes: Mapping[str, Any],
+        f_dominant_hz: float,
+    ) -> None:
+        # the column wins over the metadata (RUN_FORMAT): the rig gets the run's median
+        qbar = float(np.median(frame["qbar_pa"].to_numpy(dtype=float)))
+        meta = {**meta, "qbar_pa": qbar}
+        self.frame, self.meta, self.cfg, self.model = frame, meta, cfg, model
+        self.names = list(model.feature_names_)
+        self.kept = kept
+        self.nodes = dict(nodes)
+        self.t = frame["time_s"].to_numpy(dtype=float)
+        self.phi = frame["phi_rad"].to_numpy(dtype=float)
+        self.p = frame["p_rad_s"].to_numpy(dtype=float)
+        self.x = frame[self.names].to_numpy(dtype=float)
+        self.y = frame["cl_balance"].to_numpy(dtype=float)
+        self.dt = float(np.median(np.diff(self.t)))
+        # the motion's own frequency (swings), not the spectrum's peak: a run that drops
+        # between wells has its peak at the drift, its swings at the oscillation
+        sw = motion.swings(self.t, np.rad2deg(self.phi), 0.5)
+        f_dom = float(f_dominant_hz or 0.0)
+        if sw.n >= 4:
+            f_dom = max(f_dom, sw.frequency_hz)
+        self.f_dom = f_dom if f_dom > 0 else 1.0
+        window = max(cfg.min_window_s, cfg.window_periods / self.f_dom)
+        window = min(window, 0.5 * (self.t[-1] - self.t[0]) / cfg.n_blocks)
+        #: replay window length [samples] and the windows' first samples
+        self.length = max(4, int(round(window / self.dt)))
+        self.starts = window_starts(self.t.size, self.dt, self.length * self.dt)
+        labels = block_labels(self.t.size, cfg.n_blocks)
+        self.block_of_window = [int(labels[s]) for s in self.starts]
+        self.labels = labels
+        #: ``qbar S b`` per sample [N m]
+        self.scale = (
+            frame["qbar_pa"].to_numpy(dtype=float) * float(meta["area_m2"]) * float(meta["span_m"])
+        )
+        self.load = (
+            frame["radial_load_n"].to_numpy(dtype=float)
+            if "radial_load_n" in frame.columns
+            else None
+        )
+        #: (CN0, CN_alpha) of the balance normal force, for the friction rig (0, 0 without it)
+        self.cn = (
+            normal_force_coefficients(
+                frame["normal_force_n"].to_numpy(dtype=float),
+                frame["qbar_pa"].to_numpy(dtype=float),
+                float(meta["area_m2"]),
+                frame["alpha_rad"].to_numpy(dtype=float),
+            )
+            if "normal_force_n" in frame.columns
+            else (0.0, 0.0)
+        )
+        self.base_aero = self.tabulate(model)
+        self.base_rig = rig_from_metadata(dict(meta))
+        #: the baseline's replay of every window (the gains of the rig candidates reuse it)
+        self.base_windows = self.windows(self.base_aero, self.base_rig, range(len(self.starts)))
+
+    def tabulate(self, model: Any) -> TabulatedAero:
+        """``Cl(phi, p)`` of a model of the run's inputs on the rig (:class:`TabulatedAero`)."""
+        return TabulatedAero.from_model(
+            lambda f: model.predict(f[self.names]), self.names, self.frame, self.meta
+        )
+
+    def identity(self, use: np.ndarray | None = None) -> IdentityFit:
+        """The balance-vs-inertia identity on the samples ``use`` (default all).
+
+        Raises
+        ------
+        ValueError
+            Too few moving samples (e.g. a bearing stuck most of the run).
+        """
+        return identity_regression(
+            self.t,
+            self.phi,
+            self.y,
+            self.scale,
+            float(self.meta["ixx_kgm2"]),
+            self.load,
+            self.cfg.cutoff_factor * self.f_dom,
+            use=use,
+        )
+
+    def windows(self, aero: TabulatedAero, rig: RigParams, which: Sequence[int]) -> list[Window]:
+        """Replay of the windows ``which`` (indices into :attr:`starts`) in ``rig``."""
+        starts = [self.starts[i] for i in which]
+        return replay_windows(aero, rig, self.t, self.phi, self.p, starts, self.length)
+
+    def skew_aero(self, tau: float) -> TabulatedAero:
+        """The model refitted (same nodes) on the balance moved back by ``tau`` [s]."""
+        shifted = np.interp(self.t + tau, self.t, self.y)
+        refit = fit_fixed(self.x[self.kept], shifted[self.kept], self.names, self.nodes)
+        return self.tabulate(refit)
+
+    def fold_models(self, b: int) -> tuple[Any, Any]:
+        """Least-squares and IV models (same nodes) fitted without block ``b`` (-1: none)."""
+        train = self.kept & (self.labels != b) if b >= 0 else self.kept
+        ls = fit_fixed(self.x[train], self.y[train], self.names, self.nodes)
+        iv = iv_refit(ls, self.frame, self.names, self.y, train, self.cfg.iv_delay_s)
+        return ls, iv
+
+    @cached_property
+    def iv_model(self) -> Any:
+        """The IV refit on every kept point (spectral check, turbulence_bias)."""
+        return self.fold_models(-1)[1]
+
+    def damping_median(self, model: Any) -> float:
+        """Median ``damping_total`` [-] of a model over the kept points."""
+        x = self.x[self.kept]
+        phi = self.phi[self.kept]
+        theta = self.frame["theta_rad"].to_numpy(dtype=float)[self.kept]
+        _, damp_dir = path_directions(self.names, phi, theta)
+        widths = model.local_cell_widths(x)
+        return float(np.median(directional_derivative(model, x, damp_dir, widths)))
+
+    def extension(self, cause: str, value: Mapping[str, float]) -> tuple[TabulatedAero, RigParams]:
+        """The baseline extended by a rig cause with the identity estimates ``value``."""
+        if cause == "time_skew":
+            return self.skew_aero(value["skew"]), self.base_rig
+        return self.base_aero, candidate_rig(self.meta, cause, value, self.cn)
+
+
+def significant(fit: IdentityFit, cause: str, t_min: float) -> bool:
+    """A candidate's identity term is significant, with a physical sign where it has one."""
+    if cause == "bearing_friction":  # friction takes energy out: both terms >= 0
+        return any(fit.value[k] >= t_min * fit.se[k] for k in ("coulomb", "viscous"))
+    return max(fit.t_stat[k] for k in CAUSES[cause][0]) >= t_min
+
+
+def replay_sse(windows: Sequence[Window], phi: np.ndarray) -> float:
+    """Roll-angle squared error summed over replayed windows [rad^2]."""
+    return sum(w.sse(phi) for w in windows)
+
+
+def heldout_score(
+    loop: ReplayLoop, cause: str, fold: Callable[[int, list[int]], tuple[float, float, float]]
+) -> dict[str, Any]:
+    """Held-out gain of one candidate (module doc).
+
+    ``fold(b, which)`` fits without block ``b`` and returns the candidate's parameter and
+    the baseline's and the extension's replay SSE over the block's windows ``which``.
+
+    Returns
+    -------
+    dict
+        ``cause``; ``gain_pct`` and its standard error ``gain_se_pct`` over blocks [%];
+        ``block_gains_pct`` (rounded to 0.01) and ``block_values`` per block;
+        ``value_se``: the parameter's jackknife standard error over blocks.
+    """
+    base_sse, ext_sse, per_block, values = [], [], [], []
+    for b in range(loop.cfg.n_blocks):
+        which = [i for i, bw in enumerate(loop.block_of_window) if bw == b]
+        if not which:
+            continue
+        value, sb, se = fold(b, which)
+        values.append(value)
+        base_sse.append(sb)
+        ext_sse.append(se)
+        per_block.append(1.0 - se / sb if sb > 0 else 0.0)
+    gain = 1.0 - sum(ext_sse) / sum(base_sse) if sum(base_sse) > 0 else 0.0
+    g = np.asarray(per_block)
+    se = float(np.std(g, ddof=1) / math.sqrt(g.size)) if g.size > 1 else math.inf
+    v = np.asarray(values)
+    jack = (
+        float(np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2)))
+        if v.size > 1
+        else math.nan
+    )
+    return {
+        "cause": cause,
+        "gain_pct": 100.0 * gain,
+        "gain_se_pct": 100.0 * se,
+        "block_gains_pct": [round(100.0 * x, 2) for x in per_block],
+        "block_values": [float(x) for x in values],
+        "value_se": jack,
+    }
+
+
+def heldout_rig_gain(loop: ReplayLoop, cause: str) -> dict[str, Any]:
+    """A rig candidate: parameter from the identity on the other blocks, same baseline."""
+
+    def fold(b: int, which: list[int]) -> tuple[float, float, float]:
+        fit = loop.identity(use=loop.labels != b)
+        aero, rig = loop.extension(cause, fit.value)
+        sb = replay_sse([loop.base_windows[i] for i in which], loop.phi)
+        se = replay_sse(loop.windows(aero, rig, which), loop.phi)
+        return fit.value[CAUSES[cause][2]], sb, se
+
+    return heldout_score(loop, cause, fold)
+
+
+def heldout_turbulence_gain(loop: ReplayLoop) -> dict[str, Any]:
+    """IV consequents against least squares, both fitted without the held-out block."""
+
+    def fold(b: int, which: list[int]) -> tuple[float, float, float]:
+        ls, iv = loop.fold_models(b)
+        sb = replay_sse(loop.windows(loop.tabulate(ls), loop.base_rig, which), loop.phi)
+        se = replay_sse(loop.windows(loop.tabulate(iv), loop.base_rig, which), loop.phi)
+        return loop.damping_median(iv), sb, se
+
+    return heldout_score(loop, "turbulence_bias", fold)
+
+
+def spectral_check(
+    loop: ReplayLoop, model: Any, spectral_damping_total: float | None
+) -> dict[str, Any]:
+    """The model's damping against the spectrum's (classify, stationary stable runs).
+
+    A deterministic replay cannot arbitrate the damping of a turbulence-driven run (it
+    cannot reproduce the forcing and favours an under-damped model, docs/LOOP.md); the
+    roll angle's spectrum can.
+
+    Returns
+    -------
+    dict
+        Empty without the spectrum's ``spectral_damping_total`` (classify); else ``model``,
+        ``spectrum``, ``iv`` (damping_total [-] of the model, of the spectrum, of the IV
+        refit), ``agree`` and the evidence ``text``.
+    """
+    spec = spectral_damping_total
+    if spec is None:
+        return {}
+    mine = loop.damping_median(model)
+    iv_d = loop.damping_median(loop.iv_model)
+    agree = mine < 0 and 0.5 < mine / spec < 2.0
+    text = (
+        f"spectral check: model damping_total {mine:+.3f} "
+        + ("agrees with" if agree else "disagrees with")
+        + f" the spectrum's {spec:+.3f} (which includes the bearing's damping)"
+    )
+    if not agree:
+        text += (
+            f" (equation-error turbulence bias; instrumental variables give {iv_d:+.3f}: "
+            "fuzzy_fit estimator iv)"
+        )
+    return {"model": mine, "spectrum": float(spec), "iv": iv_d, "agree": agree, "text": text}

@@ -1,0 +1,159 @@
+"""The discrepancy loop's diagnosis of one run: replay, candidates, decision (no text).
+
+:func:`diagnose_run` runs the loop (:class:`~rollpipe.models.loop.ReplayLoop`) the way
+the ``discrepancy`` stage configures it and returns a :class:`LoopDiagnosis`; the stage
+words its evidence (``stages.discrepancy.evidence_text``). Angles of the replays in
+radians, window errors in degrees, gains in percent of the baseline's held-out replay
+error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rollpipe.models import loop as replay_loop
+from rollpipe.models.replay import replay_run
+from rollpipe.physics.identity import TERMS, IdentityFit
+from rollpipe.physics.motion import second_half_summary
+
+
+@dataclass
+class LoopDiagnosis:
+    """What the loop found on one run."""
+
+    cause: str  #: a candidate's name, ``confounded`` or ``none``
+    parameter: str | None  #: the named cause's parameter (e.g. ``friction_coulomb_m``)
+    value: float | None  #: its value (identity estimate; IV damping for turbulence_bias)
+    stderr: float | None  #: its standard error
+    gain_pct: float | None  #: held-out replay error cut by the accepted extension [%]
+    scored: list[dict[str, Any]]  #: every candidate's held-out score, best first
+    accepted: list[dict[str, Any]]  #: those that passed the gain and SE thresholds
+    identity: IdentityFit | None  #: balance-vs-inertia identity (None: not computable)
+    identity_error: str  #: why the identity could not be computed
+    least_squares_damping: float | None  #: turbulence_bias: the LS model's damping_total
+    spectral: dict[str, Any]  #: the spectral check ({} where not applicable)
+    rest_fraction: float  #: fraction of the run with the bearing at rest (|p| < 0.5 deg/s)
+    window_error_deg: list[float]  #: baseline window replay RMS errors [deg]
+    measured: dict[str, float]  #: second-half swing summary of the measured roll
+    baseline: dict[str, float]  #: ... of the baseline's whole-run replay
+    extended: dict[str, float] | None  #: ... of the accepted extension's replay
+    n_windows: int  #: replay windows
+    window_s: float  #: replay window length [s]
+    phi_replay_rad: NDArray[np.float64] = field(repr=False)  #: baseline whole-run replay
+    phi_window_rad: NDArray[np.float64] = field(repr=False)  #: window replays (NaN between)
+    window_error_col_deg: NDArray[np.float64] = field(repr=False)  #: each sample's window error
+    phi_extended_rad: NDArray[np.float64] | None = field(default=None, repr=False)
+
+
+def diagnose_run(
+    loop: replay_loop.ReplayLoop,
+    model: Any,
+    estimator: str,
+    spectral_damping_total: float | None,
+    cfg: Any,
+) -> LoopDiagnosis:
+    """Show, name, extend and score (docs/LOOP.md) on one prepared loop.
+
+    Parameters
+    ----------
+    loop : ReplayLoop
+        The run's loop around the identified ``model``.
+    model : FuzzyModel
+        The fuzzy_fit model of ``cl_balance``.
+    estimator : str
+        How ``model`` was fitted (``lstsq`` adds the turbulence-bias candidate).
+    spectral_damping_total : float or None
+        The spectrum's damping_total (classify, stationary stable runs).
+    cfg : DiscrepancyConfig
+        ``t_min``, ``min_gain_pct``, ``n_se``, ``confounded_corr``.
+    """
+    # 1. show: baseline windows and the whole run
+    err = np.full(loop.t.size, np.nan)
+    phi_win = np.full(loop.t.size, np.nan)
+    win_err = []
+    for w in loop.base_windows:
+        e = math.degrees(w.rms_error(loop.phi))
+        err[w.start : w.stop] = e
+        phi_win[w.start : w.stop] = w.phi_sim
+        win_err.append(e)
+    phi_run = replay_run(loop.base_aero, loop.base_rig, loop.t, loop.phi[0], loop.p[0])
+    measured = second_half_summary(loop.t, np.rad2deg(loop.phi))
+    simulated = second_half_summary(loop.t, np.rad2deg(phi_run))
+
+    # 2. name: rig candidates on the identity
+    why = ""
+    try:
+        fit = loop.identity()
+    except ValueError as exc:  # e.g. a bearing stuck most of the run
+        fit = None
+        why = str(exc)
+    causes = replay_loop.CAUSES
+    candidates = [
+        c for c in causes if fit is not None and replay_loop.significant(fit, c, cfg.t_min)
+    ]
+    # 3.-4. extend and score each candidate on held-out blocks
+    scored = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
+    if estimator == "lstsq":
+        scored.append(replay_loop.heldout_turbulence_gain(loop))
+    scored.sort(key=lambda s: s["gain_pct"], reverse=True)
+    accepted = [
+        s
+        for s in scored
+        if s["gain_pct"] > cfg.min_gain_pct and s["gain_pct"] > cfg.n_se * s["gain_se_pct"]
+    ]
+    cause, param, value, stderr, gain, ls_damping = "none", None, None, None, None, None
+    if accepted:
+        best = accepted[0]
+        cause = best["cause"]
+        gain = best["gain_pct"]
+        if cause == "turbulence_bias":
+            param = "damping_total"
+            value, stderr = loop.damping_median(loop.iv_model), best["value_se"]
+            ls_damping = loop.damping_median(model)
+        else:
+            _, param, term = causes[cause]
+            value, stderr = fit.value[term], fit.se[term]
+            mine = [TERMS.index(k) for k in causes[cause][0]]
+            for other in accepted[1:]:
+                if other["cause"] not in causes:
+                    continue
+                theirs = [TERMS.index(k) for k in causes[other["cause"]][0]]
+                if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
+                    cause = "confounded"
+    check = replay_loop.spectral_check(loop, model, spectral_damping_total)
+    d = LoopDiagnosis(
+        cause=cause,
+        parameter=param,
+        value=value,
+        stderr=stderr,
+        gain_pct=gain,
+        scored=scored,
+        accepted=accepted,
+        identity=fit,
+        identity_error=why,
+        least_squares_damping=ls_damping,
+        spectral=check,
+        rest_fraction=float(np.mean(np.abs(loop.p) < np.deg2rad(0.5))),
+        window_error_deg=win_err,
+        measured=measured,
+        baseline=simulated,
+        extended=None,
+        n_windows=len(loop.starts),
+        window_s=loop.length * loop.dt,
+        phi_replay_rad=phi_run,
+        phi_window_rad=phi_win,
+        window_error_col_deg=err,
+    )
+    if accepted:
+        if accepted[0]["cause"] == "turbulence_bias":
+            aero, rig = loop.tabulate(loop.iv_model), loop.base_rig
+        else:
+            aero, rig = loop.extension(accepted[0]["cause"], fit.value)
+        d.phi_extended_rad = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
+        d.extended = second_half_summary(loop.t, np.rad2deg(d.phi_extended_rad))
+    return d

@@ -1,0 +1,1 @@
+"""Pure functions on arrays: kinematics, differentiation, harmonic fits, rig physics."""

@@ -1,0 +1,175 @@
+"""Classify's maximum-likelihood damping and stiffness on a stationary stable run.
+
+On a turbulence-driven run equation error cannot see the damping (docs/IDENTIFICATION.md,
+issue 11); :class:`rollpipe.models.bearing_ml.BearingML` can: Whittle's likelihood of the
+linear rig on the stationary stretch (from where the release transient has died out to
+the end), the friction stage's bearing entering as a torque in the rig simulated for the
+indirect inference. Scalars (OUTPUT_FORMAT, classify):
+
+- ``damping_ml``, ``damping_ml_se``: the aerodynamic ``damping_total`` (per p_hat, the
+  bearing excluded) and its standard error (Cramer-Rao through the binding function, plus
+  the friction stage's Coulomb uncertainty where it gave one);
+- ``stiffness_ml``, ``stiffness_ml_se``: ``K = -dcl_dphi_total`` [1/rad];
+- ``forcing_order`` (1 or 2, by likelihood ratio), ``ml_fit_p`` (goodness of fit of the
+  linear likelihood: small means the linear Gaussian model misses something, said in the
+  evidence);
+- ``damping_ml_total``: the linear likelihood's damping before the bearing is taken out;
+- ``ml_method`` (``whittle`` | ``whittle+indirect``), ``ml_stuck_fraction``, ``ml_from_s``,
+  ``ml_duration_s``, ``ml_bearing_nm`` (the Coulomb torque used; NaN: no friction stage),
+  ``ml_status``: ``ok``, ``not_identifiable: ...`` (the bearing stuck
+  more than ``ml_max_stuck`` of the time: the motion then says little about the
+  aerodynamics) or ``not computed: ...`` (why).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.ndimage import median_filter
+
+from rollpipe.models.bearing_ml import Bearing, BearingML
+from rollpipe.models.linear_ml import RigConstants
+from rollpipe.stages.handoffs import BearingTorque
+
+RIG_KEYS = ("ixx_kgm2", "qbar_pa", "area_m2", "span_m", "velocity_mps")
+NAN_SCALARS = {
+    "damping_ml": math.nan,
+    "damping_ml_se": math.nan,
+    "stiffness_ml": math.nan,
+    "stiffness_ml_se": math.nan,
+    "forcing_order": None,
+    "ml_fit_p": math.nan,
+    "damping_ml_total": math.nan,
+    "ml_method": None,
+    "ml_stuck_fraction": math.nan,
+    "ml_binding_gap": math.nan,
+}
+#: the indirect inference must meet the record's auxiliary (K, D) within this many of
+#: their standard errors, else the bearing's share and the aerodynamics did not separate
+MAX_BINDING_GAP = 1.0
+
+
+def despike(x: np.ndarray, width: int = 7, z: float = 8.0) -> np.ndarray:
+    """Replace isolated spikes (robust z above ``z`` against a running median) by it."""
+    med = median_filter(x, size=width, mode="nearest")
+    dev = x - med
+    mad = 1.4826 * float(np.median(np.abs(dev - np.median(dev))))
+    if mad <= 0:
+        return x
+    return np.where(np.abs(dev) > z * mad, med, x)
+
+
+def stationary_ml(
+    frame: pd.DataFrame,
+    meta: Mapping[str, Any],
+    start_s: float | None,
+    bearing: BearingTorque | None,
+    replicas: int,
+    max_stuck: float,
+    min_duration_s: float,
+) -> dict[str, Any]:
+    """The ``*_ml`` scalars of one stationary stable run (module doc)."""
+    out: dict[str, Any] = dict(NAN_SCALARS)
+    out.update(ml_from_s=math.nan, ml_duration_s=math.nan)
+    missing = [k for k in RIG_KEYS if meta.get(k) is None]
+    if missing:
+        return {**out, "ml_status": f"not computed: metadata key '{missing[0]}' missing"}
+    if "cl_balance" not in frame.columns:
+        return {**out, "ml_status": "not computed: no cl_balance column (ingest)"}
+    stick = bearing.stick_fraction if bearing else None
+    if stick is not None and stick > max_stuck:
+        return {
+            **out,
+            "ml_status": f"not_identifiable: the bearing is stuck {stick:.0%} of the time "
+            f"(friction stage; more than {max_stuck:.0%})",
+        }
+    if start_s is None:
+        return {
+            **out,
+            "ml_status": "not computed: not stationary (the halves' spreads differ by more "
+            "than 2x: a decay or a transient, not a turbulence-driven record)",
+        }
+    t = frame["time_s"].to_numpy(dtype=float)
+    keep = t >= start_s
+    dur = float(t[keep][-1] - t[keep][0]) if keep.sum() > 1 else 0.0
+    out.update(ml_from_s=float(start_s), ml_duration_s=dur)
+    if dur < min_duration_s:
+        return {
+            **out,
+            "ml_status": f"not computed: stationary stretch {dur:.1f} s < {min_duration_s:g} s",
+        }
+    rig = RigConstants.from_meta(dict(meta))
+    ixx = float(meta["ixx_kgm2"])
+    load = None
+    if "radial_load_n" in frame.columns:
+        n = frame["radial_load_n"].to_numpy(dtype=float)[keep]
+        load = float(np.nanmedian(np.abs(n))) if np.isfinite(n).any() else None
+    f_nm = bearing.coulomb_torque_nm(load) if bearing else 0.0
+    visc = max(bearing.viscous_nms or 0.0, 0.0) if bearing else 0.0
+    phi = frame["phi_rad"].to_numpy(dtype=float)[keep]
+    cl = despike(frame["cl_balance"].to_numpy(dtype=float)[keep])
+    try:
+        ml = BearingML(replicas=replicas).fit(
+            t[keep], phi, cl, rig, Bearing(f_nm / ixx, visc / ixx)
+        )
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+        return {**out, "ml_status": f"not computed: {exc}"}
+    if not (math.isfinite(ml.total_damping_se_) and ml.total_damping_se_ > 0):
+        return {
+            **out,
+            "ml_status": "not computed: the likelihood's information matrix is singular at "
+            "its optimum (no standard errors)",
+        }
+    out.update(ml.summary())
+    out["ml_bearing_nm"] = f_nm if bearing is not None else math.nan
+    if f_nm > 0 and bearing is not None:
+        # the Coulomb torque's own uncertainty, through the bearing's share of the total
+        f_se = bearing.coulomb_torque_se_nm(load)
+        share = (ml.total_damping_ - ml.damping_) / f_nm
+        out["damping_ml_se"] = math.hypot(ml.damping_se_, share * f_se)
+    gap = float(np.max(np.abs(ml.binding_gap_)))
+    why = None
+    if gap > MAX_BINDING_GAP:
+        why = (
+            "the bearing's share and the aerodynamic damping do not separate (the indirect "
+            f"inference misses the record's statistics by {gap:.1f} SE)"
+        )
+    elif ml.stuck_fraction_ > max_stuck:
+        why = (
+            f"the rig with the fitted bearing is stuck {ml.stuck_fraction_:.0%} of the time "
+            f"(more than {max_stuck:.0%})"
+        )
+    if why is None:
+        return {**out, "ml_status": "ok"}
+    # the fit's diagnostics stay; the estimates go
+    nan = dict.fromkeys(
+        ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se"), math.nan
+    )
+    return {**out, **nan, "ml_status": f"not_identifiable: {why}"}
+
+
+def evidence(ml: Mapping[str, Any]) -> str:
+    """The ML's clause of a stable run's evidence ('' where it was not computed)."""
+    status = str(ml.get("ml_status") or "")
+    if not status:
+        return ""
+    if status != "ok":
+        return f"; maximum likelihood {status}"
+    f_nm = ml.get("ml_bearing_nm")
+    if ml["ml_method"] == "whittle+indirect":
+        how = f"bearing {f_nm:.2g} N m by indirect inference"
+    elif f_nm is None or not math.isfinite(f_nm):
+        how = "no bearing known (friction stage not run): the damping includes its share"
+    else:
+        how = "no bearing"
+    fit = float(ml["ml_fit_p"])
+    misfit = f", MISFIT (fit p {fit:.2g})" if fit < 0.01 else f", fit p {fit:.2f}"
+    return (
+        f"; maximum likelihood ({ml['ml_duration_s']:.0f} s stationary, {how}, forcing order "
+        f"{ml['forcing_order']}{misfit}): damping_total {ml['damping_ml']:+.3f} +- "
+        f"{ml['damping_ml_se']:.3f}, K {ml['stiffness_ml']:.4f} +- {ml['stiffness_ml_se']:.4f}"
+    )

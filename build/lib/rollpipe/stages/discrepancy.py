@@ -1,0 +1,209 @@
+"""Stage ``discrepancy``: simulate the identified model, name what it lacks, measure the gain.
+
+DOMAIN.md, "Simulation, discrepancy and extension". Needs ``fuzzy_fit`` (target
+``cl_balance``) upstream.
+
+1. **Show.** The baseline is the fuzzy model of ``cl_balance`` in an ideal rig (the
+   stated inertia, no friction, balance and encoder in step). It is simulated
+   (:mod:`rollpipe.models.replay`) over consecutive windows of ``window_periods``
+   dominant periods (at least ``min_window_s``), each restarted from the measured
+   ``(phi, p)``, and over the whole run: roll-angle RMS error per window, and the
+   whole run's swing amplitude, frequency and mean roll against the measurement.
+2. **Name the cause.** The rig candidates (bearing friction, inertia error, time skew
+   between balance and encoder) are tested on the balance-vs-inertia identity
+   (:mod:`rollpipe.physics.identity`), which the aerodynamic model does not enter:
+   a candidate is considered when its term is significant (``t_min``).
+3. **Extend** the baseline with the candidate (friction torque in the rig, the
+   corrected inertia, or the model refitted on the balance shifted by the skew).
+4. **Measure the gain** on data the fit did not see: the run is cut into ``n_blocks``
+   contiguous time blocks; for each block the candidate's parameter comes from the
+   identity on the other blocks, and the baseline and the extension are replayed
+   over the block's windows. ``gain_pct = 100 (1 - SSE_ext / SSE_base)`` over all
+   held-out windows, its standard error from the spread over blocks. The cause is the
+   candidate with the largest gain, accepted only if the gain exceeds ``min_gain_pct``
+   and ``n_se`` standard errors; otherwise ``none``. Two accepted candidates whose
+   identity estimates correlate beyond ``confounded_corr`` give ``confounded``.
+
+The machinery (the replayed baseline, the candidate rigs, the held-out scoring, the
+spectral check) is :mod:`rollpipe.models.loop`; this stage checks its inputs, runs it
+and words the verdict (``cause``, ``cause_evidence``).
+
+Aerodynamic candidates (lag, cross-stiffness, missing variable, hysteresis) are not
+tested yet: the identity is blind to them by design, and the stage says so in
+``cause_evidence`` when the baseline's windows miss by more than the rig candidates
+explain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rollpipe.errors import RunDataError
+from rollpipe.models import loop as replay_loop
+from rollpipe.models.loop_decision import LoopDiagnosis, diagnose_run
+from rollpipe.options import option
+from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import ClassifyOutcome, FittedFuzzy, IngestSummary, Upstream
+
+COLUMNS = ("phi_replay_rad", "phi_window_rad", "window_error_deg")
+
+
+@dataclass(frozen=True)
+class DiscrepancyConfig:
+    """Settings of the discrepancy loop (module doc)."""
+
+    window_periods: float = option(
+        4.0, lo=0.5, hi=100.0, doc="replay window length in dominant periods"
+    )
+    min_window_s: float = option(1.0, lo=0.05, doc="shortest replay window [s]")
+    n_blocks: int = option(5, lo=2, hi=50, doc="held-out time blocks for the gain")
+    cutoff_factor: float = option(
+        3.0, lo=1.0, hi=50.0, doc="identity low-pass corner in dominant frequencies"
+    )
+    t_min: float = option(4.0, lo=0.0, doc="identity t-statistic for a rig term to be a candidate")
+    min_gain_pct: float = option(
+        5.0, lo=0.0, hi=100.0, doc="smallest held-out gain that accepts an extension [%]"
+    )
+    n_se: float = option(2.0, lo=0.0, doc="gain must exceed this many of its standard errors")
+    confounded_corr: float = option(
+        0.9, lo=0.0, hi=1.0, doc="estimate correlation above which two causes are confounded"
+    )
+    iv_delay_s: float = option(
+        0.15, lo=0.0, lo_open=True, doc="turbulence_bias: instrument delay of the IV refit [s]"
+    )
+
+
+def run(
+    frame: pd.DataFrame,
+    meta: dict[str, Any],
+    cfg: DiscrepancyConfig,
+    upstream: Upstream | None = None,
+) -> StageResult:
+    """Replay, diagnose, extend and score one run (module doc)."""
+    upstream = upstream or Upstream()
+    fz = upstream.require(FittedFuzzy, "discrepancy", "fuzzy_fit")
+    if fz.target != "cl_balance":
+        raise RunDataError(
+            "stages.discrepancy: expected fuzzy_fit target 'cl_balance' (the baseline is the "
+            f"model of the balance in an ideal rig), found '{fz.target}'"
+        )
+    for name in ("time_s", "phi_rad", "p_rad_s", "cl_balance", "qbar_pa"):
+        if name not in frame.columns:
+            raise RunDataError(f"stages.discrepancy: expected column '{name}', missing")
+    model = fz.model_for(frame)
+    ingest = upstream.get(IngestSummary)
+    f_dom = float((ingest.f_dominant_hz if ingest else None) or 0.0)
+    kept = fz.kept(frame)
+    nodes = fz.nodes
+    loop = replay_loop.ReplayLoop(frame, meta, cfg, model, kept, nodes, f_dom)
+    verdict = upstream.get(ClassifyOutcome)
+    d = diagnose_run(
+        loop, model, fz.estimator, verdict.spectral_damping_total if verdict else None, cfg
+    )
+    out = frame.copy()
+    out["phi_replay_rad"] = d.phi_replay_rad
+    out["phi_window_rad"] = d.phi_window_rad
+    out["window_error_deg"] = d.window_error_col_deg
+    fit = d.identity
+    scalars: dict[str, Any] = {
+        "cause": d.cause,
+        "cause_parameter": d.parameter if d.cause != "none" else None,
+        "cause_value": d.value,
+        "cause_stderr": d.stderr,
+        "gain_pct": d.gain_pct,
+        "cause_evidence": evidence_text(d, cfg),
+        "candidates": d.scored,
+        "identity_value": fit.value if fit else None,
+        "identity_se": fit.se if fit else None,
+        "identity_t": fit.t_stat if fit else None,
+        "identity_r2": fit.r2 if fit else None,
+        "replay_window_s": d.window_s,
+        "replay_window_error_deg": d.window_error_deg,
+        "replay_measured": d.measured,
+        "replay_baseline": d.baseline,
+        "spectral_check": {k: v for k, v in d.spectral.items() if k != "text"} or None,
+    }
+    if d.phi_extended_rad is not None:
+        out["phi_replay_ext_rad"] = d.phi_extended_rad
+        scalars["replay_extended"] = d.extended
+    return StageResult(out, scalars, [])
+
+
+def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
+    """The loop's evidence, one line for the verdict table (``cause_evidence``)."""
+    fit = d.identity
+    ident_line = (
+        "identity t: " + ", ".join(f"{k} {v:.1f}" for k, v in fit.t_stat.items())
+        if fit is not None
+        else f"identity not computed ({d.identity_error})"
+    )
+    if d.accepted:
+        best = d.accepted[0]
+        evidence = (
+            f"{best['cause']}: {d.parameter} = {d.value:.4g} +- {d.stderr:.2g}; held-out replay "
+            f"error {-d.gain_pct:+.1f} % (+- {best['gain_se_pct']:.1f}) over {d.n_windows} windows"
+        )
+        if best["cause"] == "turbulence_bias":
+            evidence += (
+                f" (least squares gives {d.least_squares_damping:+.4f}: turbulence in the "
+                "balance drove the rate; instrumental variables refit, fuzzy_fit estimator iv)"
+            )
+        if len(d.scored) > 1:
+            evidence += "; also tried " + ", ".join(
+                f"{o['cause']} {-o['gain_pct']:+.1f} %" for o in d.scored if o is not best
+            )
+        if d.cause == "confounded":
+            evidence = "confounded with " + d.accepted[1]["cause"] + "; " + evidence
+    elif d.scored:
+        s = d.scored[0]
+        evidence = (
+            f"none: best candidate {s['cause']} gains {s['gain_pct']:.1f} +- "
+            f"{s['gain_se_pct']:.1f} % on held-out windows (needs > {cfg.min_gain_pct:g} % "
+            f"and {cfg.n_se:g} SE)"
+        )
+    elif fit is None:
+        evidence = "none: the rig candidates could not be tested"
+    else:
+        evidence = "none: no rig term significant on the balance-vs-inertia identity"
+    if d.spectral:
+        evidence += "; " + d.spectral["text"]
+    if fit is None and d.rest_fraction > 0.3:
+        evidence += (
+            f"; the bearing is at rest {100 * d.rest_fraction:.0f} % of the run (stick-slip: "
+            "friction dominates, see the friction stage)"
+        )
+    evidence += (
+        f"; {ident_line}; baseline window error median {np.median(d.window_error_deg):.2f} deg; "
+        f"whole-run swing {d.baseline['amplitude_deg']:.1f} deg against "
+        f"{d.measured['amplitude_deg']:.1f}"
+    )
+    if d.extended is not None:
+        evidence += f" ({d.extended['amplitude_deg']:.1f} extended)"
+    return evidence
+
+
+SPEC = StageSpec(
+    name="discrepancy",
+    run=run,
+    config_cls=DiscrepancyConfig,
+    test_types=("free_to_roll",),
+    columns={"free_to_roll": COLUMNS},
+    doc="replay the identified model, name the rig effect it lacks, score the extension",
+    requires=Contract(
+        columns=("time_s", "phi_rad", "p_rad_s", "cl_balance", "qbar_pa", "theta_rad"),
+        models=("fuzzy_model:cl_balance",),
+    ),
+    provides=Contract(scalars=("cause", "gain_pct")),
+    verdict=(
+        "cause",
+        "cause_parameter",
+        "cause_value",
+        "cause_stderr",
+        "gain_pct",
+        "cause_evidence",
+    ),
+)

@@ -1,0 +1,191 @@
+"""Stage ``fuzzy_fit``: the Takagi-Sugeno fuzzy model of the rolling moment.
+
+DOMAIN.md stage 4. Target ``cl_balance`` by default (the aerodynamics; the bearing
+lives in the equation of motion), ``target: cl_corr`` for the paper's choice. Inputs
+default to ``(alpha, beta, phi, p_hat, alphadot_hat, betadot_hat)`` (``inputs:`` sets
+the paper's eight); an input constant in the run drops out (``fuzzy_dropped``). Fitted on the filter's kept points (all points when the
+filter has not run); the node counts per input are chosen on held-out time blocks
+unless ``nodes`` fixes them.
+
+Output: ``cl_model`` on every point. Scalars: ``fit_r2`` (all points), ``fit_r2_filtered``
+(kept points), ``fit_r2_heldout`` (time blocks, kept points), ``fit_rms``,
+``fuzzy_structure``, ``fuzzy_nodes`` (node positions: enough to rebuild the model
+deterministically from the frame), ``fuzzy_n_coef`` and ``fuzzy_n_rules``.
+
+Estimator (``estimator``): least squares on the equation error (default), or
+instrumental variables for the consequents (structure from least squares). Where
+turbulence drives the motion, the turbulent moment is in ``cl_balance`` and has pushed
+the rate the same way, so least squares biases the damping towards destabilising;
+instruments ``iv_delay_s`` earlier (beyond the turbulence's correlation time) remove
+that. ``auto`` keeps the IV fit unless its mean square residual is more than
+``iv_max_mse_increase`` above least squares' (weak instruments). Measured on the
+sample runs (median ``damping_total``, truth in brackets): stable run LS +0.047, IV
+-0.184 (-0.246); six-drop run LS +0.044, IV -0.061 (-0.058); wing rock LS -0.0159, IV
+-0.0170 (-0.0172); single-drop run: IV residual +68 %, ``auto`` keeps LS (+0.0036,
+truth -0.027). IV costs stiffness accuracy on the six-drop run (K 0.0013 against LS
+0.0022, truth 0.0022).
+
+The fitted :class:`~rollpipe.models.fuzzy.FuzzyModel` travels in the result's
+``models["model"]`` (the pipeline saves it with ``FuzzyModel.save`` as
+``NN_fuzzy_fit.model.npz``; its contract name is ``fuzzy_model``); later stages read
+the typed hand-off
+:class:`~rollpipe.stages.handoffs.FittedFuzzy` (the model, its inputs, target, nodes,
+estimator), rebuilt from the artifact when the stage was up to date.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rollpipe.columns import STATE_INPUTS
+from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.fuzzy_fitting import (
+    check_nodes,
+    fixed_structure,
+    iv_refit,
+    iv_rows,
+    kept_mask,
+    model_inputs,
+    target_values,
+)
+from rollpipe.options import option
+from rollpipe.physics.stats import r2_score
+from rollpipe.stages.base import Contract, StageResult, StageSpec
+from rollpipe.stages.handoffs import FittedFuzzy
+
+COLUMNS = ("cl_model",)
+
+
+@dataclass(frozen=True)
+class FuzzyFitConfig:
+    """Settings of the fuzzy_fit stage."""
+
+    target: str = option(
+        "cl_balance", choices=("cl_balance", "cl_corr"), doc="modelled coefficient"
+    )
+    inputs: tuple[str, ...] = option(
+        STATE_INPUTS,
+        doc="model inputs (constant ones drop out); the paper's eight add k_local, mach",
+    )
+    nodes: dict | None = option(None, doc="fixed structure {input: nodes}; default: searched")
+    mode: str = option("lstsq", choices=("lstsq", "lms"), doc="lms: the paper's iterative update")
+    cv_blocks: int = option(5, lo=2, hi=50, doc="time blocks for the search and held-out scores")
+    max_rules: int = option(64, lo=1, hi=4096, doc="rule budget of the structure search")
+    max_nodes: int = option(8, lo=1, hi=32, doc="most nodes per input in the search")
+    min_gain: float = option(0.01, lo=0.0, hi=0.5, doc="search stops below this held-out gain")
+    ridge: float = option(1e-6, lo=0.0, lo_open=True, doc="damping of rule deviations")
+    use_filter: bool = option(True, doc="fit on the filter's kept points when it has run")
+    estimator: str = option(
+        "lstsq",
+        choices=("lstsq", "iv", "auto"),
+        doc="consequents: least squares, instrumental variables, or iv unless it fits much worse",
+    )
+    iv_delay_s: float = option(
+        0.15, lo=0.0, lo_open=True, doc="iv: instruments are the inputs this much earlier [s]"
+    )
+    iv_max_mse_increase: float = option(
+        0.25, lo=0.0, doc="auto: keep iv if its mean square residual is at most this much higher"
+    )
+
+
+def run(
+    frame: pd.DataFrame,
+    meta: dict[str, Any],
+    cfg: FuzzyFitConfig,
+    upstream: Mapping[str, dict] | None = None,
+) -> StageResult:
+    """Fit the fuzzy model on the kept points; ``cl_model`` on all points."""
+    where = "stages.fuzzy_fit"
+    names = model_inputs(frame, cfg.inputs, f"{where}.inputs")
+    y = target_values(frame, cfg.target, f"{where}.target")
+    x = frame[names].to_numpy(dtype=float)
+    kept = kept_mask(frame, cfg.use_filter)
+    if kept.sum() < 20:
+        from rollpipe.errors import RunDataError
+
+        raise RunDataError(f"{where}: expected at least 20 kept points, found {int(kept.sum())}")
+    model = FuzzyModel(
+        nodes=check_nodes(cfg.nodes, names, f"{where}.nodes"),
+        ridge=cfg.ridge,
+        mode=cfg.mode,
+        cv_blocks=cfg.cv_blocks,
+        max_rules=cfg.max_rules,
+        max_nodes=cfg.max_nodes,
+        min_gain=cfg.min_gain,
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model.fit(x[kept], y[kept], names)
+    for w in caught:
+        warnings.warn(f"fuzzy_fit: {w.message}", w.category, stacklevel=2)
+    estimator, iv_info = "lstsq", {}
+    if cfg.estimator != "lstsq" and cfg.mode == "lstsq":
+        model, estimator, iv_info = _instrumental(model, frame, x, y, kept, cfg)
+    pred = model.predict(x)
+    out = frame.copy()
+    out["cl_model"] = pred
+    scalars: dict[str, Any] = {
+        "fit_r2": r2_score(y, pred),
+        "fit_r2_filtered": float(model.r2_),
+        "fit_r2_heldout": float(model.cv_r2_),
+        "fit_rms": float(model.rms_),
+        "fit_rms_all": float(np.sqrt(np.mean((y - pred) ** 2))),
+        "fit_rms_heldout": float(model.cv_rms_),
+        "fuzzy_target": cfg.target,
+        "fuzzy_inputs": names,
+        "fuzzy_dropped": list(model.dropped_features_),
+        "fuzzy_structure": dict(model.structure_),
+        "fuzzy_nodes": fixed_structure(model),
+        "fuzzy_n_rules": int(model.n_rules_),
+        "fuzzy_n_coef": int(model.n_coef_),
+        "fuzzy_condition": float(model.condition_),
+        "fuzzy_mode": cfg.mode,
+        "fuzzy_used_filter": bool(cfg.use_filter and "kept" in frame.columns),
+        "fuzzy_n_fit": int(kept.sum()),
+        "fuzzy_estimator": estimator,
+        **iv_info,
+    }
+    if cfg.mode == "lms":
+        scalars["fuzzy_n_iter"] = int(model.n_iter_)
+    notes = [
+        f"fuzzy model: {model.n_rules_} rules, structure {model.structure_}, "
+        f"R^2 {model.r2_:.4f} kept / {scalars['fit_r2']:.4f} all / {model.cv_r2_:.4f} held out"
+    ]
+    return StageResult(out, scalars, notes, models={"model": model})
+
+
+def _instrumental(model, frame, x, y, kept, cfg):  # noqa: ANN001, ANN202
+    """IV consequents, and whether they are kept (``auto``: unless they fit much worse)."""
+    names = list(model.feature_names_)
+    rows, _ = iv_rows(frame, kept, cfg.iv_delay_s)
+    iv = iv_refit(model, frame, names, y, kept, cfg.iv_delay_s)
+    mse_ls = float(np.mean((y[rows] - model.predict(x[rows])) ** 2))
+    mse_iv = float(np.mean((y[rows] - iv.predict(x[rows])) ** 2))
+    increase = mse_iv / mse_ls - 1.0 if mse_ls > 0 else 0.0
+    info = {"fuzzy_iv_delay_s": cfg.iv_delay_s, "fuzzy_iv_mse_increase": increase}
+    if cfg.estimator == "iv" or increase <= cfg.iv_max_mse_increase:
+        return iv, "iv", info
+    return model, "lstsq", info
+
+
+SPEC = StageSpec(
+    name="fuzzy_fit",
+    run=run,
+    config_cls=FuzzyFitConfig,
+    test_types=("free_to_roll",),
+    columns={"free_to_roll": COLUMNS},
+    doc="Takagi-Sugeno fuzzy model of cl_balance (or cl_corr) on the kept points",
+    requires=lambda cfg, test_type: Contract(columns=(*cfg.inputs, cfg.target)),
+    provides=lambda cfg, test_type: Contract(
+        scalars=("fuzzy_inputs", "fuzzy_target", "fuzzy_nodes", "fit_r2"),
+        models=("fuzzy_model", f"fuzzy_model:{cfg.target}"),
+    ),
+    verdict=("fit_r2", "fit_r2_filtered"),
+    handoff=FittedFuzzy,
+)
