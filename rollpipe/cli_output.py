@@ -147,6 +147,23 @@ def print_raw_inspect(path, frame, suggestions: list, problem: str) -> None:
     console.print(f"not readable as a run: {problem}", soft_wrap=True, markup=False)
 
 
+def print_plan(entries) -> int:
+    """A dry run (``rollpipe.api.plan``): one line per run and stage, then the count;
+    returns the exit code (2 if a run could not be read)."""
+    width = max((len(e.run_id) for e in entries), default=0)
+    for e in entries:
+        print(f"{e.run_id:<{width}}  {e.stage or '-':<18}  {e.action:<5}  {e.reason}")
+    n_run = sum(e.action == "run" for e in entries)
+    n_bad = sum(e.action == "error" for e in entries)
+    n_runs = len({e.run_id for e in entries})
+    bad = f", {n_bad} run{'s' * (n_bad != 1)} unreadable" if n_bad else ""
+    print(
+        f"dry run: {n_run} of {len(entries) - n_bad} stages of {n_runs} runs would run{bad}; "
+        "nothing written"
+    )
+    return 2 if n_bad else 0
+
+
 def print_inspect(run, suggestions: list | None = None) -> None:
     """Summary of one run file: columns, units applied, metadata and where it came from."""
     console = Console(file=sys.stdout)

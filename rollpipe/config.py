@@ -19,7 +19,16 @@ from rollpipe.io.source import RunSource, build_source
 from rollpipe.options import as_dict, build, option
 from rollpipe.stages import REGISTRY, check_contracts, unknown_stage_message, validate_order
 
-__all__ = ["Config", "PipelineConfig", "ReportConfig", "as_dict", "build", "load_config", "option"]
+__all__ = [
+    "Config",
+    "PipelineConfig",
+    "ReportConfig",
+    "as_dict",
+    "build",
+    "config_from_dict",
+    "load_config",
+    "option",
+]
 
 
 #: top-level keys about a campaign's own files (docs/RUN_FORMAT.md, "A campaign's own files")
@@ -88,6 +97,16 @@ def load_config(path: str | Path) -> Config:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level, got {type(data).__name__}")
+    return config_from_dict(data, path.resolve().parent, origin=str(path))
+
+
+def config_from_dict(
+    data: dict[str, Any], base_dir: str | Path = ".", origin: str | None = None
+) -> Config:
+    """Validate a config given as a mapping (the YAML file's content); paths in it are
+    relative to ``base_dir``. Errors name ``origin`` (the file) when given."""
+    path = Path(origin or "config")
+    base = Path(base_dir)
     data = dict(data)
     stages_raw = data.pop("stages", None) or {}
     known = [f.name for f in dataclasses.fields(Config) if f.name not in INTERNAL] + list(OWN_DATA)
@@ -99,7 +118,7 @@ def load_config(path: str | Path) -> Config:
             )
     own = {k: data.pop(k, None) for k in OWN_DATA}
     try:
-        source = build_source(own["columns"], own["run_log"], own["meta_defaults"], path.parent)
+        run_source = build_source(own["columns"], own["run_log"], own["meta_defaults"], base)
         top = build(Config, data, "config")
         if not isinstance(stages_raw, dict):
             raise ConfigError(
@@ -120,5 +139,5 @@ def load_config(path: str | Path) -> Config:
                 lambda n: stages.get(n) or REGISTRY[n].config_cls(),
             )
     except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
-    return dataclasses.replace(top, stages=stages, base_dir=path.resolve().parent, source=source)
+        raise ConfigError(f"{origin}: {exc}" if origin else str(exc)) from None
+    return dataclasses.replace(top, stages=stages, base_dir=base.resolve(), source=run_source)
