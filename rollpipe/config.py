@@ -105,7 +105,7 @@ def config_from_dict(
 ) -> Config:
     """Validate a config given as a mapping (the YAML file's content); paths in it are
     relative to ``base_dir``. Errors name ``origin`` (the file) when given."""
-    path = Path(origin or "config")
+    prefix = f"{origin}: " if origin else ""
     base = Path(base_dir)
     data = dict(data)
     stages_raw = data.pop("stages", None) or {}
@@ -113,7 +113,7 @@ def config_from_dict(
     for key in data:
         if key not in known:
             raise ConfigError(
-                f"{path}: config.{key}: unknown key{did_you_mean(str(key), known)}; "
+                f"{prefix}config.{key}: unknown key{did_you_mean(str(key), known)}; "
                 f"known keys: {', '.join(known)}"
             )
     own = {k: data.pop(k, None) for k in OWN_DATA}
