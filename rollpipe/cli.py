@@ -71,6 +71,18 @@ def run(
     jobs: Annotated[
         int | None, typer.Option("--jobs", "-j", min=1, help="Runs processed in parallel.")
     ] = None,
+    executor: Annotated[
+        str,
+        typer.Option(
+            "--executor",
+            help="local (a process pool of --jobs workers) or dask (a cluster: --scheduler, "
+            "else a LocalCluster of --jobs workers; needs rollpipe[dask]).",
+        ),
+    ] = "local",
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", help="Dask scheduler address (tcp://HOST:8786)."),
+    ] = None,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
     """Run the configured stages over every run; write artifacts and the verdict table."""
@@ -96,6 +108,8 @@ def run(
                 jobs=jobs,
                 progress=view.update,
                 on_start=view.start,
+                executor=executor,
+                scheduler=scheduler,
             )
     except Exception as exc:
         _fail(exc)

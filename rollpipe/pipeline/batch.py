@@ -3,7 +3,8 @@
 As each run ends its verdict-row file (:mod:`~rollpipe.pipeline.rowfiles`) is written
 and the verdict table rewritten (both atomically), so an interrupted batch leaves a
 valid table of what finished. A worker that dies is survived
-(:mod:`~rollpipe.pipeline.pool`). The end of a batch (groups, verdicts, report) runs
+(:mod:`~rollpipe.pipeline.pool`), on the local pool or a Dask cluster
+(:mod:`~rollpipe.pipeline.dask_pool`, ``executor="dask"``: the runs and the groups). The end of a batch (groups, verdicts, report) runs
 under a lock on ``<out>/.rollpipe.lock`` and merges the row files of every run in the
 folder, so several batches writing into one folder (shards of a campaign) lose no
 row: the last to finish writes the whole table and report.
@@ -22,9 +23,10 @@ from rollpipe.io.artifacts import artifact_name, read_artifact_info
 from rollpipe.io.lock import file_lock
 from rollpipe.io.runfile import RunRef, discover_runs, input_hash
 from rollpipe.pipeline.cache import known_test_type
+from rollpipe.pipeline.executor import Executor
 from rollpipe.pipeline.groups import process_groups
 from rollpipe.pipeline.outcomes import PipelineReport, ProgressFn, RunOutcome
-from rollpipe.pipeline.pool import map_surviving
+from rollpipe.pipeline.pool import LocalPool
 from rollpipe.pipeline.rowfiles import read_row_files, write_row_file
 from rollpipe.pipeline.runs import final_key, process_run
 from rollpipe.report import write_report
@@ -58,20 +60,55 @@ def run_pipeline(
     progress: ProgressFn | None = None,
     on_start: Callable[[list[RunRef]], None] | None = None,
     worker: Callable[..., RunOutcome] = process_run,
+    executor: str = "local",
+    scheduler: str | None = None,
 ) -> PipelineReport:
     """Process every run matched by ``runs`` (else the config's globs); write verdicts.
 
     ``worker`` is the per-run function, called as ``worker(ref, cfg=, out_dir=,
     from_stage=, to_stage=, force=)`` (and ``progress=`` without workers); it must be
     module-level, so spawned workers can load it (the tests inject one that kills its
-    worker).
+    worker). ``executor``: ``local`` (this process with ``jobs`` 1, else a pool of
+    ``jobs`` processes) or ``dask`` (the runs and the groups on the Dask scheduler at
+    ``scheduler``, else on a ``LocalCluster`` of ``jobs`` workers).
     """
+    if executor not in EXECUTORS:
+        raise ConfigError(f"--executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
+    if scheduler is not None and executor != "dask":
+        raise ConfigError(f"--scheduler: expected --executor dask with it, got {executor!r}")
     refs = find_runs(cfg, runs)
     out = output_dir(cfg, out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    if on_start:
-        on_start(refs)
     jobs = jobs or cfg.jobs
+    pool = open_executor(executor, jobs, scheduler, len(refs))
+    try:
+        if on_start:
+            on_start(refs)
+        return _run_batch(
+            cfg, refs, out, bool(runs), from_stage, to_stage, force, progress, worker, pool
+        )
+    finally:
+        if pool is not None:
+            pool.close()
+
+
+#: the ``--executor`` choices
+EXECUTORS = ("local", "dask")
+
+
+def open_executor(
+    kind: str, jobs: int, scheduler: str | None = None, n_runs: int = 2
+) -> Executor | None:
+    """The executor of a batch: ``None`` (this process: ``local`` with one job or one
+    run), the local pool, or Dask (imported here, only when chosen)."""
+    if kind == "dask":
+        from rollpipe.pipeline.dask_pool import DaskExecutor
+
+        return DaskExecutor(scheduler, jobs)
+    return LocalPool(jobs) if jobs > 1 and n_runs > 1 else None
+
+
+def _run_batch(cfg, refs, out, subset, from_stage, to_stage, force, progress, worker, pool):  # noqa: ANN001, ANN202
     outcomes: list[RunOutcome] = []
 
     def finished(ref: RunRef, outcome: RunOutcome) -> None:
@@ -83,7 +120,7 @@ def run_pipeline(
     call = functools.partial(
         worker, cfg=cfg, out_dir=out, from_stage=from_stage, to_stage=to_stage, force=force
     )
-    if jobs <= 1 or len(refs) <= 1:
+    if pool is None:
         for ref in refs:
             finished(ref, call(ref, progress=progress))
     else:
@@ -102,10 +139,19 @@ def run_pipeline(
                 progress(outcome.run_id, "", "done")
             finished(ref, outcome)
 
-        map_surviving(call, refs, jobs, done, lost)
-    subset = bool(runs)
+        pool.map(call, refs, done, lost)
+    groups_on = pool if pool is not None and pool.name == "dask" else None
     return finish_batch(
-        cfg, outcomes, out, subset, from_stage, to_stage, force, progress, keep_others=subset
+        cfg,
+        outcomes,
+        out,
+        subset,
+        from_stage,
+        to_stage,
+        force,
+        progress,
+        keep_others=subset,
+        executor=groups_on,
     )
 
 
@@ -166,13 +212,15 @@ def finish_batch(
     force: bool = False,
     progress: ProgressFn | None = None,
     keep_others: bool = False,
+    executor: Executor | None = None,
 ) -> PipelineReport:
     """Under the folder's lock: the group stages, the verdict table and the report over
     ``outcomes`` and (``include_others``) the other finished runs of ``out``.
 
     ``keep_others``: the table keeps rows of runs it does not otherwise hold (a
     ``--runs`` batch); else it is exactly these runs. The batch's exit code is that of
-    ``outcomes``; the report lists every run.
+    ``outcomes``; the report lists every run. With an ``executor``, the group stages
+    run on its workers.
     """
     outcomes = sorted(outcomes, key=lambda o: o.run_id)
     with file_lock(out / LOCK_FILE):
@@ -182,7 +230,7 @@ def finish_batch(
         mine = {o.run_id for o in outcomes}
         others = other_runs(cfg, out, mine, to_stage) if include_others else []
         everyone = sorted(outcomes + others, key=lambda o: o.run_id)
-        groups = process_groups(cfg, everyone, out, from_stage, to_stage, force, progress)
+        groups = process_groups(cfg, everyone, out, from_stage, to_stage, force, progress, executor)
         report = PipelineReport(outcomes, out, groups=groups)
         rows = [o.row for o in everyone]
         report.verdict_paths = write_verdicts(rows, out, keep_others=keep_others)

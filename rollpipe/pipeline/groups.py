@@ -8,6 +8,7 @@ loop (:mod:`rollpipe.pipeline.loop`) whose artifact is
 
 from __future__ import annotations
 
+import functools
 import re
 from collections.abc import Callable
 from pathlib import Path
@@ -21,6 +22,7 @@ from rollpipe.io.metadata import TEST_TYPES
 from rollpipe.io.plotdata import load_plot_data, save_plot_data
 from rollpipe.options import as_dict
 from rollpipe.pipeline.cache import base_info, stage_key
+from rollpipe.pipeline.executor import Executor
 from rollpipe.pipeline.failures import classify_failure
 from rollpipe.pipeline.loop import Figures, Produced, Step, run_steps
 from rollpipe.pipeline.outcomes import GroupOutcome, ProgressFn, RunOutcome
@@ -57,6 +59,7 @@ def process_groups(
     to_stage: str | None = None,
     force: bool = False,
     progress: ProgressFn | None = None,
+    executor: Executor | None = None,
 ) -> list[GroupOutcome]:
     """Run the group-level stages (e.g. a frequency series) over groups of finished runs.
 
@@ -64,10 +67,11 @@ def process_groups(
     its metadata, the stage key (members' run-level keys and the group stages'
     configs), the group scalars and the scalars given to each member run; an
     up-to-date group is not recomputed. Member runs' verdict rows get their scalars;
-    a failed group marks its members ``status = error``.
+    a failed group marks its members ``status = error``. With an ``executor``, the
+    groups run on its workers (a Dask cluster), else here, one after the other.
     """
     note = progress or (lambda *_: None)
-    results: list[GroupOutcome] = []
+    work: list[tuple[str, list[RunOutcome], tuple[str, ...]]] = []
     for test_type in TEST_TYPES:
         all_names = tuple(getattr(cfg.pipeline, test_type))
         group_names = tuple(n for n in all_names if REGISTRY[n].level == "group")
@@ -80,11 +84,35 @@ def process_groups(
         groups: dict[str, list[RunOutcome]] = {}
         for o in runs:
             groups.setdefault(first.group_key(o.meta), []).append(o)
-        for gid, members in sorted(groups.items()):
-            results.append(
-                _process_group(cfg, gid, members, group_names, out_dir, from_stage, force, note)
-            )
-    return results
+        work += [(gid, members, group_names) for gid, members in sorted(groups.items())]
+    call = functools.partial(
+        run_group, cfg=cfg, out_dir=out_dir, from_stage=from_stage, force=force
+    )
+    results: dict[int, GroupOutcome] = {}
+    if executor is None:
+        for k, item in enumerate(work):
+            results[k] = call(item, note=note)
+    else:  # on the executor's workers; a group whose worker died twice is an error
+        index = {id(item): k for k, item in enumerate(work)}
+
+        def done(item, outcome: GroupOutcome) -> None:  # noqa: ANN001
+            for stage, what in outcome.stages:
+                note(outcome.group_id, stage, what)
+            results[index[id(item)]] = outcome
+
+        def lost(item, why: str) -> None:  # noqa: ANN001
+            gid, members, group_names = item
+            path = out_dir / REGISTRY[group_names[0]].group_dir / f"{safe_name(gid)}.parquet"
+            outcome = GroupOutcome(gid, [o.run_id for o in members], path)
+            outcome.error = f"{REGISTRY[group_names[0]].group_dir} {gid}: internal error: {why}"
+            outcome.error_kind = "internal"
+            note(gid, "", "error")
+            results[index[id(item)]] = outcome
+
+        executor.map(call, work, done, lost)
+    for k, (_, members, group_names) in enumerate(work):
+        _give_members(results[k], members, group_names)
+    return [results[k] for k in range(len(work))]
 
 
 class _GroupWork:
@@ -148,7 +176,19 @@ class _GroupWork:
         return Produced(table if table is not None else pd.DataFrame(), info, figures)
 
 
-def _process_group(cfg, gid, members, group_names, out_dir, from_stage, force, note):  # noqa: ANN001, ANN202
+def run_group(
+    item: tuple[str, list[RunOutcome], tuple[str, ...]],
+    cfg: Config,
+    out_dir: Path,
+    from_stage: str | None = None,
+    force: bool = False,
+    note: ProgressFn | None = None,
+) -> GroupOutcome:
+    """One group ``(group id, member runs, group stages)``: its stages run or reused,
+    its artifact written; never raises (a failure is the outcome's ``error``). What an
+    executor's worker calls; the members' rows are the caller's (:func:`_give_members`)."""
+    gid, members, group_names = item
+    note = note or (lambda *_: None)
     first = REGISTRY[group_names[0]]
     path = out_dir / first.group_dir / f"{safe_name(gid)}.parquet"
     configs = [(n, as_dict(cfg.stage_config(n))) for n in group_names]
@@ -176,6 +216,13 @@ def _process_group(cfg, gid, members, group_names, out_dir, from_stage, force, n
             failure.kind,
             failure.detail,
         )
+    return outcome
+
+
+def _give_members(
+    outcome: GroupOutcome, members: list[RunOutcome], group_names: tuple[str, ...]
+) -> None:
+    """The group's scalars into its members' rows, or its error."""
     for o in members:
         if outcome.error:
             o.status, o.error, o.error_kind = "error", outcome.error, outcome.error_kind
@@ -187,7 +234,6 @@ def _process_group(cfg, gid, members, group_names, out_dir, from_stage, force, n
             o.verdict_fields.update({c: v for c, v in given.items() if c in declared})
             o.row = verdict_row(o.run_id, o.test_type, "ok", "", o.verdict_fields, o.meta)
             o.stages += outcome.stages
-    return outcome
 
 
 def safe_name(text: str) -> str:

@@ -20,7 +20,31 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
-__all__ = ["map_surviving", "single_threaded_children"]
+from rollpipe.pipeline.executor import ONE_THREAD
+
+__all__ = ["LocalPool", "map_surviving", "single_threaded_children"]
+
+
+class LocalPool:
+    """The local executor (``--executor local``): :func:`map_surviving` with ``jobs``
+    spawned workers, each with one BLAS thread (:func:`single_threaded_children`)."""
+
+    name = "local pool"
+
+    def __init__(self, jobs: int) -> None:
+        self.jobs = jobs
+
+    def map(
+        self,
+        fn: Callable[[Any], Any],
+        items: list[Any],
+        on_done: Callable[[Any, Any], None],
+        on_lost: Callable[[Any, str], None],
+    ) -> None:
+        map_surviving(fn, items, self.jobs, on_done, on_lost)
+
+    def close(self) -> None:
+        """Nothing to release: each :func:`map_surviving` call has its own pool."""
 
 
 def map_surviving(
@@ -115,10 +139,10 @@ def _how_it_died(processes: list) -> str:
 @contextlib.contextmanager
 def single_threaded_children() -> Iterator[None]:
     """Environment for spawned workers: BLAS / OpenMP pools of one thread (N processes
-    x N threads thrash 2 cores)."""
-    names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-    saved = {n: os.environ.get(n) for n in names}
-    os.environ.update({n: "1" for n in names})
+    x N threads thrash 2 cores). A spawned worker is a fresh interpreter that inherits
+    it, so the variables are set before it imports numpy."""
+    saved = {n: os.environ.get(n) for n in ONE_THREAD}
+    os.environ.update(ONE_THREAD)
     try:
         yield
     finally:
