@@ -3,7 +3,7 @@
 Module-level functions (bound with ``functools.partial``) so spawned worker processes
 can load them: ``die_on`` kills its own worker process on one run, as an out-of-memory
 kill or a segfault in a native library would; ``slow`` makes each run take a while, so
-a test can interrupt a batch half-way.
+a test can interrupt a batch half-way; ``blas_env`` reports a worker's BLAS threads.
 """
 
 from __future__ import annotations
@@ -40,6 +40,12 @@ def main(config: str, out: str, jobs: int, seconds: float) -> None:
     run_pipeline(
         load_config(config), out_dir=Path(out), jobs=jobs, worker=functools.partial(slow, seconds)
     )
+
+
+def blas_env(_item) -> dict:  # noqa: ANN001
+    """The BLAS / OpenMP thread settings a worker process sees."""
+    names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    return {n: os.environ.get(n) for n in names}
 
 
 if __name__ == "__main__":
