@@ -147,3 +147,33 @@ def test_scheduler_without_the_dask_executor_is_bad_input(run_dir, config_file):
     )
     assert result.exit_code == 2
     assert "--scheduler: expected --executor dask" in result.output
+
+
+def test_runs_go_to_a_scheduler_given_by_address(run_dir, tmp_path):
+    import dask
+    import distributed
+
+    from rollpipe.pipeline.dask_pool import LOCAL_SCHEDULER
+
+    for i in range(2):
+        write_ftr(run_dir, f"r{i:02d}", frame=ftr_frame(seed=i))
+    config = tmp_path / "config.yaml"
+    config.write_text(
+        "runs: [runs/*]\nout: out\nreport:\n  plots: false\n"
+        "pipeline:\n  free_to_roll: [ingest, friction]\n"
+    )
+    with (
+        dask.config.set(LOCAL_SCHEDULER),
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=1, dashboard_address=None
+        ) as cluster,
+    ):
+        args = ["run", str(config), "--executor", "dask", "--scheduler", cluster.scheduler_address]
+        result = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "out_dask")])
+        assert result.exit_code == 0, result.output
+    result = CliRunner().invoke(app, ["run", str(config), "--out", str(tmp_path / "out_local")])
+    assert result.exit_code == 0, result.output
+    for name in ("verdicts.csv", "r00/02_friction.parquet", "r01/02_friction.parquet"):
+        assert (tmp_path / "out_dask" / name).read_bytes() == (
+            tmp_path / "out_local" / name
+        ).read_bytes()
