@@ -1,6 +1,6 @@
 """The N-run batch on a 2-worker Dask ``LocalCluster`` against ``--jobs 2``, in one run.
 
-.venv/bin/python bench/bench_dask.py [--n 100] [--config configs/example.yaml]
+.venv/bin/python bench/bench_dask.py [--n 100] [--repeat 1] [--config configs/example.yaml]
 
 The runs are those of ``bench_batch.py`` (``make_runs``: copies of the sample runs under
 new ids, each set of copies its own frequency series). Each way starts from an empty
@@ -9,7 +9,9 @@ output folder: ``--jobs 2`` (the local process pool) and ``--executor dask --job
 the timed batch, the group stages on the cluster too). The ratio is dask / local wall
 time; the scheduling overhead per run is the extra wall time of the dask batch over
 the local one, divided by N, beside what one cluster start-up costs and the round trip
-of an empty call (N no-op calls through each executor, divided by N).
+of an empty call (N no-op calls through each executor, divided by N). With
+``--repeat R`` the two ways alternate (local, dask, dask, local, ...) and each way's
+best time is taken, so a change in the machine's load does not favour one of them.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ def round_trip(executor, n: int) -> float:  # noqa: ANN001
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100, help="number of runs")
+    ap.add_argument("--repeat", type=int, default=1, help="batches per way, alternating")
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "example.yaml")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -64,13 +67,17 @@ def main() -> None:
         config.write_text(yaml.safe_dump(text, sort_keys=False))
         cfg = load_config(config)
 
-        t0 = time.perf_counter()
-        local = run_pipeline(cfg, out_dir=tmp / "out_local", jobs=2)
-        t_local = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        remote = run_pipeline(cfg, out_dir=tmp / "out_dask", jobs=2, executor="dask")
-        t_dask = time.perf_counter() - t0
-        same = [o.row for o in local.outcomes] == [o.row for o in remote.outcomes]
+        times: dict[str, list[float]] = {"local": [], "dask": []}
+        rows: dict[str, list] = {}
+        for k in range(2 * args.repeat):
+            way = ("local", "dask")[(k + k // 2) % 2]  # local, dask, dask, local, ...
+            out = tmp / f"out_{way}_{k}"
+            t0 = time.perf_counter()
+            report = run_pipeline(cfg, out_dir=out, jobs=2, executor=way)
+            times[way].append(time.perf_counter() - t0)
+            rows[way] = [o.row for o in report.outcomes]
+        t_local, t_dask = min(times["local"]), min(times["dask"])
+        same = rows["local"] == rows["dask"]
 
         t0 = time.perf_counter()
         cluster = DaskExecutor(jobs=2)
@@ -82,7 +89,9 @@ def main() -> None:
         rt_local = round_trip(LocalPool(2), args.n)  # includes spawning its two workers
 
     n = len(ids)
-    print(f"{n} runs ({args.config.name}), one repeat each, {os.cpu_count()} cores:")
+    print(f"{n} runs ({args.config.name}), {args.repeat} repeat(s) each, {os.cpu_count()} cores:")
+    for way, ts in times.items():
+        print(f"  {way:5s} batches: " + ", ".join(f"{t:.2f}" for t in ts) + " s")
     print(f"  --jobs 2 (local pool)           : {t_local:8.2f} s")
     print(
         f"  --executor dask --jobs 2        : {t_dask:8.2f} s   dask / local {t_dask / t_local:5.2f}"
