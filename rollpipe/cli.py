@@ -77,6 +77,18 @@ def run(
             "--dry-run", help="List per run and stage what would run and why; write nothing."
         ),
     ] = False,
+    executor: Annotated[
+        str,
+        typer.Option(
+            "--executor",
+            help="local (a process pool of --jobs workers) or dask (a cluster: --scheduler, "
+            "else a LocalCluster of --jobs workers; needs rollpipe[dask]).",
+        ),
+    ] = "local",
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", help="Dask scheduler address (tcp://HOST:8786)."),
+    ] = None,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
     """Run the configured stages over every run; write artifacts and the verdict table."""
@@ -108,6 +120,8 @@ def run(
                     jobs=jobs,
                     progress=view.update,
                     on_start=view.start,
+                    executor=executor,
+                    scheduler=scheduler,
                 )
     except Exception as exc:
         _fail(exc)
