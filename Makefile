@@ -48,9 +48,14 @@ hidden: $(STAMP)
 # and the config by `rollpipe run-one` (the command an array job of a cluster scheduler
 # calls per run), so -j N parallelises and a rerun redoes only the runs whose inputs
 # changed; then `rollpipe merge` writes verdicts.parquet/.csv, the groups and report.md.
+# Bare data files (no sidecar: metadata from the config's run_log / meta_defaults) are
+# targets too; give RUN_LOG=FILE so that editing the run log redoes the runs (make cannot
+# read the config), and a run log inside RUNS is not taken for a run.
 ROLLPIPE ?= $(BIN)/rollpipe
+RUN_LOG ?=
 ifdef RUNS
-RUN_IDS := $(sort $(basename $(notdir $(wildcard $(RUNS)/*.csv $(RUNS)/*.parquet))))
+RUN_FILES := $(filter-out $(RUN_LOG) $(abspath $(RUN_LOG)),$(wildcard $(RUNS)/*.csv $(RUNS)/*.parquet $(RUNS)/*.mat))
+RUN_IDS := $(sort $(basename $(notdir $(RUN_FILES))))
 ROW_FILES := $(foreach r,$(RUN_IDS),$(OUT)/verdict_rows/$(r).json)
 endif
 
@@ -64,6 +69,19 @@ $(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG)
 	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
 
 $(OUT)/verdict_rows/%.json: $(RUNS)/%.parquet $(RUNS)/%.yaml $(CONFIG)
+	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(RUNS)/%.yaml $(CONFIG)
+	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+
+# without a sidecar (make takes the first rule whose prerequisites exist)
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(CONFIG) $(RUN_LOG)
+	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.parquet $(CONFIG) $(RUN_LOG)
+	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(CONFIG) $(RUN_LOG)
 	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
 
 # the recovery grid of the turbulence-driven damping (issue 11): docs/VALIDATION.md

@@ -192,3 +192,34 @@ def test_run_one_records_an_error_row_and_merge_exits_2_for_it(run_dir, tmp_path
     assert merged.exit_code == 2, merged.output
     table = pd.read_parquet(out / "verdicts.parquet").set_index("run_id")
     assert table.loc["bad", "status"] == "error" and table.loc["r00", "status"] == "ok"
+
+
+def test_make_batch_takes_bare_data_files_with_a_run_log(tmp_path):
+    """Runs without sidecars, their metadata from the config's run log (issue 17): each is
+    a make target; the log in the runs folder is not taken for a run, and editing it
+    (RUN_LOG=) redoes the runs."""
+    from tests.conftest import FTR_META
+
+    run_dir = tmp_path / "runs"
+    run_dir.mkdir()
+    ids = ["b00", "b01"]
+    for i, run_id in enumerate(ids):
+        ftr_frame(seed=i).to_csv(run_dir / f"{run_id}.csv", index=False)
+    log = run_dir / "log.csv"
+    pd.DataFrame([{"run_id": r, **FTR_META} for r in ids]).to_csv(log, index=False)
+    config = tmp_path / "config.yaml"
+    config.write_text(CONFIG + "run_log: runs/log.csv\n")
+    out = tmp_path / "out"
+    make = [
+        "make", "-C", str(ROOT), "-j", "2", "batch", f"RUNS={run_dir}", f"OUT={out}",
+        f"CONFIG={config}", f"RUN_LOG={log}", f"ROLLPIPE={sys.executable} -m rollpipe",
+    ]  # fmt: skip
+    first = subprocess.run(make, env=_env(), capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.count(" run-one ") == 2 and "log.csv --out" not in first.stdout
+    table = pd.read_parquet(out / "verdicts.parquet")
+    assert sorted(table["run_id"]) == ids and (table["status"] == "ok").all()
+    time.sleep(1.1)  # make compares modification times
+    log.write_text(log.read_text())
+    again = subprocess.run(make, env=_env(), capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and again.stdout.count(" run-one ") == 2
