@@ -43,7 +43,9 @@ from rollpipe.config import load_config as _load_yaml_config
 from rollpipe.errors import RollpipeError, one_line
 from rollpipe.io.runfile import read_run as _read_run_file
 from rollpipe.pipeline.batch import find_runs, output_dir, run_pipeline
-from rollpipe.pipeline.runs import analyze_frame, nan_policy, plan_run
+from rollpipe.pipeline.groups import plan_groups
+from rollpipe.pipeline.runs import analyze_frame, nan_policy, plan_run_outcome
+from rollpipe.stages import REGISTRY
 
 __all__ = ["PlanEntry", "Result", "analyze", "load_config", "plan", "read_run", "run"]
 
@@ -275,17 +277,26 @@ def plan(
     to_stage: str | None = None,
     force: bool = False,
 ) -> list[PlanEntry]:
-    """``rollpipe run --dry-run``: per run and run-level stage, what :func:`run` would
-    do and why, writing nothing (group stages run whenever a member changed)."""
+    """``rollpipe run --dry-run``: per run and run-level stage, then per group (a
+    forced-oscillation series, a campaign) and group stage, what :func:`run` would do and
+    why, writing nothing. A group's entry is named ``<group folder>/<group id>``."""
     cfg = load_config(config)
     refs = find_runs(cfg, [runs] if isinstance(runs, str) else runs)
     out_dir = output_dir(cfg, out)
     entries = []
+    outcomes, changed = [], set()
     for ref in refs:
         try:
-            steps = plan_run(ref, cfg, out_dir, from_stage, to_stage, force)
+            steps, outcome = plan_run_outcome(ref, cfg, out_dir, from_stage, to_stage, force)
         except RollpipeError as exc:
             entries.append(PlanEntry(ref.stem, "", "error", one_line(exc)))
             continue
         entries += [PlanEntry(ref.stem, *step) for step in steps]
+        outcomes.append(outcome)
+        if any(action == "run" for _, action, _ in steps):
+            changed.add(outcome.run_id)
+    for gid, stage, action, why in plan_groups(
+        cfg, outcomes, changed, out_dir, from_stage, to_stage, force
+    ):
+        entries.append(PlanEntry(f"{REGISTRY[stage].group_dir}/{gid}", stage, action, why))
     return entries

@@ -148,18 +148,20 @@ def print_raw_inspect(path, frame, suggestions: list, problem: str) -> None:
 
 
 def print_plan(entries) -> int:
-    """A dry run (``rollpipe.api.plan``): one line per run and stage, then the count;
-    returns the exit code (2 if a run could not be read)."""
+    """A dry run (``rollpipe.api.plan``): one line per run (or group) and stage, then the
+    counts; returns the exit code (2 if a run could not be read)."""
     width = max((len(e.run_id) for e in entries), default=0)
     for e in entries:
         print(f"{e.run_id:<{width}}  {e.stage or '-':<18}  {e.action:<5}  {e.reason}")
     n_run = sum(e.action == "run" for e in entries)
     n_bad = sum(e.action == "error" for e in entries)
-    n_runs = len({e.run_id for e in entries})
+    n_runs = len({e.run_id for e in entries if "/" not in e.run_id})
+    n_groups = len({e.run_id for e in entries if "/" in e.run_id})
     bad = f", {n_bad} run{'s' * (n_bad != 1)} unreadable" if n_bad else ""
+    groups = f" and {n_groups} group{'s' * (n_groups != 1)}" if n_groups else ""
     print(
-        f"dry run: {n_run} of {len(entries) - n_bad} stages of {n_runs} runs would run{bad}; "
-        "nothing written"
+        f"dry run: {n_run} of {len(entries) - n_bad} stages of {n_runs} runs{groups} would "
+        f"run{bad}; nothing written"
     )
     return 2 if n_bad else 0
 

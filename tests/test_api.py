@@ -211,3 +211,33 @@ def test_dry_run_names_an_unreadable_run(tmp_path: Path):
     assert re.search(r"^bad\s+-\s+error\s+.*bad\.csv", result.output, flags=re.M), result.output
     assert "1 run unreadable" in result.output
     assert not (tmp_path / "out").exists()
+
+
+def test_dry_run_lists_the_group_stages_and_why(tmp_path: Path):
+    """A forced-oscillation series: its group stages run where the artifact is missing,
+    are up to date after a run, and run again when a member run would (its input
+    changed)."""
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    for f in ("1.0", "2.0"):
+        for ext in ("csv", "yaml"):
+            src = ROOT / "sample_runs" / f"fo_sway_a25_f{f}hz.{ext}"
+            (runs / src.name).write_bytes(src.read_bytes())
+    config = tmp_path / "c.yaml"
+    config.write_text(
+        "runs: [runs/*]\nreport: {plots: false}\npipeline:\n  forced_oscillation: "
+        "[ingest, frequency_response, atf_fit, compare]\n"
+    )
+    out = tmp_path / "out"
+    groups = lambda: [e for e in rollpipe.api.plan(config, out=out) if "/" in e.run_id]  # noqa: E731
+    first = groups()
+    assert {e.stage for e in first} == {"atf_fit", "compare"}
+    assert {(e.action, e.reason) for e in first} == {("run", "missing artifact")}
+    assert all(e.run_id.startswith("series/") for e in first)
+    rollpipe.api.run(config, out=out)
+    assert {(e.action, e.reason) for e in groups()} == {("skip", "up to date")}
+    csv = runs / "fo_sway_a25_f1.0hz.csv"
+    csv.write_text(csv.read_text().replace("\n0.0", "\n0.0000", 1))
+    again = groups()
+    assert {e.action for e in again} == {"run"}
+    assert all(e.reason.startswith("member run(s) change: fo_sway_a25_f1.0hz") for e in again)

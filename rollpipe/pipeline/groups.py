@@ -16,15 +16,16 @@ from typing import Any
 
 import pandas as pd
 
+from rollpipe._version import __version__, code_hash
 from rollpipe.config import Config
 from rollpipe.io.artifacts import read_artifact
 from rollpipe.io.metadata import TEST_TYPES
 from rollpipe.io.plotdata import load_plot_data, save_plot_data
 from rollpipe.options import as_dict
-from rollpipe.pipeline.cache import base_info, stage_key
+from rollpipe.pipeline.cache import base_info, is_fresh, stage_key
 from rollpipe.pipeline.executor import Executor
 from rollpipe.pipeline.failures import classify_failure
-from rollpipe.pipeline.loop import Figures, Produced, Step, run_steps
+from rollpipe.pipeline.loop import Figures, Produced, Step, plan_steps, run_steps
 from rollpipe.pipeline.outcomes import GroupOutcome, ProgressFn, RunOutcome
 from rollpipe.plots import group_figures
 from rollpipe.stages import REGISTRY
@@ -71,20 +72,7 @@ def process_groups(
     groups run on its workers (a Dask cluster), else here, one after the other.
     """
     note = progress or (lambda *_: None)
-    work: list[tuple[str, list[RunOutcome], tuple[str, ...]]] = []
-    for test_type in TEST_TYPES:
-        all_names = tuple(getattr(cfg.pipeline, test_type))
-        group_names = tuple(n for n in all_names if REGISTRY[n].level == "group")
-        if not group_names:
-            continue
-        if to_stage is not None and to_stage in all_names and to_stage not in group_names:
-            continue
-        first = REGISTRY[group_names[0]]
-        runs = [o for o in outcomes if o.status == "ok" and o.test_type == test_type and o.complete]
-        groups: dict[str, list[RunOutcome]] = {}
-        for o in runs:
-            groups.setdefault(first.group_key(o.meta), []).append(o)
-        work += [(gid, members, group_names) for gid, members in sorted(groups.items())]
+    work = _group_work(cfg, outcomes, to_stage)
     call = functools.partial(
         run_group, cfg=cfg, out_dir=out_dir, from_stage=from_stage, force=force
     )
@@ -176,6 +164,71 @@ class _GroupWork:
         return Produced(table if table is not None else pd.DataFrame(), info, figures)
 
 
+def _group_work(
+    cfg: Config, outcomes: list[RunOutcome], to_stage: str | None
+) -> list[tuple[str, list[RunOutcome], tuple[str, ...]]]:
+    """The groups of finished runs: ``(group id, members, group stages)``, sorted."""
+    work: list[tuple[str, list[RunOutcome], tuple[str, ...]]] = []
+    for test_type in TEST_TYPES:
+        all_names = tuple(getattr(cfg.pipeline, test_type))
+        group_names = tuple(n for n in all_names if REGISTRY[n].level == "group")
+        if not group_names:
+            continue
+        if to_stage is not None and to_stage in all_names and to_stage not in group_names:
+            continue
+        first = REGISTRY[group_names[0]]
+        runs = [o for o in outcomes if o.status == "ok" and o.test_type == test_type and o.complete]
+        groups: dict[str, list[RunOutcome]] = {}
+        for o in runs:
+            groups.setdefault(first.group_key(o.meta), []).append(o)
+        work += [(gid, members, group_names) for gid, members in sorted(groups.items())]
+    return work
+
+
+def _group_step(item, cfg: Config, out_dir: Path) -> tuple[Path, list, str]:  # noqa: ANN001
+    """A group's artifact path, its stages' configs and its stage key."""
+    gid, members, group_names = item
+    first = REGISTRY[group_names[0]]
+    path = out_dir / first.group_dir / f"{safe_name(gid)}.parquet"
+    configs = [(n, as_dict(cfg.stage_config(n))) for n in group_names]
+    key = stage_key("group", [("members", {o.run_id: o.last_key for o in members}), *configs])
+    return path, configs, key
+
+
+def plan_groups(
+    cfg: Config,
+    outcomes: list[RunOutcome],
+    changed: set[str],
+    out_dir: Path,
+    from_stage: str | None = None,
+    to_stage: str | None = None,
+    force: bool = False,
+) -> list[tuple[str, str, str, str]]:
+    """What :func:`process_groups` would do, writing nothing: ``(group id, stage, action,
+    reason)``; ``changed`` holds the runs whose run-level stages would run."""
+    plan = []
+    for item in _group_work(cfg, outcomes, to_stage):
+        gid, members, group_names = item
+        path, _, key = _group_step(item, cfg, out_dir)
+        redo = sorted(o.run_id for o in members if o.run_id in changed)
+
+        def explain(info, key=key, redo=redo) -> str:  # noqa: ANN001
+            if info is None:
+                return "missing artifact"
+            if is_fresh(info, key):
+                return "up to date"
+            if redo:
+                return "member run(s) change: " + ", ".join(redo)
+            if info.get("version") != __version__ or info.get("code_hash") != code_hash():
+                return "code changed"
+            return "config or members changed"
+
+        step = Step(group_names, key, path, lambda: None, lambda info: None, explain=explain)
+        step_force = force or (from_stage in group_names)
+        plan += [(gid, *entry) for entry in plan_steps([step], force=step_force)]
+    return plan
+
+
 def run_group(
     item: tuple[str, list[RunOutcome], tuple[str, ...]],
     cfg: Config,
@@ -190,9 +243,7 @@ def run_group(
     gid, members, group_names = item
     note = note or (lambda *_: None)
     first = REGISTRY[group_names[0]]
-    path = out_dir / first.group_dir / f"{safe_name(gid)}.parquet"
-    configs = [(n, as_dict(cfg.stage_config(n))) for n in group_names]
-    key = stage_key("group", [("members", {o.run_id: o.last_key for o in members}), *configs])
+    path, configs, key = _group_step(item, cfg, out_dir)
     outcome = GroupOutcome(gid, [o.run_id for o in members], path)
     work = _GroupWork(cfg, gid, members, group_names, path, configs, key, outcome)
 

@@ -277,9 +277,25 @@ def plan_run(
     """What :func:`process_run` would do to each stage, writing nothing:
     ``(stage, run | skip | reuse, reason)`` (:func:`~rollpipe.pipeline.cache.stale_reason`).
     Raises what reading the run raises (a run never ingested is read)."""
+    return plan_run_outcome(ref, cfg, out_dir, from_stage, to_stage, force)[0]
+
+
+def plan_run_outcome(
+    ref: RunRef,
+    cfg: Config,
+    out_dir: Path,
+    from_stage: str | None = None,
+    to_stage: str | None = None,
+    force: bool = False,
+) -> tuple[list[tuple[str, str, str]], RunOutcome]:
+    """:func:`plan_run` and the outcome the run would have for its groups (metadata,
+    test type, its last stage's key, whether every run-level stage is in the list)."""
     work = _RunWork(ref, cfg, out_dir, RunOutcome(ref.stem, ref.label, "", "ok"))
-    steps, _ = _prepare(work, out_dir, from_stage, to_stage, force)
-    return plan_steps(steps, force=force)
+    steps, stop = _prepare(work, out_dir, from_stage, to_stage, force)
+    if steps:
+        work.outcome.last_key = steps[-1].key
+    work.outcome.complete = stop == len(work.names)
+    return plan_steps(steps, force=force), work.outcome
 
 
 def analyze_frame(
