@@ -1,3 +1,0 @@
-from rollpipe.cli import main
-
-main()

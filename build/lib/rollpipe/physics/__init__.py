@@ -1,1 +1,0 @@
-"""Pure functions on arrays: kinematics, differentiation, harmonic fits, rig physics."""
