@@ -98,6 +98,19 @@ def child_env() -> dict[str, str]:
     return env
 
 
+def copied_campaign(tmp: Path, n: int, config_src: Path) -> tuple[Path, list[str], Path]:
+    """``n`` sample-run copies in ``tmp/runs`` and ``config_src`` pointed at them (its
+    other settings as they are): (runs folder, run ids, config path)."""
+    run_dir = tmp / "runs"
+    run_dir.mkdir()
+    ids = make_runs(n, run_dir)
+    text = yaml.safe_load(config_src.read_text()) or {}
+    text["runs"] = [str(run_dir / "*")]
+    config = tmp / "config.yaml"
+    config.write_text(yaml.safe_dump(text, sort_keys=False))
+    return run_dir, ids, config
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100, help="number of runs")
@@ -105,14 +118,7 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        run_dir = tmp / "runs"
-        run_dir.mkdir()
-        ids = make_runs(args.n, run_dir)
-        # the config's runs pointed at the copies (its other settings as they are)
-        text = yaml.safe_load(args.config.read_text()) or {}
-        text["runs"] = [str(run_dir / "*")]
-        config = tmp / "config.yaml"
-        config.write_text(yaml.safe_dump(text, sort_keys=False))
+        run_dir, ids, config = copied_campaign(tmp, args.n, args.config)
         cfg = load_config(config)
 
         serial, timers = timed_serial(cfg, tmp / "out1")

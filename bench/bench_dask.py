@@ -23,12 +23,10 @@ import tempfile
 import time
 from pathlib import Path
 
-import yaml
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.bench_batch import make_runs  # noqa: E402
+from bench.bench_batch import copied_campaign  # noqa: E402
 from rollpipe.config import load_config  # noqa: E402
 from rollpipe.pipeline import run_pipeline  # noqa: E402
 from rollpipe.pipeline.dask_pool import DaskExecutor  # noqa: E402
@@ -58,13 +56,7 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        run_dir = tmp / "runs"
-        run_dir.mkdir()
-        ids = make_runs(args.n, run_dir)
-        text = yaml.safe_load(args.config.read_text()) or {}
-        text["runs"] = [str(run_dir / "*")]
-        config = tmp / "config.yaml"
-        config.write_text(yaml.safe_dump(text, sort_keys=False))
+        run_dir, ids, config = copied_campaign(tmp, args.n, args.config)
         cfg = load_config(config)
 
         times: dict[str, list[float]] = {"local": [], "dask": []}
