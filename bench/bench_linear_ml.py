@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +48,7 @@ def main() -> None:
     )
     print(f"| least squares (1, phi, p_hat) | {t_ls * 1000:.1f} ms | D {d_ls:+.4f} |")
     print(f"ratio ML / LS: {t_ml / t_ls:.0f}x")
-    cell = validate_ml.replace(validate_ml.CENTRE, duration_s=60.0)
+    cell = replace(validate_ml.CENTRE, duration_s=60.0)
     frame, meta, bearing = validate_ml.simulate(cell, 0)
 
     def with_bearing() -> dict:

@@ -35,7 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rollpipe.models.linear_ml import RigConstants, _forcing_psd  # noqa: E402
+from rollpipe.models.linear_ml import RigConstants, _forcing_psd, rig_response  # noqa: E402
 from rollpipe.physics.kinematics import bearing_radial_load  # noqa: E402
 from rollpipe.sim.ftr import simulate_ftr_run  # noqa: E402
 from rollpipe.sim.presets import SAMPLE_EFFECTS, ftr_spec  # noqa: E402
@@ -167,7 +167,7 @@ def cramer_rao(
         S_all = _forcing_psd(order, th, w_all)
         tot = D + d_visc
         for _ in range(200):
-            G = 1.0 / (rig.alpha * K - w_all**2 - 1j * w_all * rig.alpha * tot * rig.beta)
+            G = rig_response(K, tot, w_all, rig)
             f = (w_all * rig.alpha) ** 2 * np.abs(G) ** 2 * S_all
             var_p = dt / math.pi * float(np.sum(f) * (w_all[1] - w_all[0]))
             d_c = (
@@ -183,7 +183,7 @@ def cramer_rao(
 
     def sigma(th):
         K, D = th[0], total_damping(th)
-        G = 1.0 / (rig.alpha * K - w * w - 1j * w * rig.alpha * D * rig.beta)
+        G = rig_response(K, D, w, rig)
         v = np.stack([rig.alpha * G, -(w * w) * G])
         S = _forcing_psd(order, th, w)
         out = S[:, None, None] * v.T[:, :, None] * v.T.conj()[:, None, :]

@@ -19,13 +19,14 @@ viscous coefficient from the friction stage, static friction, stick-slip) is sim
 with candidate parameters ``theta`` (the aerodynamic ``K`` and ``D``, the turbulence's
 Gauss-Markov parameters, the two noise levels), ``S`` times with fixed random streams,
 and the auxiliary estimator refitted on each; ``theta`` solves
-``mean_S theta_hat_sim(theta) = theta_hat`` (fixed-point iteration: the binding function
-is close to a shift). It is consistent where the simulator is the data's model (the
+``mean_S theta_hat_sim(theta) = theta_hat`` (Newton's method on ``K``, ``D`` and the
+turbulence's parameters together, a finite-difference Jacobian updated by Broyden's rule;
+the noise levels bind as the identity). It is consistent where the simulator is the data's model (the
 aux estimator's probability limit is a smooth, invertible function of ``theta``), and the
 bearing is used as a torque, never as an equivalent viscous term. The covariance is
-``J^-1 C J^-T (1 + 1/S)`` with ``C`` the auxiliary Cramer-Rao covariance of ``(K, D)`` on
-the record and ``J`` the binding function's Jacobian, measured by perturbing ``K`` and
-``D`` with the same streams.
+``J^-1 C J^-T (1 + 1/S)`` with ``C`` the auxiliary Cramer-Rao covariance of those
+parameters on the record and ``J`` the binding function's Jacobian, measured at the
+solution by perturbing each of them with the same streams.
 
 The simulator is a semi-implicit Euler scalar loop on a fine grid (numba: dozens of
 simulations of 10^5 steps per run; the same loop in Python costs ~1 s each).
@@ -188,7 +189,8 @@ class BearingML:
     replicas : int
         Simulated records per evaluation of the binding function (``S``).
     iterations : int
-        Fixed-point iterations.
+        Largest number of Newton steps (fewer once the record's auxiliary ``K`` and ``D``
+        are met within 0.1 of their standard errors).
     seed : int
         Seed of the simulations' streams (the estimate is a deterministic function of
         the record and the seed).
@@ -334,8 +336,7 @@ class BearingML:
         for r in range(self.replicas):
             rng = np.random.default_rng([self.seed, r])
             phi, cl, st = simulate_record(t.size, dt, rig, theta, like.order, bearing, rng)
-            start = OrderFit(like.order, theta, like.nll, like.cov, like.fit_p)
-            fits.append(self.aux.refit(t, phi, cl, rig, start).theta)
+            fits.append(self.aux.refit(t, phi, cl, rig, like.order, theta))
             stuck.append(st)
         return np.mean(fits, axis=0), float(np.mean(stuck))
 

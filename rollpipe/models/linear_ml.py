@@ -118,11 +118,17 @@ def _forcing_psd(order: int, theta: NDArray, w: NDArray) -> NDArray:
     return s / ((wf * wf - w * w) ** 2 + (2.0 * zf * wf * w) ** 2)
 
 
+def rig_response(K: float, D: float, omega: NDArray, rig: RigConstants) -> NDArray:
+    """``G = 1 / (alpha K - omega^2 - i omega alpha D beta)``: roll angle per unit
+    ``alpha``-scaled moment of the linear rig (module doc)."""
+    return 1.0 / (rig.alpha * K - omega * omega - 1j * omega * rig.alpha * D * rig.beta)
+
+
 def _terms(order: int, theta: NDArray, sp: _Spectra, rig: RigConstants):
     K, D = theta[0], theta[1]
     n1, n2 = _exp(theta[-2]), _exp(theta[-1])
     w = sp.omega
-    G = 1.0 / (rig.alpha * K - w * w - 1j * w * rig.alpha * D * rig.beta)
+    G = rig_response(K, D, w, rig)
     v1, v2 = rig.alpha * G, -(w * w) * G
     z1 = sp.y1 - G * sp.u
     z2 = sp.y2 - (-K + 1j * w * D * rig.beta) * G * sp.u
@@ -291,28 +297,26 @@ class LinearRollML:
         phi_rad: NDArray,
         cl: NDArray,
         rig: RigConstants,
-        like: OrderFit,
-    ) -> OrderFit:
-        """One order's fit of another record, started from ``like`` (no standard errors).
+        order: int,
+        theta: NDArray,
+    ) -> NDArray:
+        """The parameters of forcing order ``order`` on another record, started from
+        ``theta`` (no standard errors).
 
         For records simulated near a fitted one (indirect inference,
-        :mod:`rollpipe.models.bearing_ml`): the band is this estimator's fitted band, the
-        order ``like``'s, and one quasi-Newton descent from ``like``'s parameters
-        replaces the multi-start search.
+        :mod:`rollpipe.models.bearing_ml`): the band is this estimator's fitted band, and
+        one quasi-Newton descent from ``theta`` replaces the multi-start search.
         """
         self._check()
         t = np.asarray(time_s, dtype=float)
         dt = float(np.median(np.diff(t)))
         sp = spectra(dt, np.asarray(phi_rad, float), np.asarray(cl, float), None, self.band_hz_)
-        return self._fit_order(
-            like.order,
-            sp,
-            rig,
-            like.theta[0],
-            like.theta[1],
-            z_start=_to_z(like.theta, rig),
-            with_cov=False,
+        res = optimize.minimize(
+            lambda z: neg_log_likelihood(order, _from_z(z, rig), sp, rig),
+            _to_z(theta, rig),
+            method="BFGS",
         )
+        return _from_z(res.x, rig)
 
     def _fit_order(
         self,
@@ -321,20 +325,12 @@ class LinearRollML:
         rig: RigConstants,
         K0: float,
         D0: float,
-        z_start: NDArray | None = None,
-        with_cov: bool = True,
     ) -> OrderFit:
         def natural(z: NDArray) -> NDArray:
             return _from_z(z, rig)
 
         def fun(theta: NDArray) -> float:
             return neg_log_likelihood(order, theta, sp, rig)
-
-        if z_start is not None:
-            res = optimize.minimize(lambda z: fun(natural(z)), z_start, method="BFGS")
-            theta = natural(res.x)
-            nan = np.full((theta.size, theta.size), np.nan)
-            return OrderFit(order, theta, float(res.fun), nan, math.nan)
 
         w = sp.omega
         wn0 = math.sqrt(max(rig.alpha * K0, 1e-6))
@@ -375,9 +371,6 @@ class LinearRollML:
                 best = res
         z = best.x
         theta = natural(z)
-        if not with_cov:
-            nan = np.full((theta.size, theta.size), np.nan)
-            return OrderFit(order, theta, float(best.fun), nan, math.nan)
         # observed information in the well-scaled coordinates; a nuisance the band cannot
         # see (an encoder noise below the signal everywhere) is a flat direction: the
         # pseudo-inverse leaves it out instead of blowing up, and it does not correlate
@@ -400,7 +393,7 @@ class LinearRollML:
         S1 = _forcing_psd(order, th, sp.omega)
         K, D = th[0], th[1]
         w = sp.omega
-        G = 1.0 / (rig.alpha * K - w * w - 1j * w * rig.alpha * D * rig.beta)
+        G = rig_response(K, D, w, rig)
         model = S1 * np.abs(w * w * G) ** 2
         ratio = np.median(np.abs(sp.y2) ** 2) / max(float(np.median(model)), 1e-300)
         return math.log(max(ratio, 1e-300))
