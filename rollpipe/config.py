@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from rollpipe.errors import ConfigError, did_you_mean
+from rollpipe.errors import ConfigError, did_you_mean, yaml_syntax_error
 from rollpipe.io.source import RunSource, build_source
 from rollpipe.options import as_dict, build, option
 from rollpipe.stages import REGISTRY, check_contracts, unknown_stage_message, validate_order
@@ -88,11 +88,7 @@ def load_config(path: str | Path) -> Config:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError(
-            f"{path}: YAML syntax error{where}: {getattr(exc, 'problem', None) or 'invalid YAML'}"
-        ) from None
+        raise ConfigError(f"{path}: {yaml_syntax_error(exc)}") from None
     if data is None:
         data = {}
     if not isinstance(data, dict):

@@ -33,3 +33,11 @@ def one_line(exc: BaseException) -> str:
 class NotFittedError(ValueError, AttributeError):
     """An estimator was used before ``fit`` (scikit-learn's convention: a programming
     error, not bad input, so it is not a :class:`RollpipeError`)."""
+
+
+def yaml_syntax_error(exc: BaseException) -> str:
+    """``YAML syntax error at line L, column C: <problem>`` of a ``yaml.YAMLError``
+    (the position where the parser gives one)."""
+    mark = getattr(exc, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    return f"YAML syntax error{where}: {getattr(exc, 'problem', None) or 'invalid YAML'}"

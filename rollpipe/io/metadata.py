@@ -9,7 +9,7 @@ from typing import Any
 
 import yaml
 
-from rollpipe.errors import RunDataError
+from rollpipe.errors import RunDataError, yaml_syntax_error
 
 TEST_TYPES = ("free_to_roll", "forced_oscillation")
 MOTIONS = ("roll", "pitch", "yaw", "sway")
@@ -182,10 +182,7 @@ def load_yaml_text(text: str, source: str) -> Any:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise RunDataError(f"{source}: YAML syntax error{where}: {problem}") from None
+        raise RunDataError(f"{source}: {yaml_syntax_error(exc)}") from None
     except RecursionError:
         raise RunDataError(
             f"{source}: metadata: expected plain keys and values, found nesting too deep to read"

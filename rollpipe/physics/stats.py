@@ -214,6 +214,17 @@ def spectral_covariance(
     return bread @ M @ bread * n_used / max(n_used - p, 1)
 
 
+#: the median absolute deviation of a normal sample over its standard deviation, inverted
+MAD_TO_SD = 1.4826
+
+
+def mad_scale(x: ArrayLike) -> float:
+    """Robust standard deviation: ``1.4826 x`` the median absolute deviation from the
+    median (the standard deviation for normal data; spikes barely move it)."""
+    v = np.asarray(x, dtype=float)
+    return MAD_TO_SD * float(np.median(np.abs(v - np.median(v))))
+
+
 def huber_fit(
     design: ArrayLike, y: ArrayLike, c: float = 1.345, n_iter: int = 20
 ) -> tuple[NDArray, NDArray, NDArray]:
@@ -229,7 +240,7 @@ def huber_fit(
     coef = np.linalg.lstsq(x, yv, rcond=None)[0]
     for _ in range(n_iter):
         r = yv - x @ coef
-        scale = 1.4826 * np.median(np.abs(r - np.median(r)))
+        scale = mad_scale(r)
         if scale <= 0:
             break
         a = np.abs(r) / (c * scale)

@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from rollpipe.errors import ConfigError, did_you_mean
+from rollpipe.errors import ConfigError, did_you_mean, yaml_syntax_error
 from rollpipe.plain import plain
 from rollpipe.sim.schema import (
     AERO_MODELS,
@@ -322,10 +322,7 @@ def load_spec(path: str | Path) -> list[Any]:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or "invalid YAML"
-        raise ConfigError(f"{source}: YAML syntax error{at}: {problem}") from None
+        raise ConfigError(f"{source}: {yaml_syntax_error(exc)}") from None
     return parse_spec(data, source)
 
 

@@ -33,6 +33,7 @@ from scipy.ndimage import median_filter
 
 from rollpipe.models.bearing_ml import Bearing, BearingML
 from rollpipe.models.linear_ml import RigConstants
+from rollpipe.physics.stats import mad_scale
 from rollpipe.stages.handoffs import BearingTorque
 
 RIG_KEYS = ("ixx_kgm2", "qbar_pa", "area_m2", "span_m", "velocity_mps")
@@ -57,7 +58,7 @@ def despike(x: np.ndarray, width: int = 7, z: float = 8.0) -> np.ndarray:
     """Replace isolated spikes (robust z above ``z`` against a running median) by it."""
     med = median_filter(x, size=width, mode="nearest")
     dev = x - med
-    mad = 1.4826 * float(np.median(np.abs(dev - np.median(dev))))
+    mad = mad_scale(dev)
     if mad <= 0:
         return x
     return np.where(np.abs(dev) > z * mad, med, x)

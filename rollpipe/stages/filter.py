@@ -50,11 +50,10 @@ from rollpipe.models.fuzzy_fitting import (
     target_values,
 )
 from rollpipe.options import option
-from rollpipe.physics.stats import r2_score
+from rollpipe.physics.stats import mad_scale, r2_score
 from rollpipe.stages.base import Contract, StageResult, StageSpec
 
 COLUMNS = ("kept", "removed_in_pass")
-MAD_TO_SD = 1.4826
 
 
 @dataclass(frozen=True)
@@ -130,7 +129,7 @@ def run(
     for k, thr in enumerate(thresholds, start=1):
         resid = y - pred
         if cfg.mode == "mad":
-            scale = MAD_TO_SD * float(np.median(np.abs(resid - np.median(resid))))
+            scale = mad_scale(resid)
             score = np.abs(resid) / scale if scale > 0 else np.zeros(n)
         else:
             scale = float("nan")
