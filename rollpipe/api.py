@@ -44,7 +44,7 @@ from rollpipe.errors import RollpipeError, one_line
 from rollpipe.io.runfile import read_run as _read_run_file
 from rollpipe.pipeline.batch import find_runs, output_dir, run_pipeline
 from rollpipe.pipeline.groups import plan_groups
-from rollpipe.pipeline.runs import analyze_frame, nan_policy, plan_run_outcome
+from rollpipe.pipeline.runs import analyze_frame, nan_policy, plan_run
 from rollpipe.stages import REGISTRY
 
 __all__ = ["PlanEntry", "Result", "analyze", "load_config", "plan", "read_run", "run"]
@@ -287,7 +287,7 @@ def plan(
     outcomes, changed = [], set()
     for ref in refs:
         try:
-            steps, outcome = plan_run_outcome(ref, cfg, out_dir, from_stage, to_stage, force)
+            steps, outcome = plan_run(ref, cfg, out_dir, from_stage, to_stage, force)
         except RollpipeError as exc:
             entries.append(PlanEntry(ref.stem, "", "error", one_line(exc)))
             continue

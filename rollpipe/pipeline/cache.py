@@ -40,6 +40,11 @@ def is_fresh(info: dict[str, Any] | None, key: str) -> bool:
     return info is not None and info.get("stage_key") == key
 
 
+def code_changed(info: dict[str, Any]) -> bool:
+    """The artifact was written by another version or code (its ``version``/``code_hash``)."""
+    return info.get("version") != __version__ or info.get("code_hash") != code_hash()
+
+
 def stale_reason(
     info: dict[str, Any] | None, key: str, input_hash: str, config: dict[str, Any]
 ) -> str:
@@ -53,7 +58,7 @@ def stale_reason(
         return "up to date"
     if info.get("input_hash") != input_hash:
         return "input changed"
-    if info.get("version") != __version__ or info.get("code_hash") != code_hash():
+    if code_changed(info):
         return "code changed"
     if info.get("config") != json.loads(to_json(config)):
         return "config changed"

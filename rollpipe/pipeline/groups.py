@@ -16,13 +16,12 @@ from typing import Any
 
 import pandas as pd
 
-from rollpipe._version import __version__, code_hash
 from rollpipe.config import Config
 from rollpipe.io.artifacts import read_artifact
 from rollpipe.io.metadata import TEST_TYPES
 from rollpipe.io.plotdata import load_plot_data, save_plot_data
 from rollpipe.options import as_dict
-from rollpipe.pipeline.cache import base_info, is_fresh, stage_key
+from rollpipe.pipeline.cache import base_info, code_changed, is_fresh, stage_key
 from rollpipe.pipeline.executor import Executor
 from rollpipe.pipeline.failures import classify_failure
 from rollpipe.pipeline.loop import Figures, Produced, Step, plan_steps, run_steps
@@ -219,7 +218,7 @@ def plan_groups(
                 return "up to date"
             if redo:
                 return "member run(s) change: " + ", ".join(redo)
-            if info.get("version") != __version__ or info.get("code_hash") != code_hash():
+            if code_changed(info):
                 return "code changed"
             return "config or members changed"
 

@@ -273,23 +273,12 @@ def plan_run(
     from_stage: str | None = None,
     to_stage: str | None = None,
     force: bool = False,
-) -> list[tuple[str, str, str]]:
-    """What :func:`process_run` would do to each stage, writing nothing:
-    ``(stage, run | skip | reuse, reason)`` (:func:`~rollpipe.pipeline.cache.stale_reason`).
-    Raises what reading the run raises (a run never ingested is read)."""
-    return plan_run_outcome(ref, cfg, out_dir, from_stage, to_stage, force)[0]
-
-
-def plan_run_outcome(
-    ref: RunRef,
-    cfg: Config,
-    out_dir: Path,
-    from_stage: str | None = None,
-    to_stage: str | None = None,
-    force: bool = False,
 ) -> tuple[list[tuple[str, str, str]], RunOutcome]:
-    """:func:`plan_run` and the outcome the run would have for its groups (metadata,
-    test type, its last stage's key, whether every run-level stage is in the list)."""
+    """What :func:`process_run` would do to each stage, writing nothing:
+    ``(stage, run | skip | reuse, reason)`` (:func:`~rollpipe.pipeline.cache.stale_reason`),
+    and the outcome the run would have for its groups (metadata, test type, its last
+    stage's key, whether every run-level stage is in the list). Raises what reading the
+    run raises (a run never ingested is read)."""
     work = _RunWork(ref, cfg, out_dir, RunOutcome(ref.stem, ref.label, "", "ok"))
     steps, stop = _prepare(work, out_dir, from_stage, to_stage, force)
     if steps:
