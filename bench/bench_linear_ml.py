@@ -4,9 +4,9 @@ A 60 s, 200 Hz (12,001-sample) record of the linear rig driven by first-order
 turbulence (tests/models/test_linear_ml.py's simulator), both fitted in the same
 process: Whittle ML with forcing orders 1 and 2 (the default), and least squares of
 ``cl`` on ``(1, phi, p_hat)``. Then a 60 s record of rollpipe's simulator with the
-sample bearing (tools/validate_ml.py's centre cell): the ML with the bearing taken out
-by indirect inference (models/bearing_ml.py, 6 replicas), as classify runs it, after
-one warm-up call (numba compiles the rig loop once per machine, cached on disk).
+sample bearing (tools/validate_ml.py's centre cell): the ML with the bearing in the rig's
+equation of motion (the filter-error method, models/coulomb_filter.py), as classify runs
+it, after one warm-up call (numba compiles the filter once per machine, cached on disk).
 Median of ``--repeats``.
 
 .venv/bin/python bench/bench_linear_ml.py [--repeats 5]
@@ -53,7 +53,7 @@ def main() -> None:
 
     def with_bearing() -> dict:
         t0 = float(frame.time_s.iloc[0])
-        return validate_ml.stationary_ml(frame, meta, t0, bearing, 6, 0.5, 10.0)
+        return validate_ml.stationary_ml(frame, meta, t0, bearing, 0.5, 10.0)
 
     import time
 
@@ -62,7 +62,7 @@ def main() -> None:
     first = time.perf_counter() - start
     t_b, out = median_time(with_bearing, args.repeats)
     print(
-        f"| ML with the sample bearing ({len(frame)} samples, indirect inference) | {t_b:.2f} s |"
+        f"| ML with the sample bearing ({len(frame)} samples, filter-error method) | {t_b:.2f} s |"
         f" D {out['damping_ml']:+.4f} +- {out['damping_ml_se']:.4f} (truth {cell.damping}) |"
         f" first call {first:.2f} s |"
     )

@@ -155,10 +155,9 @@ stages:
     merge_s: 0.25                # flagged points closer than this are one instant
     # Stationary stable runs: aerodynamic damping and stiffness by maximum likelihood
     # (docs/CLASSIFY.md; scalars damping_ml, stiffness_ml and their _se, ml_status), the
-    # friction stage's bearing taken out by indirect inference over ml_replicas simulated
-    # records per step; not_identifiable where the bearing is stuck more than ml_max_stuck.
+    # friction stage's bearing kept in the rig's equation of motion (the filter-error
+    # method); not_identifiable where the bearing is stuck more than ml_max_stuck.
     ml: true
-    ml_replicas: 6
     ml_max_stuck: 0.5
     ml_min_duration_s: 10.0      # shortest stationary stretch [s]
 

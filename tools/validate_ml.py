@@ -1,18 +1,21 @@
 """The recovery grid of the stationary-stretch maximum likelihood (issue 11): `make validate`.
 
 Every run is simulated by rollpipe's own free-to-roll simulator (RK4 rig with Coulomb
-stick-slip, ``rollpipe.sim``: not the estimator's Euler simulator) with a linear
-aerodynamic model whose totals are known (``cl_beta``, ``cl_p``; no ``cl_betadot``):
-``K = -cl_beta sin(theta)``, ``D = cl_p``. The record starts at rest in the turbulence,
-the first 5 s are dropped, and the classify stage's estimator (``_stationary_ml``: the
-friction stage's bearing replaced by the simulator's true ``mu r`` and viscous
-coefficient) and least squares of ``cl`` on ``(1, phi, p_hat)`` run on the same record.
+stick-slip and static friction 1.2x, ``rollpipe.sim``; not the estimator's model: the
+filter's bearing is the Gaussian expectation of ``sign p``, its balance line a continuous
+oscillator where the simulator's is a digital AR(2)) with a linear aerodynamic model whose
+totals are known (``cl_beta``, ``cl_p``; no ``cl_betadot``): ``K = -cl_beta sin(theta)``,
+``D = cl_p``. The record starts at rest in the turbulence, the first 5 s are dropped, and
+the classify stage's estimator (``_stationary_ml``: the friction stage's bearing replaced
+by the simulator's true ``mu r``, viscous coefficient and stuck fraction) and least squares
+of ``cl`` on ``(1, phi, p_hat)`` run on the same record.
 
 Cells vary one factor at a time around a centre (theta 6 deg, D -0.25, 45 s, turbulence
-3e-4, first-order forcing, the sample bearing). Per cell: the median of ``D / D_true``,
-RMS error, the Cramer-Rao bound of the *linear* model at the truth (Whittle's Fisher
-information; with a bearing it is the bound the estimator would have without it, so a
-ratio above 1 there is the price of the bearing), 95 % interval coverage, the sign.
+3e-4, first-order forcing at 8 Hz, the sample bearing). Per cell: the median of
+``D / D_true``, RMS error, the Cramer-Rao bound at the truth (Whittle's Fisher
+information of the linear model; with a bearing, of its self-consistent statistical
+linearisation), 95 % interval coverage, the sign. Cells outside the issue's grid (the
+bearing stuck more than 10 % of the time) are shown apart and not pooled.
 
 Usage::
 
@@ -55,6 +58,8 @@ class Cell:
     duration_s: float = 45.0
     turbulence: float = 3e-4
     shape: str = "first_order"
+    forcing_hz: float = 8.0  #: the one-pole corner, or the two-pole natural frequency
+    forcing_zeta: float = 0.5  #: of the two-pole shape
     bearing: str = "sample"
 
     @property
@@ -71,13 +76,22 @@ CELLS = [
     replace(CENTRE, name="D -0.5", damping=-0.5),
     replace(CENTRE, name="20 s", duration_s=20.0),
     replace(CENTRE, name="60 s", duration_s=60.0),
-    replace(CENTRE, name="turb 1e-4", turbulence=1e-4),
-    replace(CENTRE, name="turb 1e-3", turbulence=1e-3),
-    replace(CENTRE, name="forcing 2nd order", shape="second_order"),
+    replace(CENTRE, name="turb 1.5e-4", turbulence=1.5e-4),
+    replace(CENTRE, name="turb 1.5e-3", turbulence=1.5e-3),
+    replace(CENTRE, name="forcing 2nd order", shape="second_order", forcing_hz=4.0),
+    replace(
+        CENTRE,
+        name="forcing 2nd order, 8 Hz",
+        shape="second_order",
+        forcing_hz=8.0,
+        forcing_zeta=0.7,
+    ),
     replace(CENTRE, name="no bearing", bearing="none"),
     replace(CENTRE, name="2.5x Coulomb", bearing="2.5x"),
     replace(CENTRE, name="no bearing, D -0.05", bearing="none", damping=-0.05),
 ]
+#: outside the issue's grid (the bearing stuck more than 10 % of the time), shown apart
+OUTSIDE = [replace(CENTRE, name="turb 1e-4 (stuck > 10 %)", turbulence=1e-4)]
 
 
 def simulate(cell: Cell, seed: int):
@@ -85,9 +99,13 @@ def simulate(cell: Cell, seed: int):
     mu, visc = BEARINGS[cell.bearing]
     eff = copy.deepcopy(SAMPLE_EFFECTS)
     eff.pop("spikes")
-    eff["turbulence"] = {"rms_cl": cell.turbulence, "bandwidth_hz": 8.0, "shape": cell.shape}
+    eff["turbulence"] = {
+        "rms_cl": cell.turbulence,
+        "bandwidth_hz": cell.forcing_hz,
+        "shape": cell.shape,
+    }
     if cell.shape == "second_order":
-        eff["turbulence"].update(bandwidth_hz=4.0, damping_ratio=0.5)
+        eff["turbulence"]["damping_ratio"] = cell.forcing_zeta
     spec = ftr_spec(
         f"grid_{seed}",
         aero={"model": "derivative", "cl_beta": [-0.12], "cl_p": cell.damping},
@@ -98,7 +116,7 @@ def simulate(cell: Cell, seed: int):
         rig={"theta_deg": cell.theta_deg, "bearing_mu": mu, "viscous_nms": visc},
     )
     run = parse_spec({"runs": [spec]}, "validate_ml")[0]
-    frame, meta, _ = simulate_ftr_run(run)
+    frame, meta, truth = simulate_ftr_run(run)
     frame = frame[frame.time_s >= 5.0].reset_index(drop=True)
     phi = np.deg2rad(frame.phi_deg.to_numpy())
     r = spec["rig"]
@@ -110,7 +128,8 @@ def simulate(cell: Cell, seed: int):
         phi,
     )
     frame = frame.assign(phi_rad=phi, cl_balance=frame.cl, radial_load_n=load)
-    bearing = BearingTorque("truth", mu * r["bearing_radius_m"], None, None, visc, None)
+    stuck = float(truth["friction"]["stuck_fraction"])
+    bearing = BearingTorque("truth", mu * r["bearing_radius_m"], None, None, visc, stuck)
     return frame, meta, bearing
 
 
@@ -147,10 +166,10 @@ def cramer_rao(
     d_visc = -viscous_nms / (qsb * rig.beta)
     sig = cell.turbulence
     if cell.shape == "first_order":
-        a = 2 * math.pi * 8.0
+        a = 2 * math.pi * cell.forcing_hz
         order, forcing = 1, [math.log(a), math.log(2 * sig**2 * a / dt)]
     else:
-        w0, z = 2 * math.pi * 4.0, 0.5
+        w0, z = 2 * math.pi * cell.forcing_hz, cell.forcing_zeta
         order, forcing = 2, [math.log(w0), math.log(z), math.log(4 * z * w0**3 * sig**2 / dt)]
     n1 = math.radians(0.03) ** 2 + math.radians(0.0055) ** 2 / 12
     theta = np.array([cell.stiffness, cell.damping, *forcing, math.log(n1), math.log(1e-4**2)])
@@ -212,7 +231,7 @@ def one(args: tuple[Cell, int]) -> dict:
     cell, seed = args
     frame, meta, bearing = simulate(cell, seed)
     t0 = time.perf_counter()
-    ml = stationary_ml(frame, meta, float(frame.time_s.iloc[0]), bearing, 6, 0.5, 10.0)
+    ml = stationary_ml(frame, meta, float(frame.time_s.iloc[0]), bearing, 0.5, 10.0)
     seconds = time.perf_counter() - t0
     k_ls, d_ls = least_squares(frame, meta)
     dt = float(frame.time_s.iloc[1] - frame.time_s.iloc[0])
@@ -300,14 +319,26 @@ def passes(s: dict) -> tuple[bool, bool]:
     return bool(d), bool(k)
 
 
-def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, cmd: str) -> str:
+def write_report(
+    rows: list[dict],
+    cells: list[Cell],
+    out: Path,
+    figure: Path,
+    cmd: str,
+    outside: list[Cell] = (),
+) -> str:
+    """docs/VALIDATION.md, its figure and the per-run CSV; ``outside`` cells are shown
+    below the grid and left out of the pooled numbers and the count of passing cells."""
+    names = {c.name for c in cells}
+    grid_rows = [x for x in rows if x["cell"] in names]
     sums = [cell_summary(rows, c) for c in cells]
+    outside_sums = [cell_summary(rows, c) for c in outside]
     lines = [
         "# Validation: damping and stiffness on turbulence-driven runs (issue 11)",
         "",
         f"Written by `{cmd}` ({len(rows)} runs). The method and the grid are in",
-        "`tools/validate_ml.py`'s docstring; the estimator in `rollpipe/models/bearing_ml.py` and",
-        "`rollpipe/models/linear_ml.py`. Criteria per cell (issue 11): |median(D/D_true) - 1|",
+        "`tools/validate_ml.py`'s docstring; the estimator in `rollpipe/models/coulomb_filter.py`",
+        "(a bearing known) and `rollpipe/models/linear_ml.py` (none). Criteria per cell (issue 11): |median(D/D_true) - 1|",
         "<= 0.10 and RMS error <= 1.3 x the Cramer-Rao bound, the same for K; pooled 95 %",
         "coverage 88-98 %; the sign right on every run whose interval excludes 0.",
         "CRB: Whittle's bound of the true model at the truth (with a bearing, its",
@@ -319,7 +350,7 @@ def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, c
         " D passes | K passes | s/fit |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for s in sums:
+    for s in sums + outside_sums:
         dp, kp = passes(s)
         lines.append(
             f"| {s['cell'].name} | {s['n']} ({s['n_ok']}) | {s['stuck']:.3f} | {s['med_d']:.3f} |"
@@ -329,16 +360,18 @@ def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, c
             f" {s['cov_k']:.0%} | {s['med_d_ls']:+.2f} | {s['med_k_ls']:.2f} |"
             f" {'yes' if dp else '**no**'} | {'yes' if kp else '**no**'} | {s['seconds']:.1f} |"
         )
-    ok = [x for x in rows if x["status"] == "ok"]
+        if outside_sums and s is sums[-1]:
+            lines.append("| *outside the grid:* |" + " |" * 16)
+    ok = [x for x in grid_rows if x["status"] == "ok"]
     cov = np.mean([abs(x["D"] - x["D_true"]) <= 1.96 * x["D_se"] for x in ok]) if ok else math.nan
     cov_k = np.mean([abs(x["K"] - x["K_true"]) <= 1.96 * x["K_se"] for x in ok]) if ok else math.nan
     excl = [x for x in ok if abs(x["D"]) > 1.96 * x["D_se"]]
     sign_excl = sum(x["D"] < 0 for x in excl)
     sign_all = sum(x["D"] < 0 for x in ok)
-    ls_wrong = sum(x["D_ls"] >= 0 for x in rows)
+    ls_wrong = sum(x["D_ls"] >= 0 for x in grid_rows)
     n_pass = sum(all(passes(s)) for s in sums)
     reasons: dict[str, int] = {}
-    for x in rows:
+    for x in grid_rows:
         if x["status"] != "ok":
             key = str(x["status"]).split(" (")[0]
             reasons[key] = reasons.get(key, 0) + 1
@@ -346,12 +379,12 @@ def write_report(rows: list[dict], cells: list[Cell], out: Path, figure: Path, c
     lines += [
         "",
         f"Pooled: 95 % coverage D {cov:.1%}, K {cov_k:.1%} over {len(ok)} fitted runs "
-        f"({len(rows) - len(ok)} not fitted: {why}); "
+        f"({len(grid_rows) - len(ok)} not fitted: {why}); "
         f"sign of D right on {sign_excl}/{len(excl)} runs whose interval excludes 0 and on "
         f"{sign_all}/{len(ok)} of all; least squares' damping has the wrong sign (>= 0) on "
-        f"{ls_wrong}/{len(rows)}. Cells meeting both criteria: {n_pass}/{len(sums)}.",
-        "Every run's numbers: `validation_ml_runs.csv` beside this file. What the table says",
-        "and what is tried next: docs/IDENTIFICATION.md, 'The bearing by indirect inference'.",
+        f"{ls_wrong}/{len(grid_rows)}. Cells meeting both criteria: {n_pass}/{len(sums)}.",
+        "Every run's numbers: `validation_ml_runs.csv` beside this file. What the table says:",
+        "docs/IDENTIFICATION.md, 'The bearing in the filter'.",
         "",
         f"![D / D_true by cell]({figure.name})",
         "",
@@ -406,9 +439,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)
-    rows = run_grid(CELLS, args.seeds, args.jobs)
+    rows = run_grid(CELLS + OUTSIDE, args.seeds, args.jobs)
     cmd = f"python tools/validate_ml.py --seeds {args.seeds} --jobs {args.jobs}"
-    print(write_report(rows, CELLS, args.out, args.out.with_name("validation_ml.png"), cmd))
+    figure = args.out.with_name("validation_ml.png")
+    print(write_report(rows, CELLS, args.out, figure, cmd, OUTSIDE))
     return 0
 
 

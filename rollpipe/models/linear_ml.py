@@ -291,33 +291,6 @@ class LinearRollML:
         D0 = -2.0 * 0.1 * wn / (rig.alpha * rig.beta)
         return K0, D0
 
-    def refit(
-        self,
-        time_s: NDArray,
-        phi_rad: NDArray,
-        cl: NDArray,
-        rig: RigConstants,
-        order: int,
-        theta: NDArray,
-    ) -> NDArray:
-        """The parameters of forcing order ``order`` on another record, started from
-        ``theta`` (no standard errors).
-
-        For records simulated near a fitted one (indirect inference,
-        :mod:`rollpipe.models.bearing_ml`): the band is this estimator's fitted band, and
-        one quasi-Newton descent from ``theta`` replaces the multi-start search.
-        """
-        self._check()
-        t = np.asarray(time_s, dtype=float)
-        dt = float(np.median(np.diff(t)))
-        sp = spectra(dt, np.asarray(phi_rad, float), np.asarray(cl, float), None, self.band_hz_)
-        res = optimize.minimize(
-            lambda z: neg_log_likelihood(order, _from_z(z, rig), sp, rig),
-            _to_z(theta, rig),
-            method="BFGS",
-        )
-        return _from_z(res.x, rig)
-
     def _fit_order(
         self,
         order: int,

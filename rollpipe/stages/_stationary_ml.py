@@ -1,24 +1,30 @@
 """Classify's maximum-likelihood damping and stiffness on a stationary stable run.
 
 On a turbulence-driven run equation error cannot see the damping (docs/IDENTIFICATION.md,
-issue 11); :class:`rollpipe.models.bearing_ml.BearingML` can: Whittle's likelihood of the
-linear rig on the stationary stretch (from where the release transient has died out to
-the end), the friction stage's bearing entering as a torque in the rig simulated for the
-indirect inference. Scalars (docs/OUTPUT_FORMAT.md, classify):
+issue 11); maximum likelihood on the stationary stretch (from where the release transient
+has died out to the end) can: the filter-error method
+(:class:`rollpipe.models.coulomb_filter.CoulombFilterML`), the innovations likelihood of a
+Kalman filter over the linear rig with the friction stage's bearing (Coulomb and viscous)
+as a torque in its equation of motion, started from Whittle's likelihood of the linear rig
+(:class:`rollpipe.models.linear_ml.LinearRollML`, whose damping is the total with the
+bearing's share).
+Scalars (docs/OUTPUT_FORMAT.md, classify):
 
 - ``damping_ml``, ``damping_ml_se``: the aerodynamic ``damping_total`` (per p_hat, the
-  bearing excluded) and its standard error (Cramer-Rao through the binding function, plus
-  the friction stage's Coulomb uncertainty where it gave one);
+  bearing excluded) and its standard error (Cramer-Rao, plus the friction stage's Coulomb
+  uncertainty through the bearing's share where it gave one);
 - ``stiffness_ml``, ``stiffness_ml_se``: ``K = -dcl_dphi_total`` [1/rad];
-- ``forcing_order`` (1 or 2, by likelihood ratio), ``ml_fit_p`` (goodness of fit of the
-  linear likelihood: small means the linear Gaussian model misses something, said in the
-  evidence);
-- ``damping_ml_total``: the linear likelihood's damping before the bearing is taken out;
-- ``ml_method`` (``whittle`` | ``whittle+indirect``), ``ml_stuck_fraction``, ``ml_from_s``,
-  ``ml_duration_s``, ``ml_bearing_nm`` (the Coulomb torque used; NaN: no friction stage),
-  ``ml_status``: ``ok``, ``not_identifiable: ...`` (the bearing stuck
-  more than ``ml_max_stuck`` of the time: the motion then says little about the
-  aerodynamics) or ``not computed: ...`` (why).
+- ``forcing_order`` (1 or 2, by likelihood ratio), ``ml_fit_p`` (goodness of fit: the
+  periodograms against their law for Whittle, the innovations' whiteness for the filter;
+  small means the model misses something, said in the evidence);
+- ``damping_ml_total``: the linear likelihood's damping, the bearing's share included;
+- ``ml_method`` (``filter``), ``ml_stuck_fraction`` (the friction stage's),
+  ``ml_from_s``, ``ml_duration_s``, ``ml_bearing_nm`` (the Coulomb torque used; NaN: no
+  friction stage), ``ml_binding_gap`` (NaN: kept for the indirect inference of 0.4.0),
+  ``ml_status``: ``ok``, ``not_identifiable: ...`` (the bearing stuck more than
+  ``ml_max_stuck`` of the time: the motion then says little about the aerodynamics; or a
+  second-order forcing, whose resonance and the roll mode can be exchanged) or
+  ``not computed: ...`` (why).
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ import numpy as np
 import pandas as pd
 from scipy.ndimage import median_filter
 
-from rollpipe.models.bearing_ml import Bearing, BearingML
+from rollpipe.models.coulomb_filter import CoulombFilterML
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.physics.stats import mad_scale
 from rollpipe.stages.handoffs import BearingTorque
@@ -69,7 +75,6 @@ def stationary_ml(
     meta: Mapping[str, Any],
     start_s: float | None,
     bearing: BearingTorque | None,
-    replicas: int,
     max_stuck: float,
     min_duration_s: float,
 ) -> dict[str, Any]:
@@ -114,43 +119,45 @@ def stationary_ml(
     phi = frame["phi_rad"].to_numpy(dtype=float)[keep]
     cl = despike(frame["cl_balance"].to_numpy(dtype=float)[keep])
     try:
-        ml = BearingML(replicas=replicas).fit(
-            t[keep], phi, cl, rig, Bearing(f_nm / ixx, visc / ixx)
-        )
+        ml = CoulombFilterML().fit(t[keep], phi, cl, rig, f_nm / ixx, visc / ixx)
     except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
         return {**out, "ml_status": f"not computed: {exc}"}
-    if not (math.isfinite(ml.total_damping_se_) and ml.total_damping_se_ > 0):
+    if not (math.isfinite(ml.damping_se_) and ml.damping_se_ > 0):
         return {
             **out,
             "ml_status": "not computed: the likelihood's information matrix is singular at "
             "its optimum (no standard errors)",
         }
     out.update(ml.summary())
+    if not ml.converged_:
+        return {
+            **out,
+            **dict.fromkeys(
+                ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se"), math.nan
+            ),
+            "ml_status": "not computed: the filter's likelihood did not converge",
+        }
+    # a second-order forcing's resonance and the roll mode enter the motion only through
+    # the product of their spectra (CoulombFilterML.exchanged_)
+    pair = ml.exchanged_
+    if pair is not None:
+        return {
+            **out,
+            **dict.fromkeys(
+                ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se"), math.nan
+            ),
+            "ml_status": "not_identifiable: the forcing's resonance and the roll mode "
+            f"exchange (K {pair[0]:.4g} or {pair[1]:.4g}: a second-order forcing enters the "
+            "motion only through the product of the two spectra)",
+        }
+    out["ml_stuck_fraction"] = float(stick) if stick is not None else math.nan
     out["ml_bearing_nm"] = f_nm if bearing is not None else math.nan
     if f_nm > 0 and bearing is not None:
         # the Coulomb torque's own uncertainty, through the bearing's share of the total
         f_se = bearing.coulomb_torque_se_nm(load)
-        share = (ml.total_damping_ - ml.damping_) / f_nm
+        share = (out["damping_ml_total"] - ml.damping_) / f_nm
         out["damping_ml_se"] = math.hypot(ml.damping_se_, share * f_se)
-    gap = float(np.max(np.abs(ml.binding_gap_)))
-    why = None
-    if gap > MAX_BINDING_GAP:
-        why = (
-            "the bearing's share and the aerodynamic damping do not separate (the indirect "
-            f"inference misses the record's statistics by {gap:.1f} SE)"
-        )
-    elif ml.stuck_fraction_ > max_stuck:
-        why = (
-            f"the rig with the fitted bearing is stuck {ml.stuck_fraction_:.0%} of the time "
-            f"(more than {max_stuck:.0%})"
-        )
-    if why is None:
-        return {**out, "ml_status": "ok"}
-    # the fit's diagnostics stay; the estimates go
-    nan = dict.fromkeys(
-        ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se"), math.nan
-    )
-    return {**out, **nan, "ml_status": f"not_identifiable: {why}"}
+    return {**out, "ml_status": "ok"}
 
 
 def evidence(ml: Mapping[str, Any]) -> str:
@@ -161,10 +168,10 @@ def evidence(ml: Mapping[str, Any]) -> str:
     if status != "ok":
         return f"; maximum likelihood {status}"
     f_nm = ml.get("ml_bearing_nm")
-    if ml["ml_method"] == "whittle+indirect":
-        how = f"bearing {f_nm:.2g} N m by indirect inference"
-    elif f_nm is None or not math.isfinite(f_nm):
+    if f_nm is None or not math.isfinite(f_nm):
         how = "no bearing known (friction stage not run): the damping includes its share"
+    elif f_nm > 0:
+        how = f"bearing {f_nm:.2g} N m in the rig (filter-error method)"
     else:
         how = "no bearing"
     fit = float(ml["ml_fit_p"])

@@ -130,9 +130,6 @@ class ClassifyConfig:
     ml: bool = option(
         True, doc="stationary stable runs: maximum-likelihood damping and stiffness (*_ml)"
     )
-    ml_replicas: int = option(
-        6, lo=2, hi=100, doc="simulated records per step of the bearing's indirect inference"
-    )
     ml_max_stuck: float = option(
         0.5, lo=0.0, hi=1.0, doc="bearing stuck more than this fraction: not_identifiable"
     )
@@ -183,7 +180,6 @@ def run(
             meta,
             d.stationary_from_s,
             upstream.get(BearingTorque) if upstream is not None else None,
-            cfg.ml_replicas,
             cfg.ml_max_stuck,
             cfg.ml_min_duration_s,
         )

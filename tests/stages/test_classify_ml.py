@@ -39,13 +39,13 @@ def test_the_stable_sample_run_gets_its_aerodynamic_damping():
     in) more negative, and the evidence names the method and the bearing."""
     s, truth = _chain("ftr_stable_a6")
     d_true = truth["totals"]["damping_total_median"]
-    assert s["ml_status"] == "ok" and s["ml_method"] == "whittle+indirect"
+    assert s["ml_status"] == "ok" and s["ml_method"] == "filter"
     assert abs(s["damping_ml"] - d_true) < 2.5 * s["damping_ml_se"], s
     assert s["damping_ml_total"] < s["damping_ml"]
     assert s["ml_bearing_nm"] > 0
     k_true = -truth["totals"]["dcl_dphi_total_median"]
     assert abs(s["stiffness_ml"] - k_true) < 2.5 * s["stiffness_ml_se"]
-    assert "bearing" in s["verdict_evidence"] and "indirect inference" in s["verdict_evidence"]
+    assert "bearing" in s["verdict_evidence"] and "filter-error" in s["verdict_evidence"]
 
 
 def test_a_stuck_bearing_is_not_identifiable():
@@ -61,22 +61,22 @@ def test_not_computed_says_why():
     t = np.arange(0, 30, 0.005)
     frame = pd.DataFrame({"time_s": t, "phi_rad": 0.01 * np.sin(t), "cl_balance": 0 * t})
     meta = {"ixx_kgm2": 1.0, "qbar_pa": 1e4, "area_m2": 0.5, "span_m": 1.0}
-    out = stationary_ml(frame, meta, 0.0, None, 4, 0.5, 10.0)
+    out = stationary_ml(frame, meta, 0.0, None, 0.5, 10.0)
     assert out["ml_status"] == "not computed: metadata key 'velocity_mps' missing"
     meta["velocity_mps"] = 100.0
-    out = stationary_ml(frame, meta, 25.0, None, 4, 0.5, 10.0)
+    out = stationary_ml(frame, meta, 25.0, None, 0.5, 10.0)
     assert out["ml_status"].startswith("not computed: stationary stretch 5.0 s < 10 s")
     stuck = BearingTorque("paper", 1e-3, None, None, 0.0, 0.9)
-    out = stationary_ml(frame, meta, None, stuck, 4, 0.5, 10.0)
+    out = stationary_ml(frame, meta, None, stuck, 0.5, 10.0)
     assert out["ml_status"].startswith("not_identifiable")
-    out = stationary_ml(frame, meta, None, None, 4, 0.5, 10.0)
+    out = stationary_ml(frame, meta, None, None, 0.5, 10.0)
     assert out["ml_status"].startswith("not computed: not stationary")
 
 
 def test_evidence_says_a_misfit():
     ml = {
         "ml_status": "ok",
-        "ml_method": "whittle+indirect",
+        "ml_method": "filter",
         "ml_bearing_nm": 0.97,
         "ml_fit_p": 0.001,
         "ml_duration_s": 40.0,

@@ -1,0 +1,465 @@
+"""The bearing inside the likelihood: a filter-error method for the linear rig with Coulomb.
+
+:mod:`rollpipe.models.linear_ml` is Whittle's exact likelihood of the *linear* rig; a
+Coulomb bearing ``T_f = F sign(p)`` is a state feedback that no band-limited spectral
+likelihood can hold (docs/IDENTIFICATION.md). Here the bearing stays where it acts, in the
+rig's equation of motion, and the likelihood is the Gaussian innovations likelihood of a
+continuous-discrete Kalman filter over the states (Maine & Iliff, NASA RP-1138, ch. 5-6;
+Jategaonkar, *Flight Vehicle System Identification*, ch. 5)::
+
+    phi' = p
+    p'   = alpha (-K phi + D beta p + w) - f_c E[sign p] - c_v p
+    w    : Gauss-Markov of order 1 (w' = -a w + xi) or 2 (w'' + 2 z_w w_w w' + w_w^2 w = xi)
+    y1   = phi + e1                      (encoder)
+    y2   = -K phi + D beta p + w + e2    (balance: cl, the bearing's torque is not in it)
+
+with ``f_c = F / I`` and ``c_v = c / I`` from the friction stage (known). The sign is
+taken in expectation over the filter's Gaussian state density, ``E[sign p] =
+erf(p_hat / sqrt(2 P_pp))``, with its slope ``sqrt(2 / (pi P_pp)) exp(-p_hat^2 / 2 P_pp)``
+in the covariance propagation: the Gaussian assumed-density filter (statistical
+linearisation at the filter's own uncertainty, not at the record's rate spread, so the
+bearing acts as Coulomb on every swing and not as an equivalent viscous term). Where the
+rate is well determined (most of a turbulence-driven record) that is the exact
+``sign(p_hat)``; near a reversal it blends. Sticking is not a separate state: at rest the
+slope's gain holds ``p`` near zero, which is what a stuck bearing does (runs stuck more
+than ``ml_max_stuck`` of the time are refused upstream).
+
+The record is first low-passed (zero-phase Butterworth, both channels alike, so their
+relation is unchanged in band) and decimated to about ``rate_hz`` (default 50 Hz, cut-off
+0.4 of it): the balance's structural line (45 Hz on the sample rig) and the encoder's
+quantisation above the band leave, and the filter runs on 1/4 of the samples with
+``substeps`` Heun steps between them (2.5 ms: a reversal is placed within that).
+Parameters are ``(log w_n, log zeta)`` of the aerodynamic spring and damper (stable by
+construction), the forcing's log-parameters and the two noise levels; the optimum is
+found by a simplex then quasi-Newton from the linear likelihood's estimate with the
+bearing's share taken out, standard errors from the observed information
+(Cramer-Rao). Compiled with numba (one likelihood of 2,250 samples ~ 2 ms; the same loop
+in Python ~1 s).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import linalg, optimize, signal, stats
+
+from rollpipe.errors import NotFittedError
+from rollpipe.models.innovation_scoring import scoring
+from rollpipe.models.linear_ml import LinearRollML, RigConstants
+
+SQRT2 = math.sqrt(2.0)
+SQRT_2_PI = math.sqrt(2.0 / math.pi)
+
+
+def _filter_py(  # pragma: no cover - compiled by numba (see _kernel)
+    y1, y2, Phi, Q, H, r1, r2, x0, P0, nsub, h, ip, fc, nskip, out_v, out_s
+):
+    """Innovations negative log-likelihood (module doc).
+
+    Between samples ``nsub`` steps of: the bearing (its expected torque over ``h`` on the
+    rate's mean, its slope on the covariance), then the linear part exactly (``Phi``,
+    ``Q`` for one step ``h``). ``H`` (2, n) maps the states to (encoder, balance). Writes
+    the innovations into ``out_v`` (n_samples, 2) and their covariances ``(S00, S01,
+    S11)`` into ``out_s`` (n_samples, 3).
+    """
+    n = y1.size
+    ns = x0.size
+    x = x0.copy()
+    P = P0.copy()
+    T = np.zeros((ns, ns))
+    xn = np.zeros(ns)
+    ph0 = np.zeros(ns)
+    ph1 = np.zeros(ns)
+    nll = 0.0
+    for k in range(n):
+        if k > 0:
+            for _ in range(nsub):
+                if fc > 0.0:
+                    s = math.sqrt(max(P[ip, ip], 1e-30))
+                    u = x[ip] / (SQRT2 * s)
+                    drop = h * fc * math.erf(u)
+                    c = 1.0 - min(h * fc * SQRT_2_PI / s * math.exp(-u * u), 1.0)
+                    if abs(drop) > abs(x[ip]) and c == 0.0:
+                        drop = x[ip]
+                    x[ip] -= drop
+                    for i in range(ns):
+                        P[ip, i] *= c
+                        P[i, ip] *= c
+                for i in range(ns):
+                    acc = 0.0
+                    for m in range(ns):
+                        acc += Phi[i, m] * x[m]
+                    xn[i] = acc
+                for i in range(ns):
+                    x[i] = xn[i]
+                for i in range(ns):
+                    for j in range(ns):
+                        acc = 0.0
+                        for m in range(ns):
+                            acc += Phi[i, m] * P[m, j]
+                        T[i, j] = acc
+                for i in range(ns):
+                    for j in range(i, ns):
+                        acc = Q[i, j]
+                        for m in range(ns):
+                            acc += T[i, m] * Phi[j, m]
+                        P[i, j] = acc
+                        P[j, i] = acc
+        m0 = 0.0
+        m1 = 0.0
+        for i in range(ns):
+            a0 = 0.0
+            a1 = 0.0
+            for j in range(ns):
+                a0 += P[i, j] * H[0, j]
+                a1 += P[i, j] * H[1, j]
+            ph0[i] = a0
+            ph1[i] = a1
+            m0 += H[0, i] * x[i]
+            m1 += H[1, i] * x[i]
+        s00 = r1
+        s01 = 0.0
+        s11 = r2
+        for i in range(ns):
+            s00 += H[0, i] * ph0[i]
+            s01 += H[0, i] * ph1[i]
+            s11 += H[1, i] * ph1[i]
+        det = s00 * s11 - s01 * s01
+        if not (det > 0.0) or not (s00 > 0.0):
+            return 1e300
+        v0 = y1[k] - m0
+        v1 = y2[k] - m1
+        i00 = s11 / det
+        i01 = -s01 / det
+        i11 = s00 / det
+        if k >= nskip:
+            nll += 0.5 * (math.log(det) + v0 * (i00 * v0 + i01 * v1) + v1 * (i01 * v0 + i11 * v1))
+        out_v[k, 0] = v0
+        out_v[k, 1] = v1
+        out_s[k, 0] = s00
+        out_s[k, 1] = s01
+        out_s[k, 2] = s11
+        for i in range(ns):
+            g0 = ph0[i] * i00 + ph1[i] * i01
+            g1 = ph0[i] * i01 + ph1[i] * i11
+            x[i] += g0 * v0 + g1 * v1
+            T[i, 0] = g0
+            T[i, 1] = g1
+        for i in range(ns):
+            for j in range(i, ns):
+                val = P[i, j] - (T[i, 0] * ph0[j] + T[i, 1] * ph1[j])
+                P[i, j] = val
+                P[j, i] = val
+    return nll
+
+
+_KERNEL: list[Any] = []
+
+
+def _kernel() -> Any:
+    """The compiled filter, built at first use (numba's import ~0.3 s)."""
+    if not _KERNEL:
+        from numba import njit
+
+        _KERNEL.append(njit(cache=True)(_filter_py))
+    return _KERNEL[0]
+
+
+def vibration_line(dt_s: float, cl: NDArray, above_hz: float) -> tuple[float, float, float] | None:
+    """The balance's strongest narrow line above ``above_hz``: (frequency [rad/s], damping
+    ratio, rms [-]) from a Welch periodogram, or None where no line stands 4x above the
+    local floor (the median within 10 Hz) there."""
+    fs = 1.0 / dt_s
+    f, pxx = signal.welch(cl - cl.mean(), fs=fs, nperseg=min(cl.size, int(4 * fs)))
+    sel = (f > above_hz) & (f < 0.9 * fs / 2)
+    if sel.sum() < 10:
+        return None
+    fz, pz = f[sel], pxx[sel]
+    i = int(np.argmax(pz / signal.medfilt(pz, 2 * (int(10.0 / (f[1] - f[0])) // 2) + 1)))
+    # the floor: the median within 10 Hz of the peak (the turbulence's skirt may slope)
+    local = np.abs(fz - fz[i]) <= 10.0
+    floor = float(np.median(pz[local]))
+    if not pz[i] > 4.0 * floor:
+        return None
+    half = pz > 0.5 * pz[i]
+    lo, hi = i, i
+    while lo > 0 and half[lo - 1]:
+        lo -= 1
+    while hi < pz.size - 1 and half[hi + 1]:
+        hi += 1
+    width = max(float(fz[hi] - fz[lo]), float(f[1] - f[0]))
+    zeta = min(max(0.5 * width / float(fz[i]), 0.003), 0.3)
+    near = np.abs(fz - fz[i]) <= max(5 * width, 2 * (f[1] - f[0]))
+    var = float(np.sum(pz[near] - floor) * (f[1] - f[0]))
+    return 2 * math.pi * float(fz[i]), zeta, math.sqrt(max(var, 1e-30))
+
+
+def state_space(
+    z: NDArray, order: int, vib: bool, rig: RigConstants, cv: float
+) -> tuple[NDArray, NDArray, NDArray, NDArray, float, float, float, float]:
+    """Continuous ``A``, ``Qc``, ``H``; (r1, r2); K and D of the parameters ``z`` (module
+    doc): ``log w_n, log zeta``, the forcing's ``log a`` or ``log w_w, log zeta_w``,
+    ``log sigma_w``, ``log r1, log r2``, and with a vibration line ``log w_v, log zeta_v,
+    log sigma_v``."""
+    wn, zeta = math.exp(z[0]), math.exp(z[1])
+    K = wn * wn / rig.alpha
+    D = -2.0 * zeta * wn / (rig.alpha * rig.beta)
+    nf = 1 if order == 1 else 2
+    sig_w = math.exp(z[2 + nf])
+    r1, r2 = math.exp(z[3 + nf]), math.exp(z[4 + nf])
+    ns = 2 + nf + (2 if vib else 0)
+    A = np.zeros((ns, ns))
+    Qc = np.zeros((ns, ns))
+    H = np.zeros((2, ns))
+    A[0, 1] = 1.0
+    A[1, 0] = -rig.alpha * K
+    A[1, 1] = rig.alpha * D * rig.beta - cv
+    A[1, 2] = rig.alpha
+    if order == 1:
+        a = math.exp(z[2])
+        A[2, 2] = -a
+        Qc[2, 2] = 2.0 * a * sig_w**2
+    else:
+        ww, zw = math.exp(z[2]), math.exp(z[3])
+        A[2, 3] = 1.0
+        A[3, 2], A[3, 3] = -ww * ww, -2.0 * zw * ww
+        Qc[3, 3] = 4.0 * zw * ww**3 * sig_w**2
+    H[0, 0] = 1.0
+    H[1, 0], H[1, 1], H[1, 2] = -K, D * rig.beta, 1.0
+    if vib:
+        iv = 2 + nf
+        wv, zv, sv = (math.exp(v) for v in z[5 + nf : 8 + nf])
+        A[iv, iv + 1] = 1.0
+        A[iv + 1, iv], A[iv + 1, iv + 1] = -wv * wv, -2.0 * zv * wv
+        Qc[iv + 1, iv + 1] = 4.0 * zv * wv**3 * sv**2
+        # a second input on the displacement: the line's skirt below it (its moving-average
+        # zero) is then free, as it is in a sampled or digitally filtered structure
+        Qc[iv, iv] = math.exp(2.0 * z[8 + nf])
+        H[1, iv] = 1.0
+    return A, Qc, H, np.array([r1, r2]), K, D, sig_w, nf
+
+
+def discretise(A: NDArray, Qc: NDArray, h: float) -> tuple[NDArray, NDArray]:
+    """Exact ``Phi = e^{A h}`` and ``Q = int e^{A s} Qc e^{A' s} ds`` (Van Loan 1978)."""
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = Qc
+    M[n:, n:] = A.T
+    E = linalg.expm(M * h)
+    Phi = E[n:, n:].T
+    Q = Phi @ E[:n, n:]
+    return np.ascontiguousarray(Phi), np.ascontiguousarray(0.5 * (Q + Q.T))
+
+
+def exchange(z: NDArray) -> NDArray:
+    """Parameters with the roll mode and a second-order forcing's resonance exchanged,
+    the forcing's level scaled so that the product of their spectra is unchanged."""
+    out = z.copy()
+    out[0], out[1], out[2], out[3] = z[2], z[3], z[0], z[1]
+    # sigma_w^2 zeta_w w_w^3 is the product's level
+    out[4] = z[4] + 0.5 * ((z[3] + 3.0 * z[2]) - (z[1] + 3.0 * z[0]))
+    return out
+
+
+class CoulombFilterML:
+    """Aerodynamic ``K`` and ``D`` of a stationary stretch with a Coulomb bearing (module doc).
+
+    Parameters
+    ----------
+    step_s : float
+        Largest step between the bearing's updates (the linear part is exact at any step).
+    skip_s : float
+        Start of the record left out of the likelihood (the filter's initial transient).
+    band_hz : (float, float), optional
+        Of the linear likelihood that starts the fit (:class:`LinearRollML`).
+
+    Attributes
+    ----------
+    stiffness_, stiffness_se_, damping_, damping_se_ : float
+        ``K`` [-/rad], ``D`` (per p_hat, the bearing excluded) and Cramer-Rao SEs.
+    forcing_order_ : int
+        From the linear likelihood's test (the bearing does not change which shape fits).
+    vibration_ : tuple or None
+        The balance line modelled (frequency [Hz], damping ratio, rms) or None.
+    whiteness_p_ : float
+        Ljung-Box p-value (20 lags, both standardised innovation channels, Bonferroni):
+        small means the model misses something.
+    aux_ : LinearRollML
+        The linear likelihood (its damping is the total, aero plus the bearing's share).
+    """
+
+    def __init__(
+        self,
+        step_s: float = 2.5e-3,
+        skip_s: float = 1.0,
+        band_hz: tuple[float, float] | None = None,
+    ) -> None:
+        self.step_s = step_s
+        self.skip_s = skip_s
+        self.aux = LinearRollML(band_hz=band_hz)
+
+    def fit(
+        self,
+        time_s: NDArray,
+        phi_rad: NDArray,
+        cl: NDArray,
+        rig: RigConstants,
+        coulomb_rad_s2: float,
+        viscous_1_s: float = 0.0,
+    ) -> CoulombFilterML:
+        t = np.asarray(time_s, dtype=float)
+        phi = np.asarray(phi_rad, dtype=float)
+        y = np.asarray(cl, dtype=float)
+        aux = self.aux.fit(t, phi, y, rig)
+        self.aux_ = aux
+        self.forcing_order_ = order = aux.forcing_order_
+        dt = float(np.median(np.diff(t)))
+        fc, cv = float(coulomb_rad_s2), float(viscous_1_s)
+        self.coulomb_rad_s2, self.viscous_1_s = fc, cv
+        nsub = max(1, int(math.ceil(dt / self.step_s - 1e-9))) if fc > 0 else 1
+        h = dt / nsub
+        nskip = int(round(self.skip_s / dt))
+        line = vibration_line(dt, y, max(aux.band_hz_[1], 15.0))
+        vib = line is not None
+        a = np.ascontiguousarray(phi - phi.mean())
+        b = np.ascontiguousarray(y - y.mean())
+        kern = _kernel()
+
+        def run(z: NDArray) -> tuple[float, NDArray, NDArray]:
+            v = np.zeros((a.size, 2))
+            sv = np.ones((a.size, 3))
+            if not np.all(np.abs(z) < 60):
+                return 1e300, v, sv
+            A, Qc, H, r, *_ = state_space(z, order, vib, rig, cv)
+            Phi, Q = discretise(A, Qc, h)
+            x0 = np.zeros(A.shape[0])
+            x0[0] = a[0]
+            try:
+                P0 = linalg.solve_continuous_lyapunov(A, -Qc)
+                P0 = 0.5 * (P0 + P0.T)
+            except (ValueError, np.linalg.LinAlgError):
+                P0 = np.eye(A.shape[0]) * 1e-6
+            if not np.all(np.isfinite(P0)):
+                P0 = np.eye(A.shape[0]) * 1e-6
+            value = kern(a, b, Phi, Q, H, r[0], r[1], x0, P0, nsub, h, 1, fc, nskip, v, sv)
+            return (value if math.isfinite(value) else 1e300), v[nskip:], sv[nskip:]
+
+        # two starts where a bearing is known: the linear fit with Booton's share of the
+        # bearing taken out, and the linear fit's total as it is (the bearing's share then
+        # leaves through the likelihood); the better optimum is kept
+        starts = [self._start(aux, rig, dt, a, fc, cv, line)]
+        if fc > 0 or cv > 0:
+            starts.append(self._start(aux, rig, dt, a, 0.0, 0.0, line))
+        fits = [scoring(run, z0) for z0 in starts]
+        z, f0, info, converged = min(fits, key=lambda r: r[1])
+        # a second-order forcing and the roll mode enter the linear likelihood only through
+        # the product of their spectra: exchanged, they fit exactly as well without a
+        # bearing, and with one only the bearing's feedback through the roll mode tells
+        # them apart. Measured on the grid's second-order cell (docs/IDENTIFICATION.md)
+        # that feedback picked the wrong resonance on 2 of 4 seeds with likelihood ratios
+        # of 6-12: not a basis for a verdict, so the pair is reported (not_identifiable
+        # downstream) with the ratio at the exchanged point for the record
+        self.exchanged_ = None
+        self.exchange_lr_ = math.nan
+        if order == 2:
+            self.exchange_lr_ = 2.0 * (run(exchange(z))[0] - f0)
+            K_best = math.exp(2.0 * z[0]) / rig.alpha
+            K_alt = math.exp(2.0 * z[2]) / rig.alpha
+            if abs(K_alt / K_best - 1) > 0.05:
+                self.exchanged_ = (K_best, K_alt)
+        cov_z = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
+        *_, K, D, _, _ = state_space(z, order, vib, rig, cv)
+        jac = np.zeros((2, z.size))
+        jac[0, 0] = 2.0 * K
+        jac[1, 0] = jac[1, 1] = D
+        cov = jac @ cov_z @ jac.T
+        self.stiffness_, self.damping_ = float(K), float(D)
+        self.stiffness_se_ = float(math.sqrt(max(cov[0, 0], 0.0)))
+        self.damping_se_ = float(math.sqrt(max(cov[1, 1], 0.0)))
+        self.z_, self.nll_, self.converged_ = z, f0, converged
+        nf = 1 if order == 1 else 2
+        self.vibration_ = (
+            (math.exp(z[5 + nf]) / (2 * math.pi), math.exp(z[6 + nf]), math.exp(z[7 + nf]))
+            if vib
+            else None
+        )
+        _, v, sv = run(z)
+        l00 = np.sqrt(sv[:, 0])
+        l10 = sv[:, 1] / l00
+        l11 = np.sqrt(np.maximum(sv[:, 2] - l10 * l10, 1e-300))
+        self.innovations_ = np.column_stack([v[:, 0] / l00, (v[:, 1] - l10 * v[:, 0] / l00) / l11])
+        ps = [stats.chi2.sf(self._ljung_box(self.innovations_[:, c], 20), 20) for c in range(2)]
+        self.whiteness_p_ = float(min(1.0, 2.0 * min(ps)))
+        return self
+
+    @staticmethod
+    def _ljung_box(x: NDArray, lags: int) -> float:
+        x = x - x.mean()
+        n = x.size
+        c0 = float(x @ x)
+        q = 0.0
+        for k in range(1, lags + 1):
+            r = float(x[k:] @ x[:-k]) / c0
+            q += r * r / (n - k)
+        return n * (n + 2) * q
+
+    @staticmethod
+    def _start(aux: LinearRollML, rig, dt, a, fc, cv, line) -> NDArray:
+        """The linear likelihood's estimate with the bearing's share taken out
+        (Booton's linearisation at the record's rate spread), its forcing and noises."""
+        th = aux.chosen_.theta
+        order = aux.forcing_order_
+        K, D_tot = float(th[0]), float(th[1])
+        win = max(5, int(round(0.1 / dt)) | 1)
+        sig_p = float(np.std(signal.savgol_filter(a, win, 2, deriv=1, delta=dt)))
+        d_share = -(fc * SQRT_2_PI / max(sig_p, 1e-9) + cv) / (rig.alpha * rig.beta)
+        D = D_tot - d_share
+        if D >= -1e-3 * abs(D_tot):
+            D = 0.5 * D_tot
+        wn = math.sqrt(max(K * rig.alpha, 1e-9))
+        zeta = -D * rig.alpha * rig.beta / (2.0 * wn)
+        if order == 1:
+            fa = math.exp(th[2])
+            forcing = [math.log(fa)]
+            var_w = math.exp(th[3]) * dt / (2.0 * fa)
+        else:
+            fa, fb = math.exp(th[2]), math.exp(th[3])
+            forcing = [math.log(fa), math.log(fb)]
+            var_w = math.exp(th[4]) * dt / (4.0 * fb * fa**3)
+        # the encoder's noise: the band of the linear fit may not see it (a flat direction
+        # there); the second difference of the record does (6 sigma^2 for white noise)
+        r1 = max(math.exp(float(th[-2])), float(np.var(np.diff(a, 2))) / 6.0, 1e-20)
+        z = [
+            math.log(wn),
+            math.log(max(zeta, 1e-4)),
+            *forcing,
+            0.5 * math.log(var_w),
+            math.log(r1),
+            float(th[-1]),
+        ]
+        if line is not None:
+            z += [
+                math.log(line[0]),
+                math.log(line[1]),
+                math.log(line[2]),
+                math.log(line[2] * math.sqrt(line[1] * line[0])),
+            ]
+        return np.array(z)
+
+    def summary(self) -> dict[str, Any]:
+        if not hasattr(self, "damping_"):
+            raise NotFittedError("CoulombFilterML is not fitted yet: call fit first")
+        return {
+            "damping_ml": self.damping_,
+            "damping_ml_se": self.damping_se_,
+            "stiffness_ml": self.stiffness_,
+            "stiffness_ml_se": self.stiffness_se_,
+            "forcing_order": self.forcing_order_,
+            "ml_fit_p": self.whiteness_p_,
+            "damping_ml_total": self.aux_.damping_,
+            "ml_method": "filter",
+        }

@@ -1,0 +1,127 @@
+"""The filter-error method with a Coulomb bearing (rollpipe.models.coulomb_filter).
+
+Known truth from two simulators: a fine-step Euler rig written here (the filter's own
+model: white encoder and balance noise, a first-order forcing, Coulomb stick-slip at
+0.25 ms) and rollpipe's simulator (RK4 rig, static friction 1.2x, the sample effects with
+the balance's 45 Hz structural line), so agreement is not the estimator reproducing
+itself. The whole grid (13 cells x 10 seeds) is `make validate` (docs/VALIDATION.md);
+here its centre cell on four seeds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rollpipe.errors import NotFittedError
+from rollpipe.models.coulomb_filter import CoulombFilterML, discretise, vibration_line
+from rollpipe.models.linear_ml import RigConstants
+from tools import validate_ml
+
+RIG = RigConstants(alpha=20939.47, beta=0.0025954)
+K, D, A, SIG_W = 0.01254, -0.25, 2 * math.pi * 8, 3e-4
+
+
+def euler_record(seed: int, fc: float, seconds: float = 45.0, dt: float = 0.005):
+    """(t, phi, cl) of the linear rig with a Coulomb bearing ``fc`` [rad/s^2]."""
+    rng = np.random.default_rng(100 + seed)
+    h = 2.5e-4
+    n, dec = int(seconds / h), int(round(dt / h))
+    xi = rng.standard_normal(n) * math.sqrt(2 * A * SIG_W**2 * h)
+    phi = p = w = 0.0
+    out = np.empty((n // dec, 3))
+    for i in range(n // dec * dec):
+        aero = RIG.alpha * (-K * phi + D * RIG.beta * p + w)
+        if p == 0.0 and abs(aero) <= fc:
+            acc = 0.0
+        else:
+            acc = aero - fc * (math.copysign(1.0, p) if p != 0 else math.copysign(1.0, aero))
+        pn = p + h * acc
+        if fc > 0 and pn * p < 0 and abs(aero) <= fc:
+            pn = 0.0
+        phi += h * p
+        p = pn
+        w += -A * w * h + xi[i]
+        if i % dec == 0:
+            out[i // dec] = (phi, p, w)
+    phi_t, p_t, w_t = out.T
+    y1 = phi_t + rng.standard_normal(phi_t.size) * math.radians(0.03)
+    y2 = -K * phi_t + D * RIG.beta * p_t + w_t + rng.standard_normal(phi_t.size) * 1e-4
+    return np.arange(phi_t.size) * dt, y1, y2
+
+
+def test_discretisation_is_exact():
+    """Van Loan's Q against the integral by quadrature, and Phi against e^{Ah} of a
+    scalar decay."""
+    a = np.array([[-3.0, 1.0], [0.0, -0.5]])
+    qc = np.array([[0.0, 0.0], [0.0, 2.0]])
+    phi, q = discretise(a, qc, 0.1)
+    from scipy.linalg import expm
+
+    s = np.linspace(0, 0.1, 2001)
+    vals = np.array([expm(a * si) @ qc @ expm(a * si).T for si in s])
+    ref = np.trapezoid(vals, s, axis=0)
+    assert np.allclose(phi, expm(a * 0.1), rtol=1e-12)
+    assert np.allclose(q, ref, rtol=1e-6, atol=1e-12)
+
+
+@pytest.mark.parametrize("fc", [0.0, 1.0])
+def test_recovers_its_own_model(fc):
+    """Six seeds each, without a bearing and with one (1 rad/s^2: the sample rig's
+    ~0.9 N m on 0.9 kg m^2, its equivalent damping ~ -0.1 beside D -0.25).
+
+    Consistency: the median of D/D_true and K/K_true within 3 of the median's standard
+    errors (1.25 sd / sqrt(n), the sd from the fits' own SEs) of 1. Efficiency and
+    calibration: the RMS of the 12 errors in SE units below 1.5 (for right SEs its square
+    is chi-square(12)/12: above 2.25 with probability 0.8 %). The innovations white."""
+    ratios, rel_se, z = [], [], []
+    for seed in range(6):
+        t, y1, y2 = euler_record(seed, fc)
+        m = CoulombFilterML().fit(t, y1, y2, RIG, fc)
+        assert m.converged_ and m.forcing_order_ == 1
+        ratios.append((m.damping_ / D, m.stiffness_ / K))
+        rel_se.append((m.damping_se_ / -D, m.stiffness_se_ / K))
+        z += [(m.damping_ - D) / m.damping_se_, (m.stiffness_ - K) / m.stiffness_se_]
+        assert m.damping_ < 0 and m.damping_se_ > 0
+    med = np.median(ratios, axis=0)
+    tol = 3 * 1.2533 * np.mean(rel_se, axis=0) / math.sqrt(len(ratios))
+    assert np.all(np.abs(med - 1) < tol), (med, tol)
+    assert math.sqrt(np.mean(np.square(z))) < 1.5, z
+
+
+def test_vibration_line_found():
+    """The sample balance's 45 Hz line (AR(2), damping 0.03) is found at its frequency;
+    white noise alone has none."""
+    from rollpipe.sim.effects import structural_vibration
+
+    rng = np.random.default_rng(0)
+    vib = structural_vibration(rng, 9000, 0.005, 6e-4, 45.0, 0.03)
+    line = vibration_line(0.005, vib + 1e-4 * rng.standard_normal(9000), 15.0)
+    assert line is not None and abs(line[0] / (2 * math.pi) - 45.0) < 0.5
+    assert vibration_line(0.005, rng.standard_normal(9000), 15.0) is None
+
+
+def test_not_fitted():
+    with pytest.raises(NotFittedError):
+        CoulombFilterML().summary()
+
+
+@pytest.fixture(scope="module")
+def centre_runs():
+    return [validate_ml.one((validate_ml.CENTRE, seed)) for seed in range(4)]
+
+
+def test_damping_with_the_sample_bearing(centre_runs):
+    """rollpipe's simulator, the sample bearing: every seed within 3 of its standard
+    errors of the truth (each fails with probability 0.3 % if the SE is right), the
+    bearing's share out of the total, and least squares on the same records wrong in
+    sign (the issue's proof that the check can fail)."""
+    for r in centre_runs:
+        assert r["status"] == "ok"
+        assert abs(r["D"] - r["D_true"]) < 3 * r["D_se"], r
+        assert abs(r["K"] - r["K_true"]) < 3 * r["K_se"], r
+        assert r["D_total"] < r["D"]  # the bearing damps: the total is more negative
+        assert r["D_ls"] > 0.0  # equation error: the wrong sign
+    assert all(r["fit_p"] > 1e-3 for r in centre_runs)  # the model holds (white)
