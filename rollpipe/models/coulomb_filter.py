@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import linalg, optimize, signal, stats
+from scipy import linalg, signal, stats
 
 from rollpipe.errors import NotFittedError
 from rollpipe.models.innovation_scoring import scoring
