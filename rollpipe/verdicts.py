@@ -11,6 +11,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from rollpipe.io.atomic import atomic_write_text, atomic_write_with
+from rollpipe.stages.campaign_fit import campaign_key
 
 #: column -> arrow type, in the contract's order
 SCHEMA: dict[str, pa.DataType] = {
@@ -59,7 +60,15 @@ SCHEMA: dict[str, pa.DataType] = {
     "stiffness_ml": pa.float64(),
     "stiffness_ml_se": pa.float64(),
     "ml_status": pa.string(),
+    # the run's conditions (issue 15): from the metadata, alpha_level_deg from ingest
+    "theta_deg": pa.float64(),
+    "alpha_level_deg": pa.float64(),
+    "mach": pa.float64(),
+    "qbar_pa": pa.float64(),
+    "campaign": pa.string(),
 }
+#: the columns :func:`verdict_row` fills from the run's metadata (no stage declares them)
+CONDITIONS = ("theta_deg", "mach", "qbar_pa", "campaign")
 COLUMNS = tuple(SCHEMA)
 
 
@@ -103,7 +112,23 @@ def verdict_row(
     for name in ("wing_drop_times_s", "wing_drop_times_paper_s"):
         if row[name] is None and status == "ok":
             row[name] = []
+    for name in ("theta_deg", "mach", "qbar_pa"):
+        if row[name] is None and meta.get(name) is not None:
+            row[name] = _clean(meta[name], SCHEMA[name])
+    if row["campaign"] is None:
+        row["campaign"] = campaign_of(meta, test_type)
     return row
+
+
+def campaign_of(meta: dict[str, Any], test_type: str) -> str | None:
+    """The run's campaign: metadata ``campaign_id``, else (free to roll) campaign_fit's
+    grouping by configuration (``campaign_fit.campaign_key``); ``None`` if unknown."""
+    if test_type != "free_to_roll" or meta.get("mach") is None:
+        return str(meta["campaign_id"]) if meta.get("campaign_id") not in (None, "") else None
+    try:
+        return campaign_key(meta)
+    except (TypeError, ValueError):
+        return None
 
 
 def verdict_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:

@@ -198,7 +198,7 @@ def lost_run(ref: RunRef, out_dir: Path, why: str) -> RunOutcome:
     message = f"{ref.label}: internal error: {why} (out of memory, or a crash in a native library?)"
     outcome = RunOutcome(ref.stem, ref.label, test_type or "", "error", message, "internal")
     outcome.meta = meta or {}
-    outcome.row = verdict_row(ref.stem, outcome.test_type, "error", message)
+    outcome.row = verdict_row(ref.stem, outcome.test_type, "error", message, meta=outcome.meta)
     return outcome
 
 

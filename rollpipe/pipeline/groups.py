@@ -276,7 +276,7 @@ def _give_members(
     for o in members:
         if outcome.error:
             o.status, o.error, o.error_kind = "error", outcome.error, outcome.error_kind
-            o.row = verdict_row(o.run_id, o.test_type, "error", o.error)
+            o.row = verdict_row(o.run_id, o.test_type, "error", o.error, meta=o.meta)
         else:
             given = outcome.per_run.get(o.run_id, {})
             o.scalars = {**o.scalars, **given}

@@ -260,7 +260,9 @@ def process_run(
         failure = classify_failure(exc, ref.label, work.current, str(ref.stem))
         outcome.status, outcome.error, outcome.error_kind = "error", failure.message, failure.kind
         outcome.detail = failure.detail
-        outcome.row = verdict_row(ref.stem, outcome.test_type, "error", outcome.error)
+        outcome.row = verdict_row(
+            ref.stem, outcome.test_type, "error", outcome.error, meta=outcome.meta
+        )
         note(ref.stem, work.current, "error")
     note(ref.stem, "", "done")
     return outcome

@@ -244,6 +244,7 @@ def _ingest_ftr(frame: pd.DataFrame, meta: dict[str, Any], cfg: IngestConfig) ->
         "f_dominant_hz": f_dom,
         "mean_roll_deg": float(np.mean(phi_deg)),
         "max_abs_roll_deg": float(np.max(np.abs(phi_deg))),
+        "alpha_level_deg": float(np.rad2deg(np.median(alpha))),
         "alpha_source": sources["alpha"],
         "beta_source": sources["beta"],
         **diff_info,
@@ -293,6 +294,11 @@ def _ingest_fo(frame: pd.DataFrame, meta: dict[str, Any], cfg: IngestConfig) -> 
         "motion_amplitude_rad": float(0.5 * np.ptp(motion)),
         **diff_info,
     }
+    alpha_deg = meta.get("alpha_deg")
+    if "alpha_rad" in out and motion_col != "alpha_deg":
+        alpha_deg = float(np.rad2deg(np.median(out["alpha_rad"])))
+    if alpha_deg is not None:
+        scalars["alpha_level_deg"] = float(alpha_deg)
     return StageResult(result, scalars, notes)
 
 
@@ -322,6 +328,6 @@ SPEC = StageSpec(
         scalars=("n_samples", "diff_window_samples", "differentiator")
         + (("f_dominant_hz",) if test_type == "free_to_roll" else ()),
     ),
-    verdict=("n_samples", "mean_roll_deg", "max_abs_roll_deg"),
+    verdict=("n_samples", "mean_roll_deg", "max_abs_roll_deg", "alpha_level_deg"),
     handoff=IngestSummary,
 )

@@ -138,7 +138,7 @@ def test_declared_provisions_are_in_the_artifacts(demo_outputs):
 
 def test_each_verdict_column_has_one_declared_source():
     """The verdict row is filled from declared fields: one stage per column and test type."""
-    from rollpipe.verdicts import SCHEMA
+    from rollpipe.verdicts import CONDITIONS, SCHEMA
 
     for order in CANONICAL_ORDER.values():
         seen: dict[str, str] = {}
@@ -149,4 +149,4 @@ def test_each_verdict_column_has_one_declared_source():
                 seen[column] = name
     declared = {c for spec in REGISTRY.values() for c in spec.verdict}
     # what no stage declares is filled by the pipeline itself (or left null)
-    assert set(SCHEMA) - declared == {"run_id", "test_type", "status", "error"}
+    assert set(SCHEMA) - declared == {"run_id", "test_type", "status", "error", *CONDITIONS}
