@@ -192,8 +192,10 @@ stages:
     min_sine_runs: 4             # sine series: hold each run out, fit on the others
     smooth_motion: true          # simulate on the motion smoothed with the ingest window
 
-# The readable report: <out>/report.md (verdict table, problems found, plots) and a
-# PNG per run and stage (<out>/<run_id>/ingest.png ...).
+# The readable report: <out>/report.md (verdict table, problems found, plots), the
+# static HTML pages (<out>/index.html, <out>/<run_id>/index.html, series/ and campaigns/
+# pages; `rollpipe report OUT` rewrites them) and PNGs per run and stage
+# (<out>/<run_id>/ingest.png ...). dpi: of the PNGs (72: 576 px wide).
 report:
   plots: true
-  dpi: 110
+  dpi: 72

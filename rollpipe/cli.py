@@ -196,6 +196,43 @@ def merge(
 
 
 @app.command()
+def report(
+    out: Annotated[Path, typer.Argument(help="Output folder of `rollpipe run`.")],
+    config: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help="Config whose stage lists decide which figures show (default: the stages "
+            "each run's last batch ran) and whose report.dpi applies.",
+        ),
+    ] = None,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+) -> None:
+    """Write the static HTML report of a whole output folder: OUT/index.html, a page per
+    run, series and campaign (also written at the end of every `run` and `merge`)."""
+    STATE["debug"] = debug
+    from rollpipe.pipeline import write_html_report
+
+    try:
+        configured, plots, dpi = None, True, None
+        if config is not None:
+            from rollpipe.config import load_config
+            from rollpipe.io.metadata import TEST_TYPES
+
+            cfg = load_config(config)
+            configured = {t: tuple(getattr(cfg.pipeline, t)) for t in TEST_TYPES}
+            plots, dpi = cfg.report.plots, cfg.report.dpi
+        if not out.is_dir():
+            from rollpipe.errors import ConfigError
+
+            raise ConfigError(f"{out}: expected an output folder of `rollpipe run`, found none")
+        index = write_html_report(out, configured, plots=plots, dpi=dpi)
+    except Exception as exc:
+        _fail(exc)
+    typer.echo(f"report: {index}")
+
+
+@app.command()
 def validate(
     config: Annotated[Path, typer.Argument(help="YAML config to check.")],
     runs: Annotated[

@@ -104,6 +104,8 @@ def print_summary(report) -> None:
         console.print(f"verdicts: {report.verdict_paths[0]}  {report.verdict_paths[1]}")
     if report.report_path:
         console.print(f"report:   {report.report_path}")
+    if getattr(report, "html_path", None):
+        console.print(f"html:     {report.html_path}")
 
 
 def _column_table(frame, title: str = "columns") -> Table:

@@ -47,10 +47,10 @@ class PipelineConfig:
 
 @dataclass(frozen=True)
 class ReportConfig:
-    """The readable report: ``<out>/report.md`` and per-run plots."""
+    """The readable report: ``<out>/report.md``, the HTML pages and per-run plots."""
 
     plots: bool = True
-    dpi: int = option(110, lo=50, hi=400)
+    dpi: int = option(72, lo=50, hi=400)
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +32,11 @@ def stage_key(input_hash: str, chain: list[tuple[str, dict[str, Any]]]) -> str:
         {"input": input_hash, "version": __version__, "code": code_hash(), "chain": chain}
     )
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def safe_name(text: str) -> str:
+    """A file-name-safe version of a group id (its artifact, figures and report page)."""
+    return re.sub(r"[^A-Za-z0-9_.+-]+", "_", str(text)).strip("_") or "group"
 
 
 def artifact_name(index: int, stage: str) -> str:

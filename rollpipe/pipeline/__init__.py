@@ -9,6 +9,7 @@
 - :mod:`~rollpipe.pipeline.failures`: one classification of a failure (input / internal);
 - :mod:`~rollpipe.pipeline.pool`: worker processes that survive a dying worker;
 - :mod:`~rollpipe.pipeline.rowfiles`: per-run verdict-row files, merged at the end;
+- :mod:`~rollpipe.pipeline.site`: the HTML report of a whole output folder, from disk;
 - :mod:`~rollpipe.pipeline.batch`: the batch (executor, groups, verdicts, report), one
   run with its row file (``run_one``) and the merge of row files (``merge_outputs``).
 """
@@ -17,6 +18,7 @@ from rollpipe.pipeline.batch import find_runs, merge_outputs, run_one, run_pipel
 from rollpipe.pipeline.groups import process_groups
 from rollpipe.pipeline.outcomes import GroupOutcome, PipelineReport, ProgressFn, RunOutcome
 from rollpipe.pipeline.runs import process_run
+from rollpipe.pipeline.site import write_html_report
 
 __all__ = [
     "GroupOutcome",
@@ -29,4 +31,5 @@ __all__ = [
     "process_run",
     "run_one",
     "run_pipeline",
+    "write_html_report",
 ]

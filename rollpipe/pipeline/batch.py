@@ -21,6 +21,7 @@ from rollpipe.config import Config
 from rollpipe.errors import ConfigError
 from rollpipe.io.artifacts import artifact_name, read_artifact_info
 from rollpipe.io.lock import file_lock
+from rollpipe.io.metadata import TEST_TYPES
 from rollpipe.io.runfile import DATA_SUFFIXES, RunRef, discover_runs, input_hash, with_source
 from rollpipe.pipeline.cache import known_test_type
 from rollpipe.pipeline.executor import Executor
@@ -29,6 +30,7 @@ from rollpipe.pipeline.outcomes import PipelineReport, ProgressFn, RunOutcome
 from rollpipe.pipeline.pool import LocalPool
 from rollpipe.pipeline.rowfiles import read_row_files, write_row_file
 from rollpipe.pipeline.runs import final_key, process_run
+from rollpipe.pipeline.site import write_html_report
 from rollpipe.report import write_report
 from rollpipe.verdicts import verdict_row, write_verdicts
 
@@ -235,6 +237,12 @@ def finish_batch(
         rows = [o.row for o in everyone]
         report.verdict_paths = write_verdicts(rows, out, keep_others=keep_others)
         report.report_path = write_report(everyone, out, groups)
+        report.html_path = write_html_report(
+            out,
+            {t: tuple(getattr(cfg.pipeline, t)) for t in TEST_TYPES},
+            plots=cfg.report.plots,
+            dpi=cfg.report.dpi,
+        )
     return report
 
 

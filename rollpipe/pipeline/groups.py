@@ -9,7 +9,6 @@ loop (:mod:`rollpipe.pipeline.loop`) whose artifact is
 from __future__ import annotations
 
 import functools
-import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,7 @@ from typing import Any
 import pandas as pd
 
 from rollpipe.config import Config
-from rollpipe.io.artifacts import read_artifact
+from rollpipe.io.artifacts import read_artifact, safe_name
 from rollpipe.io.metadata import TEST_TYPES
 from rollpipe.io.plotdata import load_plot_data, save_plot_data
 from rollpipe.options import as_dict
@@ -284,8 +283,3 @@ def _give_members(
             o.verdict_fields.update({c: v for c, v in given.items() if c in declared})
             o.row = verdict_row(o.run_id, o.test_type, "ok", "", o.verdict_fields, o.meta)
             o.stages += outcome.stages
-
-
-def safe_name(text: str) -> str:
-    """A file-name-safe version of a group id."""
-    return re.sub(r"[^A-Za-z0-9_.+-]+", "_", str(text)).strip("_") or "group"

@@ -61,6 +61,7 @@ class PipelineReport:
     out_dir: Path
     verdict_paths: tuple[Path, Path] | None = None
     report_path: Path | None = None
+    html_path: Path | None = None  # <out>/index.html
     groups: list[GroupOutcome] = field(default_factory=list)
 
     @property

@@ -7,46 +7,84 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rollpipe.plots.ftr import _figure
+from rollpipe.plots._draw import (
+    column,
+    decimate,
+    grid,
+    legend,
+    new_figure,
+    period_of,
+    plot_envelope,
+    style,
+    subtitle,
+    title,
+    window,
+    zoom_windows,
+)
+
+
+def _marks(ax, scalars: dict[str, Any], first: bool) -> None:  # noqa: ANN001
+    for i, ts in enumerate(scalars.get("wing_drop_times_s") or []):
+        ax.axvline(ts, color="C3", lw=1.0, label="wing drop" if first and i == 0 else None)
+    for i, ts in enumerate(scalars.get("wing_drop_times_paper_s") or []):
+        label = "paper's criterion" if first and i == 0 else None
+        ax.axvline(ts, color="C1", lw=0.6, ls="--", label=label)
 
 
 def classify_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
-    """Roll angle with dwell levels and departures; path stiffness with K-against points."""
+    """Roll angle over the run (envelope) with dwell levels and departures, zooms at
+    each event (else at the release and the steady part), and the path stiffness K
+    with the points where it is against the run."""
     has_k = "stiffness_k" in frame.columns or "dcl_dphi_total" in frame.columns
     has_psd = scalars.get("spectral_frequency_hz") is not None
-    fig, axes = _figure(2 if has_k else 1, height=2.6)
-    if has_psd:
-        _spectrum_inset(fig, frame, scalars)
-    t = frame["time_s"].to_numpy()
-    phi = np.rad2deg(frame["phi_rad"].to_numpy())
-    ax = axes[0]
-    ax.plot(t, phi, lw=0.6, color="k", label="roll angle")
+    t, period = column(frame, "time_s"), period_of(frame)
+    phi = np.rad2deg(column(frame, "phi_rad"))
+    events = list(scalars.get("wing_drop_times_s") or [])
+    fig = new_figure(5.4 if has_k else 4.2)
+    gs = grid(fig, 3 if has_k else 2, 2, height_ratios=[1.2, 0.9, 1.0][: 3 if has_k else 2])
+    ax = fig.add_subplot(gs[0, :])
+    plot_envelope(ax, t, phi, period, "k", "roll angle (envelope)")
     for level in scalars.get("well_levels_deg") or []:
         ax.axhline(level, color="C2", lw=0.6, ls=":")
-    for i, ts in enumerate(scalars.get("wing_drop_times_s") or []):
-        ax.axvline(ts, color="C3", lw=1.0, label="wing drop" if i == 0 else None)
-    for i, ts in enumerate(scalars.get("wing_drop_times_paper_s") or []):
-        ax.axvline(ts, color="C1", lw=0.6, ls="--", label="paper's criterion" if i == 0 else None)
-    ax.set_ylabel("roll angle [deg]")
-    ax.legend(fontsize=7, loc="upper left" if has_psd else "upper right")
+    _marks(ax, scalars, True)
+    style(ax, "roll angle [deg]")
+    legend(ax, loc="upper left" if has_psd else "upper right")
+    if has_psd:
+        _spectrum_inset(ax, frame, scalars)
+    wins = zoom_windows(t, period, events, cycles=4 if events else 3)
+    wins = wins[2:4] if events else wins[:2]
+    if len(wins) == 1:
+        wins = [zoom_windows(t, period)[0], wins[0]]
+    for j, (label, a, b) in enumerate(wins):
+        zoom = fig.add_subplot(gs[1, j])
+        sl = window(t, a, b)
+        zoom.plot(t[sl], phi[sl], lw=0.8, color="k")
+        zoom.set_xlim(a, b)
+        _marks(zoom, scalars, False)
+        subtitle(zoom, f"zoom, {label}", fontsize=7)
+        style(zoom, "roll angle [deg]" if j == 0 else "", "" if has_k else "time [s]")
     if has_k:
         k = (
-            frame["stiffness_k"].to_numpy(dtype=float)
+            column(frame, "stiffness_k")
             if "stiffness_k" in frame.columns
-            else -frame["dcl_dphi_total"].to_numpy(dtype=float)
+            else -column(frame, "dcl_dphi_total")
         )
-        axes[1].plot(t, k, lw=0.6, color="C0", label="K = -dCl/dphi along the path")
+        ax_k = fig.add_subplot(gs[2, :], sharex=ax)
+        ax_k.plot(*decimate(t, k), lw=0.6, color="C0", label="K = -dCl/dphi along the path")
         sign = scalars.get("k_sign_of_run") or 1.0
         against = np.isfinite(k) & (k * sign < 0)
-        axes[1].plot(t[against], k[against], ".", ms=2, color="C3", label="against the run")
-        axes[1].axhline(0.0, color="0.4", lw=0.6)
-        axes[1].set_ylabel("stiffness K [per rad]")
-        axes[1].legend(fontsize=7, loc="upper right")
-    fig.suptitle(f"{meta['run_id']}: {scalars.get('verdict')}", fontsize=10)
+        step = max(1, int(against.sum()) // 2000)
+        ax_k.plot(
+            t[against][::step], k[against][::step], ".", ms=2, color="C3", label="against the run"
+        )
+        ax_k.axhline(0.0, color="0.4", lw=0.6)
+        style(ax_k, "stiffness K [1/rad]", "time [s]")
+        legend(ax_k)
+    title(fig, f"{meta['run_id']}: {scalars.get('verdict')}")
     return {"": fig}
 
 
-def _spectrum_inset(fig, frame: pd.DataFrame, scalars: dict[str, Any]) -> None:  # noqa: ANN001
+def _spectrum_inset(ax, frame: pd.DataFrame, scalars: dict[str, Any]) -> None:  # noqa: ANN001
     """The roll angle's Welch PSD and the fitted resonance, inset in the first panel."""
     from rollpipe.physics.spectral import Resonance, welch_psd
 
@@ -62,12 +100,13 @@ def _spectrum_inset(fig, frame: pd.DataFrame, scalars: dict[str, Any]) -> None: 
         scalars.get("spectral_log_amplitude", 0.0),
     )
     band = (f > 0.1) & (f < 10.0)
-    ax = fig.axes[0].inset_axes([0.70, 0.52, 0.28, 0.42])
-    ax.loglog(f[band], psd[band], lw=0.7, color="k")
-    ax.loglog(f[band], res.psd(f[band]), lw=0.9, color="C3")
-    ax.set_title(
+    inset = ax.inset_axes([0.70, 0.52, 0.28, 0.42])
+    inset.loglog(f[band], psd[band], lw=0.7, color="k")
+    inset.loglog(f[band], res.psd(f[band]), lw=0.9, color="C3")
+    subtitle(
+        inset,
         f"spectrum: {res.frequency_hz:.2f} Hz, zeta {res.zeta:.2f}, "
         f"damping {scalars['spectral_damping_total']:+.3f}",
         fontsize=6,
     )
-    ax.tick_params(labelsize=5)
+    inset.tick_params(labelsize=5)

@@ -1,4 +1,8 @@
-"""Report figures of the free-to-roll identification stages (the paper's Figs. 1-5)."""
+"""Report figures of the free-to-roll identification stages (the paper's Figs. 1-5).
+
+Long time histories are drawn as the run's cycle envelope with a zoom of a few cycles
+(:mod:`rollpipe.plots._draw`); the derivatives also against the state they depend on.
+"""
 
 from __future__ import annotations
 
@@ -6,31 +10,41 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
-
-def _figure(nrows: int, height: float = 2.2) -> tuple[Figure, Any]:
-    fig = Figure(figsize=(9.0, 0.6 + height * nrows), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = np.atleast_1d(fig.subplots(nrows, 1, sharex=True))
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("time [s]")
-    return fig, axes
+from rollpipe.plots._draw import (
+    column,
+    decimate,
+    grid,
+    legend,
+    new_figure,
+    period_of,
+    plot_envelope,
+    style,
+    subtitle,
+    title,
+    window,
+    zoom_windows,
+)
 
 
 def friction_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
-    """Corrected balance moment and the friction part (paper Fig. 3a), roll angle."""
-    fig, (ax, ax_phi) = _figure(2)
-    t = frame["time_s"]
-    ax.plot(t, frame["cl_balance"], lw=0.5, color="0.6", label="cl_balance")
-    ax.plot(t, frame["cl_corr"], lw=0.6, color="C0", label="cl_corr = cl_balance - cl_friction")
-    ax.plot(t, frame["cl_friction"], lw=0.8, color="C3", label="cl_friction")
-    ax.set_ylabel("rolling-moment coefficient")
-    ax.legend(fontsize=8, loc="upper right")
-    ax_phi.plot(t, np.rad2deg(frame["phi_rad"]), lw=0.6, color="k")
-    ax_phi.set_ylabel("roll angle [deg]")
+    """Balance, corrected and friction moments (paper Fig. 3a): envelope and a zoom."""
+    fig = new_figure(4.2)
+    gs = grid(fig, 2, 1, height_ratios=[1.0, 1.0])
+    whole, zoom = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
+    t, period = column(frame, "time_s"), period_of(frame)
+    plot_envelope(whole, t, column(frame, "cl_corr"), period, "C0", "cl_corr (envelope)")
+    whole.plot(*decimate(t, column(frame, "cl_friction")), lw=0.6, color="C3", label="cl_friction")
+    style(whole, "rolling moment")
+    subtitle(whole, "whole run: cl_corr (blue, envelope), cl_friction (red)")
+    _, a, b = zoom_windows(t, period)[1]
+    sl = window(t, a, b)
+    zoom.plot(t[sl], column(frame, "cl_balance")[sl], lw=0.6, color="0.6", label="cl_balance")
+    zoom.plot(t[sl], column(frame, "cl_corr")[sl], lw=0.8, color="C0", label="cl_corr")
+    zoom.plot(t[sl], column(frame, "cl_friction")[sl], lw=0.9, color="C3", label="cl_friction")
+    style(zoom, "rolling moment", "time [s]")
+    subtitle(zoom, "zoom, steady part: cl_corr = cl_balance - cl_friction", fontsize=7)
+    legend(zoom)
     c = scalars.get("friction_coulomb_m")
     se = scalars.get("friction_coulomb_m_se")
     text = f"method {scalars.get('friction_method')}"
@@ -38,86 +52,121 @@ def friction_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str
         text += f", mu r = {c:.3g} m" + (f" +- {se:.2g}" if se else "")
     if scalars.get("friction_viscous_nms") is not None:
         text += f", viscous {scalars['friction_viscous_nms']:.3g} N m s"
-    fig.suptitle(f"{meta['run_id']}: friction ({text})", fontsize=10)
+    title(fig, f"{meta['run_id']}: friction ({text})")
     return {"": fig}
 
 
 def filter_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
-    """Kept and removed points (paper Fig. 1) with the pass each removed point went in."""
-    fig, (ax,) = _figure(1, 3.0)
-    t = frame["time_s"].to_numpy()
-    y = frame["cl_balance"].to_numpy()
+    """Kept points (paper Fig. 1) and the points each filter pass removed."""
+    fig = new_figure(2.8)
+    ax = fig.add_subplot(grid(fig, 1)[0])
+    t = column(frame, "time_s")
+    y = column(frame, "cl_balance")
     kept = frame["kept"].to_numpy(dtype=bool)
-    ax.plot(t[kept], y[kept], ".", ms=1.5, color="C0", label=f"kept ({kept.sum()})")
+    plot_envelope(ax, t, np.where(kept, y, np.nan), period_of(frame), "C0", f"kept ({kept.sum()})")
     passes = frame["removed_in_pass"].to_numpy()
-    for k in sorted(set(passes[~kept])):
+    for k in sorted(set(passes[~kept]))[:6]:
         m = passes == k
-        ax.plot(t[m], y[m], "x", ms=4, color=f"C{(k % 8) + 1}", label=f"removed in pass {k}")
-    ax.set_ylabel("cl_balance")
-    ax.legend(fontsize=8, loc="upper right", markerscale=2)
-    fig.suptitle(f"{meta['run_id']}: model-based filter", fontsize=10)
+        ax.plot(t[m], y[m], "x", ms=3, color=f"C{(k % 8) + 1}", label=f"removed in pass {k}")
+    style(ax, "cl_balance", "time [s]")
+    legend(ax)
+    title(fig, f"{meta['run_id']}: model-based filter, {int((~kept).sum())} points removed")
     return {"": fig}
 
 
 def fit_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
-    """Measured coefficient and the fuzzy model (paper Fig. 2)."""
-    fig, (ax, ax_r) = _figure(2)
-    t = frame["time_s"]
+    """Measured coefficient and the fuzzy model (paper Fig. 2): a zoom, the residual."""
+    fig = new_figure(4.0)
+    gs = grid(fig, 2, 1)
+    zoom, resid = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
+    t, period = column(frame, "time_s"), period_of(frame)
     target = scalars.get("fuzzy_target", "cl_balance")
-    ax.plot(t, frame[target], lw=0.5, color="0.5", label=target)
-    ax.plot(t, frame["cl_model"], lw=0.8, color="C0", label="fuzzy model")
-    ax.set_ylabel("coefficient")
-    ax.legend(fontsize=8, loc="upper right")
-    ax_r.plot(t, frame[target] - frame["cl_model"], lw=0.5, color="C3")
-    ax_r.set_ylabel("residual")
-    r2 = scalars.get("fit_r2")
-    r2h = scalars.get("fit_r2_heldout")
-    title = f"{meta['run_id']}: fuzzy model"
+    y, model = column(frame, target), column(frame, "cl_model")
+    _, a, b = zoom_windows(t, period, cycles=4)[1]
+    sl = window(t, a, b)
+    zoom.plot(t[sl], y[sl], lw=0.6, color="0.45", label=target)
+    zoom.plot(t[sl], model[sl], lw=0.9, color="C0", label="fuzzy model")
+    style(zoom, "coefficient")
+    subtitle(zoom, "zoom, steady part", fontsize=7)
+    legend(zoom)
+    plot_envelope(resid, t, y - model, period, "C3", "residual (envelope)")
+    style(resid, "residual", "time [s]")
+    legend(resid)
+    r2, r2h = scalars.get("fit_r2"), scalars.get("fit_r2_heldout")
+    text = f"{meta['run_id']}: fuzzy model"
     if r2 is not None:
-        title += f" (R^2 {r2:.3f}" + (f", held-out {r2h:.3f}" if r2h is not None else "") + ")"
-    fig.suptitle(title, fontsize=10)
+        text += f" (R^2 {r2:.3f}" + (f", held-out {r2h:.3f}" if r2h is not None else "") + ")"
+    title(fig, text)
     return {"": fig}
+
+
+def _with_band(ax, t, y, se, color: str, label: str) -> None:  # noqa: ANN001
+    """A decimated trace and its +-1 standard error band (where there is one)."""
+    tt, yy = decimate(t, y)
+    ax.plot(tt, yy, lw=0.7, color=color, label=label)
+    if se is not None and np.isfinite(se).any():
+        _, hi = decimate(t, y + se)
+        _, lo = decimate(t, y - se)
+        n = min(tt.size, hi.size, lo.size)
+        ax.fill_between(tt[:n], lo[:n], hi[:n], color=color, alpha=0.25, lw=0)
+
+
+def _ident_label(med: dict[str, float], name: str, text: str) -> str:
+    value = med.get(name)
+    if value is None:
+        return text
+    return f"{text} (ident {value:.2f}{': not fixed by the data' if value < 0.2 else ''})"
 
 
 def derivatives_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
-    """Roll derivatives (paper Fig. 4), contributions (Fig. 5) and the path totals."""
-    fig, axes = _figure(4)
-    t = frame["time_s"]
+    """The path totals over time with their bootstrap SE (the paper's Fig. 4 partials
+    below), and against the state they depend on (``derivatives_state``)."""
+    t = column(frame, "time_s")
     med = scalars.get("ident_median") or {}
-
-    def label(name: str, text: str) -> str:
-        value = med.get(name)
-        if value is None:
-            return text
-        return f"{text} (ident {value:.2f}{': not fixed by the data' if value < 0.2 else ''})"
-
-    axes[0].plot(t, frame["clp"], lw=0.6, label=label("clp", "Clp"))
-    axes[0].plot(t, frame["clp_osc"], lw=0.6, label=label("clp_osc", "(Clp)osc"))
-    axes[0].set_ylabel("damping [per p_hat]")
-    axes[1].plot(t, frame["clbeta"], lw=0.6, label=label("clbeta", "Clbeta"))
-    axes[1].plot(t, frame["c_phi"], lw=0.6, label=label("c_phi", "C_phi (Eq. 4)"))
-    axes[1].set_ylabel("stiffness [per rad]")
-    axes[2].plot(t, frame["dcl_phi"], lw=0.6, label="dCl_phi")
-    axes[2].plot(t, frame["dcl_alphaphi"], lw=0.6, label="dCl_alphaphi")
-    axes[2].plot(t, frame["dcl_osc"], lw=0.6, label="dCl_osc")
-    axes[2].set_ylabel("contribution to Cl")
-    axes[3].plot(
-        t,
-        frame["dcl_dphi_total"],
-        lw=0.7,
-        label=label("dcl_dphi_total", "dCl/dphi along the path (= -K)"),
+    k = -column(frame, "dcl_dphi_total")
+    damping = column(frame, "damping_total")
+    k_se = column(frame, "dcl_dphi_total_se") if "dcl_dphi_total_se" in frame else None
+    d_se = column(frame, "damping_total_se") if "damping_total_se" in frame else None
+    fig = new_figure(5.4)
+    gs = grid(fig, 3, 1)
+    axes = [fig.add_subplot(gs[i]) for i in range(3)]
+    _with_band(axes[0], t, k, k_se, "C0", _ident_label(med, "dcl_dphi_total", "K = -dCl/dphi"))
+    axes[0].axhline(0.0, color="0.4", lw=0.6)
+    style(axes[0], "stiffness K [1/rad]")
+    _with_band(axes[1], t, damping, d_se, "C1", _ident_label(med, "damping_total", "damping"))
+    axes[1].axhline(0.0, color="0.4", lw=0.6)
+    style(axes[1], "damping [per p_hat]")
+    axes[2].plot(*decimate(t, column(frame, "clp")), lw=0.6, label=_ident_label(med, "clp", "Clp"))
+    axes[2].plot(
+        *decimate(t, column(frame, "clbeta")), lw=0.6, label=_ident_label(med, "clbeta", "Clbeta")
     )
-    axes[3].plot(t, frame["damping_total"], lw=0.7, label=label("damping_total", "total damping"))
-    axes[3].axhline(0.0, color="0.4", lw=0.6)
-    axes[3].set_ylabel("totals (determined)")
+    style(axes[2], "paper's partials", "time [s]")
     for ax in axes:
-        ax.legend(fontsize=7, loc="upper right")
-    ident = ", ".join(
-        f"{k} {med[k]:.2f}"
-        for k in ("clbeta", "clp", "dcl_dphi_total", "damping_total")
-        if k in med
-    )
-    fig.suptitle(
-        f"{meta['run_id']}: roll derivatives (median identifiability: {ident})", fontsize=10
-    )
-    return {"": fig}
+        legend(ax)
+    k_med, d_med = scalars.get("stiffness_k_median"), scalars.get("damping_total_median")
+    parts = [f"{meta['run_id']}: roll derivatives along the run (band: +-1 bootstrap SE)"]
+    if k_med is not None and d_med is not None:
+        parts.append(f"medians K {k_med:.3g}, damping {d_med:.3g}")
+    title(fig, "; ".join(parts))
+    return {"": fig, "state": _state_figure(frame, k, damping, meta)}
+
+
+def _state_figure(frame: pd.DataFrame, k, damping, meta: dict[str, Any]):  # noqa: ANN001
+    """K against the roll angle and the damping against the local amplitude."""
+    fig = new_figure(3.0)
+    gs = grid(fig, 1, 2, bottom=0.5)
+    ax_k, ax_d = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
+    ok = np.flatnonzero(np.isfinite(k) & np.isfinite(damping))
+    step = max(1, ok.size // 1500)
+    idx = ok[::step]
+    phi = np.rad2deg(column(frame, "phi_rad"))[idx]
+    amp = np.rad2deg(column(frame, "amp_local_rad"))[idx]
+    shade = column(frame, "time_s")[idx]
+    ax_k.scatter(phi, k[idx], s=2, c=shade, cmap="viridis", lw=0, rasterized=False)
+    ax_k.axhline(0.0, color="0.4", lw=0.6)
+    style(ax_k, "stiffness K [1/rad]", "roll angle [deg]")
+    ax_d.scatter(amp, damping[idx], s=2, c=shade, cmap="viridis", lw=0)
+    ax_d.axhline(0.0, color="0.4", lw=0.6)
+    style(ax_d, "damping [per p_hat]", "local amplitude [deg]")
+    title(fig, f"{meta['run_id']}: derivatives against the state (colour: time, dark = early)")
+    return fig

@@ -1,56 +1,78 @@
-"""Per-run ingest plot: roll angle with its local envelope, roll rate, local frequency."""
+"""Per-run ingest figure: the roll angle over the run (envelope) and zooms of a few cycles."""
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from rollpipe.plots._draw import (
+    column,
+    decimate,
+    grid,
+    legend,
+    new_figure,
+    period_of,
+    plot_envelope,
+    style,
+    subtitle,
+    title,
+    window,
+    zoom_windows,
+)
 
-def ingest_figure(frame: pd.DataFrame, title: str) -> Figure:
-    """Three panels over time: phi with mean +- local amplitude, p, local frequency / k."""
-    fig = Figure(figsize=(9.0, 6.5), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(3, 1, sharex=True)
-    t = frame["time_s"].to_numpy()
+
+def ingest_figure(frame: pd.DataFrame, title_text: str, scalars: dict | None = None) -> Figure:
+    """Free to roll: phi over the run (cycle envelope, running mean +- local amplitude;
+    the local frequency in the title) and zooms of the release and the steady part.
+    Forced oscillation: the motion over the run, and with the response over a few cycles."""
+    t = column(frame, "time_s")
+    period = period_of(frame, scalars)
+    fig = new_figure(4.4)
+    gs = grid(fig, 2, 2, height_ratios=[1.2, 1.0])
+    whole = fig.add_subplot(gs[0, :])
+    zooms = [fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1])]
     if "motion_rad" not in frame.columns:  # free to roll
-        phi = np.rad2deg(frame["phi_rad"].to_numpy())
-        amp = np.rad2deg(frame["amp_local_rad"].to_numpy())
-        axes[0].plot(t, phi, lw=0.6, color="k", label="phi (encoder)")
-        dt = float(np.median(np.diff(t)))
-        period = 1.0 / float(np.median(frame["freq_local_hz"]))
-        window = max(3, int(round(2.0 * period / dt)))  # two periods: the running mean roll
-        mean = pd.Series(phi).rolling(window, center=True, min_periods=1).mean()
-        axes[0].plot(t, mean + amp, lw=0.9, color="C3", label="mean +- local amplitude")
-        axes[0].plot(t, mean - amp, lw=0.9, color="C3")
-        axes[0].set_ylabel("roll angle [deg]")
-        axes[1].plot(t, np.rad2deg(frame["p_rad_s"]), lw=0.6, color="C0")
-        axes[1].set_ylabel("roll rate p [deg/s]")
-        axes[2].plot(t, frame["freq_local_hz"], lw=0.9, color="C2")
-        axes[2].set_ylabel("local frequency [Hz]")
-        axes[2].ticklabel_format(axis="y", useOffset=False)
-        f_loc = frame["freq_local_hz"].to_numpy()
-        scale = float(np.median(frame["k_local"].to_numpy() / f_loc))  # k per Hz: 2 pi b / 2V
-        k_med = float(np.median(frame["k_local"]))
-        axes[2].set_title(
-            f"reduced frequency k = omega b/2V = {scale:.4g} x f (median k {k_med:.4g})", fontsize=9
+        phi = np.rad2deg(column(frame, "phi_rad"))
+        amp = np.rad2deg(column(frame, "amp_local_rad"))
+        plot_envelope(whole, t, phi, period, "k", "phi, envelope over each cycle")
+        window_n = max(3, int(round(2.0 * period / float(np.median(np.diff(t))))))
+        mean = pd.Series(phi).rolling(window_n, center=True, min_periods=1).mean().to_numpy()
+        whole.plot(*decimate(t, mean + amp), lw=0.7, color="C3", label="mean +- local amplitude")
+        whole.plot(*decimate(t, mean - amp), lw=0.7, color="C3")
+        style(whole, "roll angle [deg]", "time [s]")
+        legend(whole)
+        f_loc = column(frame, "freq_local_hz")
+        k_per_hz = float(np.median(column(frame, "k_local") / f_loc))
+        subtitle(
+            whole,
+            f"local frequency median {float(np.median(f_loc)):.3g} Hz "
+            f"(range {np.nanmin(f_loc):.3g}-{np.nanmax(f_loc):.3g}); reduced frequency "
+            f"k = omega b/2V = {k_per_hz:.4g} x f",
         )
-        axes[0].legend(loc="upper right", fontsize=8)
+        for ax, (label, a, b) in zip(zooms, zoom_windows(t, period)[:2], strict=True):
+            sl = window(t, a, b)
+            ax.plot(t[sl], phi[sl], lw=0.8, color="k")
+            ax.plot(t[sl], (mean + amp)[sl], lw=0.6, color="C3")
+            ax.plot(t[sl], (mean - amp)[sl], lw=0.6, color="C3")
+            subtitle(ax, f"zoom, {label}", fontsize=7)
+            style(ax, "roll angle [deg]" if ax is zooms[0] else "", "time [s]")
     else:
-        axes[0].plot(t, np.rad2deg(frame["motion_rad"]), lw=0.6, color="k")
-        axes[0].set_ylabel("motion [deg]")
-        axes[1].plot(t, np.rad2deg(frame["motion_rate_rad_s"]), lw=0.6, color="C0")
-        axes[1].set_ylabel("motion rate [deg/s]")
-        axes[2].plot(t, frame["response"], lw=0.6, color="C2")
-        axes[2].set_ylabel("response coefficient")
-    axes[-1].set_xlabel("time [s]")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    fig.suptitle(title)
+        motion = np.rad2deg(column(frame, "motion_rad"))
+        response = column(frame, "response")
+        whole.plot(*decimate(t, motion), lw=0.6, color="k")
+        style(whole, "motion [deg]", "time [s]")
+        scale = np.ptp(motion) / max(float(np.ptp(response)), 1e-12)
+        for ax, (label, a, b) in zip(zooms, zoom_windows(t, period)[:2], strict=True):
+            sl = window(t, a, b)
+            ax.plot(t[sl], motion[sl], lw=0.8, color="k")
+            ax.plot(t[sl], (response[sl] - np.mean(response)) * scale, lw=0.7, color="C2")
+            subtitle(ax, f"zoom, {label}: motion [deg] and the response (scaled)", fontsize=7)
+            style(ax, "motion [deg]" if ax is zooms[0] else "", "time [s]")
+    title(fig, title_text)
     return fig
 
 
 def ingest_figures(frame: pd.DataFrame, scalars: dict, meta: dict) -> dict[str, Figure]:
-    """The ingest stage's report figure (unnamed: ``NN_ingest.png``)."""
-    return {"": ingest_figure(frame, f"{meta['run_id']}: ingest")}
+    """The ingest stage's report figure (unnamed: ``ingest.png``)."""
+    return {"": ingest_figure(frame, f"{meta['run_id']}: ingest", scalars)}

@@ -1,4 +1,4 @@
-"""The readable campaign report: ``<out>/report.md`` with the verdict table and plots."""
+"""The readable campaign report in Markdown: ``<out>/report.md`` with the verdict table and plots."""
 
 from __future__ import annotations
 
@@ -7,7 +7,8 @@ from pathlib import Path
 from rollpipe.io.atomic import atomic_write_text
 
 
-def _cell(value) -> str:
+def cell(value) -> str:
+    """A table cell: 3 significant digits, ``-`` for a missing value."""
     if value is None:
         return "-"
     if isinstance(value, float):
@@ -43,7 +44,7 @@ def write_report(outcomes, out_dir: Path, groups=()) -> Path:
         "|" + "---|" * len(COLUMNS),
     ]
     for o in outcomes:
-        lines.append("| " + " | ".join(_cell(o.row.get(k)) for k, _ in COLUMNS) + " |")
+        lines.append("| " + " | ".join(cell(o.row.get(k)) for k, _ in COLUMNS) + " |")
     errors = [o for o in outcomes if o.status == "error"]
     if errors:
         lines += ["", "## Errors", ""] + [f"- `{o.run_id}`: {o.error}" for o in errors]
@@ -57,7 +58,7 @@ def write_report(outcomes, out_dir: Path, groups=()) -> Path:
                 lines.append(f"- error: {g.error}")
             for key, value in sorted(g.scalars.items()):
                 if isinstance(value, int | float | str):
-                    lines.append(f"- {key}: {_cell(value)}")
+                    lines.append(f"- {key}: {cell(value)}")
             for note in g.notes:
                 lines.append(f"- {note}")
             for png in sorted(g.path.parent.glob(f"{g.path.stem}*.png")):
