@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 OUT ?= out
 CONFIG ?= configs/example.yaml
 
-.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate
+.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate report-check
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -30,6 +30,12 @@ format: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest
+
+# the HTML report in a real browser: installs Debian's chromium (needs root) if absent,
+# then the report tests, the browser ones included (they skip where chromium is absent)
+report-check: $(STAMP)
+	@command -v chromium >/dev/null 2>&1 || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; }
+	$(BIN)/python -m pytest tests/report -q -rs
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -m slow

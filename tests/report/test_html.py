@@ -18,33 +18,7 @@ from rollpipe.cli import app
 from rollpipe.config import load_config
 from rollpipe.pipeline import run_pipeline, write_html_report
 from rollpipe.verdicts import COLUMNS
-
-ROOT = Path(__file__).resolve().parents[2]
-SAMPLES = ROOT / "sample_runs"
-FTR = ("ftr_wingrock_a4p85", "ftr_stable_a6")
-
-
-def _config(tmp: Path, ftr_stages: str = "[ingest, friction, classify]") -> Path:
-    path = tmp / f"c{len(list(tmp.glob('c*.yaml')))}.yaml"
-    runs = [str(SAMPLES / f"{r}.csv") for r in FTR] + [str(SAMPLES / "fo_sway_a25_f*")]
-    path.write_text(
-        f"runs: {runs!r}\nout: out\npipeline:\n  free_to_roll: {ftr_stages}\n"
-        "  forced_oscillation: [ingest, frequency_response, atf_fit, compare]\n"
-    )
-    return path
-
-
-@pytest.fixture(scope="module")
-def folder(tmp_path_factory) -> Path:
-    """The sample runs (two free-to-roll, a frequency series) processed once, then
-    one run again on its own (``--runs``)."""
-    tmp = tmp_path_factory.mktemp("report")
-    cfg = load_config(_config(tmp))
-    out = tmp / "out"
-    assert run_pipeline(cfg, out_dir=out).exit_code == 0
-    subset = run_pipeline(cfg, runs=[str(SAMPLES / f"{FTR[0]}.csv")], out_dir=out)
-    assert [o.run_id for o in subset.outcomes] == [FTR[0]]
-    return out
+from tests.report.conftest import FTR, config_file
 
 
 class _Page(HTMLParser):
@@ -142,7 +116,7 @@ def test_a_run_page_shows_its_configured_stages_figures_only(folder, tmp_path):
     shutil.copytree(folder, out)
     page = (out / FTR[0] / "index.html").read_text(encoding="utf-8")
     assert 'src="classify.png"' in page and 'src="friction.png"' in page
-    cfg = load_config(_config(tmp_path, "[ingest, friction]"))
+    cfg = load_config(config_file(tmp_path, "[ingest, friction]"))
     assert run_pipeline(cfg, out_dir=out).exit_code == 0
     assert (out / FTR[0] / "classify.png").exists()  # left on disk, not shown
     page = (out / FTR[0] / "index.html").read_text(encoding="utf-8")
