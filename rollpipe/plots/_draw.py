@@ -37,14 +37,15 @@ def grid(
     top: float = 0.4,
     bottom: float = 0.45,
     hspace: float = 0.45,
+    left: float = 0.085,
     **kw: Any,
 ):
-    """A grid spec with fixed margins: ``top`` / ``bottom`` in inches."""
+    """A grid spec with fixed margins: ``top`` / ``bottom`` in inches, ``left`` a fraction."""
     h = fig.get_figheight()
     return fig.add_gridspec(
         nrows,
         ncols,
-        left=0.085,
+        left=left,
         right=0.985,
         top=1.0 - top / h,
         bottom=bottom / h,

@@ -33,8 +33,7 @@ def verdict_map(points: list[dict[str, Any]], campaign: str) -> Figure:
     """Each run's verdict at its angle of attack, one row per configuration."""
     configs = sorted({str(p.get("configuration") or "-") for p in points})
     fig = new_figure(0.9 + 0.45 * max(len(configs), 2))
-    ax = fig.add_subplot(grid(fig, 1, bottom=0.45, top=0.3)[0])
-    fig.subplots_adjust(left=0.3)
+    ax = fig.add_subplot(grid(fig, 1, bottom=0.45, top=0.3, left=0.3)[0])
     seen = set()
     for p in points:
         verdict = str(p.get("verdict") if p.get("status") == "ok" else "error")

@@ -138,3 +138,20 @@ def test_rollpipe_report_on_a_folder_without_a_verdict_table_is_one_line_exit_2(
     result = CliRunner().invoke(app, ["report", str(tmp_path)])
     assert result.exit_code == 2
     assert result.output.count("\n") == 1 and "verdicts.parquet" in result.output
+
+
+def test_the_example_reports_under_docs_resolve():
+    """docs/example_report (the demo and the 5-run campaign, linked from the README)."""
+    root = Path(__file__).resolve().parents[2] / "docs" / "example_report"
+    pages = sorted(root.rglob("*.html"))
+    assert {p.relative_to(root).as_posix() for p in pages} >= {
+        "demo/index.html",
+        "campaign/index.html",
+    }
+    for path in pages:
+        page = _parse(path)
+        for ref in page.links + page.images:
+            target = _target(path, ref)
+            assert target is not None and target.is_file() and target.stat().st_size, ref
+    size = sum(p.stat().st_size for p in root.rglob("*") if p.is_file())
+    assert size < 3_000_000
