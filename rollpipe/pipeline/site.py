@@ -11,6 +11,7 @@ the folder is on the report; a run shows the figures of its configured stages on
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -18,10 +19,11 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from rollpipe._version import code_hash
 from rollpipe.config import ReportConfig
 from rollpipe.errors import ConfigError, one_line
 from rollpipe.io.artifacts import artifact_name, read_artifact_info, safe_name
-from rollpipe.io.figures import record_path, save_figures
+from rollpipe.io.figures import figures_current, record_path, save_figures, write_figure_record
 from rollpipe.pipeline.rowfiles import read_row_files
 from rollpipe.report import GroupPage, RunPage, Site, write_site
 from rollpipe.stages import REGISTRY
@@ -65,6 +67,7 @@ def _run_page(out: Path, row: dict[str, Any], record, configured) -> RunPage:  #
     return RunPage(
         run_id,
         row,
+        has_page=(out / run_id).is_dir(),
         notes=list(outcome.notes) if outcome else [],
         figures=figures,
         stages=stages,
@@ -145,22 +148,31 @@ def configuration(meta: dict[str, Any]) -> str:
 
 
 def draw_campaign_views(site: Site, dpi: int) -> None:
-    """The campaign pages' own figures, ``campaigns/<campaign>.view_<name>.png``."""
-    from rollpipe.plots.campaign_view import campaign_view_figures
-
+    """The campaign pages' own figures, ``campaigns/<campaign>.view_<name>.png``,
+    recorded in ``campaigns/<campaign>.view.figures.json`` with a key of what they show."""
     for group in site.campaigns:
         points = []
         for run_id in group.members:
             run = site.runs[run_id]
             extra = {k: run.scalars.get(k) for k in VIEW_SCALARS}
             points.append({**run.row, **extra, "configuration": configuration(run.meta)})
+        # drawn again only when what they show changed (the record's key)
+        stand_in = site.out / "campaigns" / f"{safe_name(group.group_id)}.view.parquet"
+        text = json.dumps([points, dpi, code_hash()], sort_keys=True, default=str)
+        key = hashlib.sha256(text.encode("utf-8")).hexdigest()
+        if figures_current(stand_in, key):
+            group.figures = _recorded(stand_in) + group.figures
+            continue
         try:
+            from rollpipe.plots.campaign_view import campaign_view_figures
+
             written = save_figures(
                 campaign_view_figures(points, group.group_id),
                 site.out / "campaigns",
                 f"{safe_name(group.group_id)}.view",
                 dpi,
             )
+            write_figure_record(stand_in, key, written)
         except Exception as exc:  # a figure must not cost the report
             site.problems.append(
                 f"campaign {group.group_id}: view figures failed: {type(exc).__name__}: "

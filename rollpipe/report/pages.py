@@ -89,7 +89,9 @@ def caption(file_name: str, group_stem: str = "") -> str:
 
 def _cells(row: dict[str, Any], up: str, site: Site) -> list[str]:
     run_id = row["run_id"]
-    out = [link(href(up, run_id, "index.html") if up else href(run_id, "index.html"), run_id)]
+    run = site.runs.get(run_id)
+    target = href(up, run_id, "index.html") if up else href(run_id, "index.html")
+    out = [link(target, run_id) if run is not None and run.has_page else text(run_id)]
     for key, _, numeric in INDEX_COLUMNS:
         value = row.get(key)
         if key == "verdict":
@@ -144,7 +146,7 @@ def index_page(site: Site) -> str:
         "<h2>Runs</h2>",
         "<ul>"
         + "".join(
-            f"<li>{link(href(r['run_id'], 'index.html'), r['run_id'])}: "
+            f"<li>{_cells(r, '', site)[0]}: "
             f"{text(r.get('verdict_evidence') or r.get('error') or r.get('status'))}</li>"
             for r in rows
         )
@@ -248,7 +250,7 @@ def group_page(group: GroupPage, site: Site) -> str:
     if group.kind == "campaigns":
         causes = [
             [
-                link(href("..", m["run_id"], "index.html"), m["run_id"]),
+                _cells(m, "..", site)[0],
                 text(m.get("cause")),
                 num(m.get("gain_pct")),
                 text(m.get("cause_evidence")),
@@ -281,7 +283,8 @@ def write_site(site: Site) -> Path:
     """Write every page of ``site`` atomically; return the index's path."""
     out = site.out
     for run in site.runs.values():
-        atomic_write_text(out / run.run_id / "index.html", run_page(run, site))
+        if run.has_page:
+            atomic_write_text(out / run.run_id / "index.html", run_page(run, site))
     for group in site.series + site.campaigns:
         atomic_write_text(out / group.kind / f"{group.file_stem}.html", group_page(group, site))
     index = out / "index.html"

@@ -29,6 +29,9 @@ class RunPage:
     scalars: dict[str, Any] = field(default_factory=dict)
     #: the run's metadata (from its row file)
     meta: dict[str, Any] = field(default_factory=dict)
+    #: a page ``<out>/<run_id>/index.html`` (not for a run that failed before any stage
+    #: wrote its folder: it is on the index and under problems found)
+    has_page: bool = True
 
 
 @dataclass

@@ -76,7 +76,10 @@ def test_failed_write_leaves_previous_artifact_intact(done, monkeypatch):
     with pytest.raises(OSError, match="disk full"):
         artifacts.write_artifact(path, pd.DataFrame({"x": [1.0]}), {"stage": "ingest"})
     assert path.read_bytes() == before
-    assert [p.name for p in path.parent.iterdir()] == ["01_ingest.parquet"]
+    # nothing half-written beside it (the run's report page is an output too)
+    assert [p.name for p in path.parent.iterdir() if p.name != "index.html"] == [
+        "01_ingest.parquet"
+    ]
 
 
 def test_atomic_writes_get_the_usual_file_mode(tmp_path):
