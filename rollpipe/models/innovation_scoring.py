@@ -55,10 +55,19 @@ def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-6):
     return z, f, info, converged
 
 
-def information(run, z, v, sv, step: float = 1e-5):
-    """Gradient and Fisher information of the nll at ``z`` (see :meth:`_scoring`)."""
+def _sym(s: NDArray) -> NDArray:
+    """(n, 3) as (S00, S01, S11) -> (n, 2, 2) symmetric matrices."""
+    return np.stack([np.stack([s[:, 0], s[:, 1]], 1), np.stack([s[:, 1], s[:, 2]], 1)], 1)
+
+
+def information(run, z: NDArray, v: NDArray, sv: NDArray, step: float = 1e-5):
+    """Gradient and Fisher information of the nll at ``z`` (see :func:`scoring`)::
+
+    g_i = sum_k dv_i' S^-1 v + tr(S^-1 dS_i) / 2 - v' S^-1 dS_i S^-1 v / 2
+    F_ij = sum_k dv_i' S^-1 dv_j + tr(S^-1 dS_i S^-1 dS_j) / 2
+    """
     det = sv[:, 0] * sv[:, 2] - sv[:, 1] ** 2
-    inv = np.stack([sv[:, 2] / det, -sv[:, 1] / det, sv[:, 0] / det], axis=1)
+    s_inv = _sym(np.stack([sv[:, 2] / det, -sv[:, 1] / det, sv[:, 0] / det], axis=1))
     dv, ds = [], []
     for i in range(z.size):
         zi = z.copy()
@@ -66,41 +75,18 @@ def information(run, z, v, sv, step: float = 1e-5):
         zi[i] += hi
         _, vi, si = run(zi)
         dv.append((vi - v) / hi)
-        ds.append((si - sv) / hi)
-
-    def quad(x, y):  # x' S^-1 y per sample
-        return x[:, 0] * (inv[:, 0] * y[:, 0] + inv[:, 1] * y[:, 1]) + x[:, 1] * (
-            inv[:, 1] * y[:, 0] + inv[:, 2] * y[:, 1]
-        )
-
-    def mat(d):  # S^-1 dS as (n, 2, 2)
-        m = np.empty((d.shape[0], 2, 2))
-        S_inv = np.stack(
-            [np.stack([inv[:, 0], inv[:, 1]], 1), np.stack([inv[:, 1], inv[:, 2]], 1)], 1
-        )
-        dS = np.stack([np.stack([d[:, 0], d[:, 1]], 1), np.stack([d[:, 1], d[:, 2]], 1)], 1)
-        m[:] = S_inv @ dS
-        return m
-
-    ms = [mat(d) for d in ds]
-    w = np.stack(
-        [inv[:, 0] * v[:, 0] + inv[:, 1] * v[:, 1], inv[:, 1] * v[:, 0] + inv[:, 2] * v[:, 1]],
-        axis=1,
-    )  # S^-1 v
+        ds.append(_sym((si - sv) / hi))
+    w = np.einsum("nab,nb->na", s_inv, v)  # S^-1 v
+    u = [np.einsum("nab,nb->na", s_inv, d) for d in dv]  # S^-1 dv
+    m = [s_inv @ d for d in ds]  # S^-1 dS
     p = z.size
     grad = np.empty(p)
     info = np.empty((p, p))
     for i in range(p):
-        dSi = np.stack(
-            [np.stack([ds[i][:, 0], ds[i][:, 1]], 1), np.stack([ds[i][:, 1], ds[i][:, 2]], 1)], 1
-        )
-        wSw = np.einsum("na,nab,nb->n", w, dSi, w)
-        grad[i] = float(
-            np.sum(np.sum(dv[i] * w, axis=1) + 0.5 * np.trace(ms[i], axis1=1, axis2=2) - 0.5 * wSw)
-        )
+        wsw = np.einsum("na,nab,nb->n", w, ds[i], w)
+        tr = np.trace(m[i], axis1=1, axis2=2)
+        grad[i] = float(np.sum(np.sum(dv[i] * w, axis=1) + 0.5 * tr - 0.5 * wsw))
         for j in range(i, p):
-            val = float(
-                np.sum(quad(dv[i], dv[j])) + 0.5 * np.sum(np.einsum("nab,nba->n", ms[i], ms[j]))
-            )
-            info[i, j] = info[j, i] = val
+            val = np.sum(dv[i] * u[j]) + 0.5 * np.sum(np.einsum("nab,nba->n", m[i], m[j]))
+            info[i, j] = info[j, i] = float(val)
     return grad, info
