@@ -50,6 +50,8 @@ from rollpipe.errors import NotFittedError
 from rollpipe.models.innovation_scoring import scoring
 from rollpipe.models.linear_ml import LinearRollML, RigConstants
 
+#: 5 % critical value of chi-square with one degree of freedom
+CHI2_1_95 = 3.841
 SQRT2 = math.sqrt(2.0)
 SQRT_2_PI = math.sqrt(2.0 / math.pi)
 
@@ -356,21 +358,42 @@ class CoulombFilterML:
             starts.append(self._start(aux, rig, dt, a, 0.0, 0.0, line))
         fits = [scoring(run, z0) for z0 in starts]
         z, f0, info, converged = min(fits, key=lambda r: r[1])
+        K_best = math.exp(2.0 * z[0]) / rig.alpha
+        # global identifiability of the roll frequency: a heavily damped roll mode is
+        # nearly a pair of real poles, which the forcing's pole can trade places with (the
+        # product |G|^2 S_w is what the record holds), and the likelihood may then have
+        # its optimum at the wrong one. The profile likelihood at the roll frequency
+        # halved and doubled (the rest refitted): where either is within the 5 %
+        # likelihood-ratio bound of the optimum, the stiffness is ambiguous
+        # (a profile point better than the optimum is a better optimum: refitted from
+        # there, and the profile taken again around it)
+        self.exchanged_ = None
+        for _ in range(3):
+            self.exchange_lr_ = math.inf
+            better = None
+            for scale in (0.5, 2.0):
+                z0 = z.copy()
+                z0[0] += math.log(scale)
+                zp, fp, _, _ = scoring(run, z0, iterations=10, fixed=(0,))
+                lr = 2.0 * (fp - f0)
+                if lr < 0 and (better is None or fp < better[1]):
+                    better = (zp, fp)
+                if lr < self.exchange_lr_:
+                    self.exchange_lr_ = lr
+                    self.exchanged_ = (K_best, K_best * scale * scale) if lr < CHI2_1_95 else None
+            if better is None:
+                break
+            z, f0, info, converged = scoring(run, better[0])
+            K_best = math.exp(2.0 * z[0]) / rig.alpha
         # a second-order forcing and the roll mode enter the linear likelihood only through
         # the product of their spectra: exchanged, they fit exactly as well without a
         # bearing, and with one only the bearing's feedback through the roll mode tells
         # them apart. Measured on the grid's second-order cell (docs/IDENTIFICATION.md)
         # that feedback picked the wrong resonance on 2 of 4 seeds with likelihood ratios
         # of 6-12: not a basis for a verdict, so the pair is reported (not_identifiable
-        # downstream) with the ratio at the exchanged point for the record
-        self.exchanged_ = None
-        self.exchange_lr_ = math.nan
+        # downstream)
         if order == 2:
-            self.exchange_lr_ = 2.0 * (run(exchange(z))[0] - f0)
-            K_best = math.exp(2.0 * z[0]) / rig.alpha
-            K_alt = math.exp(2.0 * z[2]) / rig.alpha
-            if abs(K_alt / K_best - 1) > 0.05:
-                self.exchanged_ = (K_best, K_alt)
+            self.exchanged_ = (K_best, math.exp(2.0 * z[2]) / rig.alpha)
         cov_z = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
         *_, K, D, _, _ = state_space(z, order, vib, rig, cv)
         jac = np.zeros((2, z.size))

@@ -14,25 +14,28 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-6):
+def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-6, fixed: tuple = ()):
     """Fisher scoring on the innovations likelihood (Maine & Iliff's filter-error
     Gauss-Newton with the covariance terms): per iteration one filter pass per
     parameter for forward-difference sensitivities of the innovations ``v`` and their
     covariances ``S``; information ``sum dv' S^-1 dv + tr(S^-1 dS S^-1 dS) / 2``,
     gradient from the same sensitivities; Levenberg-Marquardt damping, a step kept
-    only where the likelihood falls. Returns (z, nll, information, converged)."""
+    only where the likelihood falls; the parameters ``fixed`` (indices) stay at ``z0``
+    (a profile likelihood). Returns (z, nll, information of the free ones, converged)."""
     z = np.asarray(z0, dtype=float).copy()
+    free = np.array([i for i in range(z.size) if i not in fixed])
     f, v, sv = run(z)
     lam = 1e-3
     converged = False
     info = np.eye(z.size)
     for _ in range(iterations):
-        grad, info = information(run, z, v, sv)
+        grad, info = information(run, z, v, sv, free)
         step = None
         for _ in range(12):
             M = info + lam * np.diag(np.diag(info))
             try:
-                cand = z - np.linalg.solve(M, grad)
+                cand = z.copy()
+                cand[free] -= np.linalg.solve(M, grad)
             except np.linalg.LinAlgError:
                 lam *= 10.0
                 continue
@@ -51,7 +54,7 @@ def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-6):
         if improvement < tol * max(1.0, abs(f)) or float(np.max(np.abs(dz))) < 1e-5:
             converged = True
             break
-    grad, info = information(run, z, v, sv)
+    grad, info = information(run, z, v, sv, free)
     return z, f, info, converged
 
 
@@ -60,7 +63,9 @@ def _sym(s: NDArray) -> NDArray:
     return np.stack([np.stack([s[:, 0], s[:, 1]], 1), np.stack([s[:, 1], s[:, 2]], 1)], 1)
 
 
-def information(run, z: NDArray, v: NDArray, sv: NDArray, step: float = 1e-5):
+def information(
+    run, z: NDArray, v: NDArray, sv: NDArray, free: NDArray | None = None, step: float = 1e-5
+):
     """Gradient and Fisher information of the nll at ``z`` (see :func:`scoring`)::
 
     g_i = sum_k dv_i' S^-1 v + tr(S^-1 dS_i) / 2 - v' S^-1 dS_i S^-1 v / 2
@@ -69,7 +74,7 @@ def information(run, z: NDArray, v: NDArray, sv: NDArray, step: float = 1e-5):
     det = sv[:, 0] * sv[:, 2] - sv[:, 1] ** 2
     s_inv = _sym(np.stack([sv[:, 2] / det, -sv[:, 1] / det, sv[:, 0] / det], axis=1))
     dv, ds = [], []
-    for i in range(z.size):
+    for i in free:
         zi = z.copy()
         hi = step * max(1.0, abs(z[i]))
         zi[i] += hi
@@ -79,7 +84,7 @@ def information(run, z: NDArray, v: NDArray, sv: NDArray, step: float = 1e-5):
     w = np.einsum("nab,nb->na", s_inv, v)  # S^-1 v
     u = [np.einsum("nab,nb->na", s_inv, d) for d in dv]  # S^-1 dv
     m = [s_inv @ d for d in ds]  # S^-1 dS
-    p = z.size
+    p = free.size
     grad = np.empty(p)
     info = np.empty((p, p))
     for i in range(p):
