@@ -285,6 +285,10 @@ class CoulombFilterML:
         ``K`` [-/rad], ``D`` (per p_hat, the bearing excluded) and Cramer-Rao SEs.
     forcing_order_ : int
         From the linear likelihood's test (the bearing does not change which shape fits).
+    exchanged_ : (float, float) or None
+        Two stiffnesses the record cannot tell apart (a second-order forcing, or the
+        roll frequency's profile likelihood), the fitted one first; ``ambiguity_`` says
+        which and why.
     vibration_ : tuple or None
         The balance line modelled (frequency [Hz], damping ratio, rms) or None.
     whiteness_p_ : float
@@ -381,6 +385,12 @@ class CoulombFilterML:
                 if lr < self.exchange_lr_:
                     self.exchange_lr_ = lr
                     self.exchanged_ = (K_best, K_best * scale * scale) if lr < CHI2_1_95 else None
+                    self.ambiguity_ = (
+                        f"the roll frequency's profile likelihood does not exclude K "
+                        f"{K_best * scale * scale:.4g} beside {K_best:.4g} (likelihood ratio "
+                        f"{lr:.1f} < {CHI2_1_95}: a heavily damped roll mode and the "
+                        "forcing's pole trade places)"
+                    )
             if better is None:
                 break
             z, f0, info, converged = scoring(run, better[0])
@@ -394,6 +404,11 @@ class CoulombFilterML:
         # downstream)
         if order == 2:
             self.exchanged_ = (K_best, math.exp(2.0 * z[2]) / rig.alpha)
+            self.ambiguity_ = (
+                "the forcing's resonance and the roll mode exchange (K "
+                f"{self.exchanged_[0]:.4g} or {self.exchanged_[1]:.4g}: a second-order forcing "
+                "enters the motion only through the product of the two spectra)"
+            )
         cov_z = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
         *_, K, D, _, _ = state_space(z, order, vib, rig, cv)
         jac = np.zeros((2, z.size))

@@ -146,9 +146,7 @@ def stationary_ml(
             **dict.fromkeys(
                 ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se"), math.nan
             ),
-            "ml_status": "not_identifiable: the forcing's resonance and the roll mode "
-            f"exchange (K {pair[0]:.4g} or {pair[1]:.4g}: a second-order forcing enters the "
-            "motion only through the product of the two spectra)",
+            "ml_status": f"not_identifiable: {ml.ambiguity_}",
         }
     out["ml_stuck_fraction"] = float(stick) if stick is not None else math.nan
     out["ml_bearing_nm"] = f_nm if bearing is not None else math.nan
