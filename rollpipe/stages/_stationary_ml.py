@@ -55,9 +55,6 @@ NAN_SCALARS = {
     "ml_stuck_fraction": math.nan,
     "ml_binding_gap": math.nan,
 }
-#: the indirect inference must meet the record's auxiliary (K, D) within this many of
-#: their standard errors, else the bearing's share and the aerodynamics did not separate
-MAX_BINDING_GAP = 1.0
 
 
 def despike(x: np.ndarray, width: int = 7, z: float = 8.0) -> np.ndarray:

@@ -125,3 +125,23 @@ def test_damping_with_the_sample_bearing(centre_runs):
         assert r["D_total"] < r["D"]  # the bearing damps: the total is more negative
         assert r["D_ls"] > 0.0  # equation error: the wrong sign
     assert all(r["fit_p"] > 1e-3 for r in centre_runs)  # the model holds (white)
+
+
+@pytest.mark.slow
+def test_a_heavily_damped_mode_trading_places_is_said():
+    """The grid's D -0.5 cell, seed 10: the likelihood's first optimum sits at K 0.061
+    (truth 0.0125), D -1.17, innovations white. The roll frequency's profile finds a
+    better optimum near the truth and cannot exclude the other within the 5 % bound: the
+    status says so instead of a confident wrong number."""
+    cell = next(c for c in validate_ml.CELLS if c.name == "D -0.5")
+    row = validate_ml.one((cell, 10))
+    assert row["status"].startswith("not_identifiable: the roll frequency's profile")
+
+
+def test_a_second_order_forcing_is_not_identifiable():
+    """Without a bearing the two resonances enter only as a product: the status says the
+    stiffness is ambiguous and gives both candidates."""
+    cell = next(c for c in validate_ml.CELLS if c.name == "forcing 2nd order")
+    row = validate_ml.one((cell, 1))
+    assert row["status"].startswith("not_identifiable: the forcing's resonance and the roll")
+    assert math.isnan(row["D"])
