@@ -19,7 +19,7 @@ bearing stuck more than 10 % of the time) are shown apart and not pooled.
 
 Usage::
 
-    python tools/validate_ml.py [--seeds 10] [--jobs 2] [--out docs/VALIDATION.md]
+    python tools/validate_ml.py [--seeds 20] [--jobs 2] [--out docs/VALIDATION.md]
 """
 
 from __future__ import annotations
@@ -435,7 +435,7 @@ def _figure(sums: list[dict], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)
