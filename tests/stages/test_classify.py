@@ -186,7 +186,7 @@ def test_stationary_stable_run_reports_its_ml_damping_and_a_decay_does_not():
     result, truth = _sample(str(SAMPLES / "ftr_stable_a6.csv"))
     s = result.scalars
     assert abs(s["spectral_damping_total"] / truth["totals"]["damping_total_median"] - 1) < 0.15
-    assert s["ml_status"] == "ok" and s["ml_method"] == "whittle"
+    assert s["ml_status"] == "ok" and s["ml_method"] == "filter"
     assert s["damping_ml"] < truth["totals"]["damping_total_median"]
     assert "maximum likelihood" in s["verdict_evidence"]
     assert "friction stage not run" in s["verdict_evidence"]
