@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 OUT ?= out
 CONFIG ?= configs/example.yaml
 
-.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate report-check
+.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate report-check report-examples
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -36,6 +36,11 @@ test: lint
 report-check: $(STAMP)
 	@command -v chromium >/dev/null 2>&1 || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; }
 	$(BIN)/python -m pytest tests/report -q -rs
+
+# the example reports under docs/example_report (the demo and the 5-run campaign at 50 dpi,
+# 64-colour PNGs), regenerated from scratch: deterministic, the same bytes every time
+report-examples: $(STAMP)
+	$(BIN)/python tools/report_examples.py --jobs 2
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -m slow

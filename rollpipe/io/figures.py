@@ -14,6 +14,10 @@ from typing import Any
 
 from rollpipe.io.atomic import atomic_write_text, atomic_write_with
 
+#: PNG settings: the fastest zlib level (the encoding is a tenth of a figure's cost at
+#: level 6, for files a few per cent smaller)
+PNG = {"format": "png", "pil_kwargs": {"compress_level": 1}}
+
 
 def save_figures(figures: dict[str, Any], directory: Path, prefix: str, dpi: int) -> list[str]:
     """Save ``{name: Figure}`` as ``<prefix>_<name>.png`` (``<prefix>.png`` for ``""``).
@@ -23,7 +27,7 @@ def save_figures(figures: dict[str, Any], directory: Path, prefix: str, dpi: int
     written = []
     for name, fig in figures.items():
         path = directory / (f"{prefix}_{name}.png" if name else f"{prefix}.png")
-        atomic_write_with(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=dpi, format="png"))
+        atomic_write_with(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=dpi, **PNG))
         written.append(path.name)
     return written
 

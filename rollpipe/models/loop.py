@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any, Protocol
 
@@ -257,13 +257,29 @@ def replay_sse(windows: Sequence[Window], phi: np.ndarray) -> float:
     return sum(w.sse(phi) for w in windows)
 
 
+@dataclass(frozen=True)
+class HeldoutReplay:
+    """A candidate's held-out window replays: what its gain was computed on.
+
+    ``base`` and ``ext`` are the baseline's and the extension's replays of every
+    window of every held-out block (each block's extension fitted without it), in
+    window order; plot data, no number of the score is computed from them twice.
+    """
+
+    cause: str
+    base: list[Window]
+    ext: list[Window]
+
+
 def heldout_score(
-    loop: ReplayLoop, cause: str, fold: Callable[[int, list[int]], tuple[float, float, float]]
-) -> dict[str, Any]:
+    loop: ReplayLoop,
+    cause: str,
+    fold: Callable[[int, list[int]], tuple[float, list[Window], list[Window]]],
+) -> tuple[dict[str, Any], HeldoutReplay]:
     """Held-out gain of one candidate (module doc).
 
     ``fold(b, which)`` fits without block ``b`` and returns the candidate's parameter and
-    the baseline's and the extension's replay SSE over the block's windows ``which``.
+    the baseline's and the extension's replays of the block's windows ``which``.
 
     Returns
     -------
@@ -271,13 +287,19 @@ def heldout_score(
         ``cause``; ``gain_pct`` and its standard error ``gain_se_pct`` over blocks [%];
         ``block_gains_pct`` (rounded to 0.01) and ``block_values`` per block;
         ``value_se``: the parameter's jackknife standard error over blocks.
+    HeldoutReplay
+        The replays the gain was computed on (the report draws them).
     """
     base_sse, ext_sse, per_block, values = [], [], [], []
+    replay = HeldoutReplay(cause, [], [])
     for b in range(loop.cfg.n_blocks):
         which = [i for i, bw in enumerate(loop.block_of_window) if bw == b]
         if not which:
             continue
-        value, sb, se = fold(b, which)
+        value, base_w, ext_w = fold(b, which)
+        sb, se = replay_sse(base_w, loop.phi), replay_sse(ext_w, loop.phi)
+        replay.base.extend(base_w)
+        replay.ext.extend(ext_w)
         values.append(value)
         base_sse.append(sb)
         ext_sse.append(se)
@@ -291,7 +313,7 @@ def heldout_score(
         if v.size > 1
         else math.nan
     )
-    return {
+    score = {
         "cause": cause,
         "gain_pct": 100.0 * gain,
         "gain_se_pct": 100.0 * se,
@@ -299,29 +321,29 @@ def heldout_score(
         "block_values": [float(x) for x in values],
         "value_se": jack,
     }
+    return score, replay
 
 
-def heldout_rig_gain(loop: ReplayLoop, cause: str) -> dict[str, Any]:
+def heldout_rig_gain(loop: ReplayLoop, cause: str) -> tuple[dict[str, Any], HeldoutReplay]:
     """A rig candidate: parameter from the identity on the other blocks, same baseline."""
 
-    def fold(b: int, which: list[int]) -> tuple[float, float, float]:
+    def fold(b: int, which: list[int]) -> tuple[float, list[Window], list[Window]]:
         fit = loop.identity(use=loop.labels != b)
         aero, rig = loop.extension(cause, fit.value)
-        sb = replay_sse([loop.base_windows[i] for i in which], loop.phi)
-        se = replay_sse(loop.windows(aero, rig, which), loop.phi)
-        return fit.value[CAUSES[cause][2]], sb, se
+        base = [loop.base_windows[i] for i in which]
+        return fit.value[CAUSES[cause][2]], base, loop.windows(aero, rig, which)
 
     return heldout_score(loop, cause, fold)
 
 
-def heldout_turbulence_gain(loop: ReplayLoop) -> dict[str, Any]:
+def heldout_turbulence_gain(loop: ReplayLoop) -> tuple[dict[str, Any], HeldoutReplay]:
     """IV consequents against least squares, both fitted without the held-out block."""
 
-    def fold(b: int, which: list[int]) -> tuple[float, float, float]:
+    def fold(b: int, which: list[int]) -> tuple[float, list[Window], list[Window]]:
         ls, iv = loop.fold_models(b)
-        sb = replay_sse(loop.windows(loop.tabulate(ls), loop.base_rig, which), loop.phi)
-        se = replay_sse(loop.windows(loop.tabulate(iv), loop.base_rig, which), loop.phi)
-        return loop.damping_median(iv), sb, se
+        base = loop.windows(loop.tabulate(ls), loop.base_rig, which)
+        ext = loop.windows(loop.tabulate(iv), loop.base_rig, which)
+        return loop.damping_median(iv), base, ext
 
     return heldout_score(loop, "turbulence_bias", fold)
 

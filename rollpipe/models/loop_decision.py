@@ -48,6 +48,12 @@ class LoopDiagnosis:
     phi_window_rad: NDArray[np.float64] = field(repr=False)  #: window replays (NaN between)
     window_error_col_deg: NDArray[np.float64] = field(repr=False)  #: each sample's window error
     phi_extended_rad: NDArray[np.float64] | None = field(default=None, repr=False)
+    #: the accepted extension's held-out window replays (what its gain was computed
+    #: on; each block's extension fitted without the block), NaN outside the windows
+    phi_heldout_ext_rad: NDArray[np.float64] | None = field(default=None, repr=False)
+    #: ... the baseline's replays of the same windows (the scored baseline: for
+    #: turbulence_bias the least-squares model fitted without each block)
+    phi_heldout_base_rad: NDArray[np.float64] | None = field(default=None, repr=False)
 
 
 def diagnose_run(
@@ -97,9 +103,11 @@ def diagnose_run(
         c for c in causes if fit is not None and replay_loop.significant(fit, c, cfg.t_min)
     ]
     # 3.-4. extend and score each candidate on held-out blocks
-    scored = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
+    results = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
     if estimator == "lstsq":
-        scored.append(replay_loop.heldout_turbulence_gain(loop))
+        results.append(replay_loop.heldout_turbulence_gain(loop))
+    replays = {score["cause"]: replay for score, replay in results}
+    scored = [score for score, _ in results]
     scored.sort(key=lambda s: s["gain_pct"], reverse=True)
     accepted = [
         s
@@ -156,4 +164,15 @@ def diagnose_run(
             aero, rig = loop.extension(accepted[0]["cause"], fit.value)
         d.phi_extended_rad = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
         d.extended = second_half_summary(loop.t, np.rad2deg(d.phi_extended_rad))
+        held = replays[accepted[0]["cause"]]
+        d.phi_heldout_base_rad = _column(loop.t.size, held.base)
+        d.phi_heldout_ext_rad = _column(loop.t.size, held.ext)
     return d
+
+
+def _column(n: int, windows: list) -> NDArray[np.float64]:
+    """Window replays as one per-sample column, NaN outside the windows."""
+    out = np.full(n, np.nan)
+    for w in windows:
+        out[w.start : w.stop] = w.phi_sim
+    return out

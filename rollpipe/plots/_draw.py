@@ -3,19 +3,28 @@
 A 45 s oscillation at report size is a solid band: a long time history is drawn as
 its cycle envelope (the maximum and minimum over each period) and a few cycles are
 zoomed (the release, the steady part, each event). Drawing cost (BENCHMARKS.md,
-``bench/bench_figures.py``): no constrained layout (fixed margins), traces decimated
-to the pixels they cover (minimum and maximum per column, so the picture is the same),
-few legends; the Agg canvas, no pyplot state.
+``bench/bench_figures.py``): a figure's cost is its axes (their ticks, tick labels and
+the layout of their texts), not its data, so a figure of a fixed layout is built once
+per process and emptied for the next run (:func:`reused`); no constrained layout (fixed
+margins), axes titles and axis labels at fixed places (an automatic place measures the
+tick labels), traces decimated to the pixels they cover (minimum and maximum per
+column, so the picture is the same), few legends; the Agg canvas, no pyplot state.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import threading
+from collections.abc import Callable
+from typing import Any, TypeVar
 
+import matplotlib as mpl
 import numpy as np
 import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.transforms import ScaledTranslation, blended_transform_factory
+
+T = TypeVar("T")
 
 #: report figure width [in]
 WIDTH_IN = 8.0
@@ -23,11 +32,90 @@ WIDTH_IN = 8.0
 TRACE_BINS = 500
 
 
+#: axes made under this style put their titles at a fixed height (no tick-label measuring)
+_STYLE = {"axes.titley": 1.0, "axes.titlepad": 3.0}
+_POOL = threading.local()
+
+
 def new_figure(height_in: float) -> Figure:
     """An empty figure on its own Agg canvas."""
     fig = Figure(figsize=(WIDTH_IN, height_in))
     FigureCanvasAgg(fig)
     return fig
+
+
+def reused(key: str, height_in: float, build: Callable[[Figure], T]) -> tuple[Figure, T]:
+    """A figure of a fixed layout and its axes, built once per thread and reused.
+
+    The first call of ``key`` makes a figure of ``height_in`` and its axes with
+    ``build(fig)`` (whatever it returns comes back with the figure); later calls get the
+    same figure emptied (:func:`empty`: lines, collections, texts, legends, insets,
+    titles and labels removed, limits back to automatic), its axes, ticks and text
+    layouts kept. So the object is the same on every call of ``key``: save (or copy)
+    the figure before drawing the next one of that key, as the stage loop does.
+    """
+    pool = _POOL.__dict__.setdefault("figures", {})
+    entry = pool.get(key)
+    if entry is not None:
+        try:
+            empty(entry[0])
+            return entry
+        except Exception:  # a figure left half drawn by a failure: build a new one
+            pool.pop(key, None)
+    fig = new_figure(height_in)
+    with mpl.rc_context(_STYLE):
+        parts = build(fig)
+    pool[key] = (fig, parts)
+    return fig, parts
+
+
+def empty(fig: Figure) -> None:
+    """Remove what was drawn on ``fig``, keep its axes (:func:`reused`)."""
+    for ax in fig.axes:
+        for child in list(ax.child_axes):
+            child.remove()
+        for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts, *ax.images]:
+            artist.remove()
+        if ax.legend_ is not None:
+            ax.legend_.remove()
+        for loc in ("left", "center", "right"):
+            ax.set_title("", loc=loc)
+        ax.set_xlabel("")
+        ax.set_ylabel("")
+        ax.set_prop_cycle(None)
+        ax.relim()
+        ax.autoscale(True)
+    if fig._suptitle is not None:
+        fig._suptitle.set_text("")
+
+
+def subplots(fig: Figure, gs, cells) -> list:  # noqa: ANN001
+    """Axes on grid spec cells with the report's tick style and fixed label places."""
+    axes = [fig.add_subplot(gs[c]) for c in cells]
+    for ax in axes:
+        fixed_labels(ax)
+    return axes
+
+
+def fixed_labels(ax, left_in: float = 0.47, below_in: float = 0.2) -> None:  # noqa: ANN001
+    """Axis labels ``left_in`` left of and ``below_in`` below the axes [in], not placed
+    by measuring the tick labels; the tick style of :func:`style` set once."""
+    fig = ax.figure
+    style(ax)
+    ax.yaxis.set_label_coords(
+        0.0,
+        0.5,
+        transform=blended_transform_factory(
+            ax.transAxes + ScaledTranslation(-left_in, 0.0, fig.dpi_scale_trans), ax.transAxes
+        ),
+    )
+    ax.xaxis.set_label_coords(
+        0.5,
+        0.0,
+        transform=blended_transform_factory(
+            ax.transAxes, ax.transAxes + ScaledTranslation(0.0, -below_in, fig.dpi_scale_trans)
+        ),
+    )
 
 
 def grid(
@@ -56,10 +144,12 @@ def grid(
 
 
 def style(ax, ylabel: str = "", xlabel: str = "") -> None:  # noqa: ANN001
-    """Light grid, small tick labels, the labels."""
-    ax.grid(alpha=0.3, lw=0.5)
-    ax.tick_params(labelsize=7)
-    ax.locator_params(nbins=5)  # fewer ticks: fewer texts to lay out (the figures' cost)
+    """Light grid, small tick labels (axes of :func:`subplots` have them), the labels."""
+    if not getattr(ax, "_rollpipe_styled", False):
+        ax.grid(alpha=0.3, lw=0.5)
+        ax.tick_params(labelsize=7)
+        ax.locator_params(nbins=5)  # fewer ticks: fewer texts to lay out (the figures' cost)
+        ax._rollpipe_styled = True
     if ylabel:
         ax.set_ylabel(ylabel, fontsize=8)
     if xlabel:

@@ -16,10 +16,11 @@ from rollpipe.plots._draw import (
     decimate,
     grid,
     legend,
-    new_figure,
     period_of,
     plot_envelope,
+    reused,
     style,
+    subplots,
     subtitle,
     title,
     window,
@@ -29,9 +30,7 @@ from rollpipe.plots._draw import (
 
 def friction_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
     """Balance, corrected and friction moments (paper Fig. 3a): envelope and a zoom."""
-    fig = new_figure(4.2)
-    gs = grid(fig, 2, 1, height_ratios=[1.0, 1.0])
-    whole, zoom = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
+    fig, (whole, zoom) = reused("friction", 4.2, lambda f: subplots(f, grid(f, 2, 1), [0, 1]))
     t, period = column(frame, "time_s"), period_of(frame)
     plot_envelope(whole, t, column(frame, "cl_corr"), period, "C0", "cl_corr (envelope)")
     whole.plot(*decimate(t, column(frame, "cl_friction")), lw=0.6, color="C3", label="cl_friction")
@@ -58,8 +57,7 @@ def friction_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str
 
 def filter_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
     """Kept points (paper Fig. 1) and the points each filter pass removed."""
-    fig = new_figure(2.8)
-    ax = fig.add_subplot(grid(fig, 1)[0])
+    fig, (ax,) = reused("filter", 2.8, lambda f: subplots(f, grid(f, 1), [0]))
     t = column(frame, "time_s")
     y = column(frame, "cl_balance")
     kept = frame["kept"].to_numpy(dtype=bool)
@@ -76,9 +74,7 @@ def filter_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, 
 
 def fit_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
     """Measured coefficient and the fuzzy model (paper Fig. 2): a zoom, the residual."""
-    fig = new_figure(4.0)
-    gs = grid(fig, 2, 1)
-    zoom, resid = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
+    fig, (zoom, resid) = reused("fuzzy_fit", 4.0, lambda f: subplots(f, grid(f, 2, 1), [0, 1]))
     t, period = column(frame, "time_s"), period_of(frame)
     target = scalars.get("fuzzy_target", "cl_balance")
     y, model = column(frame, target), column(frame, "cl_model")
@@ -91,7 +87,7 @@ def fit_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any
     legend(zoom)
     plot_envelope(resid, t, y - model, period, "C3", "residual (envelope)")
     style(resid, "residual", "time [s]")
-    legend(resid)
+    subtitle(resid, "residual over the whole run (envelope over each cycle)", fontsize=7)
     r2, r2h = scalars.get("fit_r2"), scalars.get("fit_r2_heldout")
     text = f"{meta['run_id']}: fuzzy model"
     if r2 is not None:
@@ -101,9 +97,11 @@ def fit_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any
 
 
 def _with_band(ax, t, y, se, color: str, label: str) -> None:  # noqa: ANN001
-    """A decimated trace and its +-1 standard error band (where there is one)."""
+    """A decimated trace and its +-1 standard error band (where there is one), named in
+    the panel's title (a title is cheaper to draw than a legend)."""
     tt, yy = decimate(t, y)
-    ax.plot(tt, yy, lw=0.7, color=color, label=label)
+    ax.plot(tt, yy, lw=0.7, color=color)
+    subtitle(ax, label + " (band: +-1 bootstrap SE)", fontsize=7)
     if se is not None and np.isfinite(se).any():
         _, hi = decimate(t, y + se)
         _, lo = decimate(t, y - se)
@@ -118,6 +116,15 @@ def _ident_label(med: dict[str, float], name: str, text: str) -> str:
     return f"{text} (ident {value:.2f}{': not fixed by the data' if value < 0.2 else ''})"
 
 
+def _derivatives_layout(fig):  # noqa: ANN001, ANN202
+    """Three panels over the same time: the time's tick labels on the lowest only."""
+    axes = subplots(fig, grid(fig, 3, 1, hspace=0.35), [0, 1, 2])
+    for ax in axes[:2]:
+        ax.sharex(axes[2])
+        ax.tick_params(labelbottom=False)
+    return axes
+
+
 def derivatives_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any]):
     """The path totals over time with their bootstrap SE (the paper's Fig. 4 partials
     below), and against the state they depend on (``derivatives_state``)."""
@@ -127,24 +134,25 @@ def derivatives_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[
     damping = column(frame, "damping_total")
     k_se = column(frame, "dcl_dphi_total_se") if "dcl_dphi_total_se" in frame else None
     d_se = column(frame, "damping_total_se") if "damping_total_se" in frame else None
-    fig = new_figure(5.4)
-    gs = grid(fig, 3, 1)
-    axes = [fig.add_subplot(gs[i]) for i in range(3)]
+    fig, axes = reused("derivatives", 5.4, _derivatives_layout)
     _with_band(axes[0], t, k, k_se, "C0", _ident_label(med, "dcl_dphi_total", "K = -dCl/dphi"))
     axes[0].axhline(0.0, color="0.4", lw=0.6)
     style(axes[0], "stiffness K [1/rad]")
     _with_band(axes[1], t, damping, d_se, "C1", _ident_label(med, "damping_total", "damping"))
     axes[1].axhline(0.0, color="0.4", lw=0.6)
     style(axes[1], "damping [per p_hat]")
-    axes[2].plot(*decimate(t, column(frame, "clp")), lw=0.6, label=_ident_label(med, "clp", "Clp"))
-    axes[2].plot(
-        *decimate(t, column(frame, "clbeta")), lw=0.6, label=_ident_label(med, "clbeta", "Clbeta")
-    )
+    axes[2].plot(*decimate(t, column(frame, "clp")), lw=0.6, color="C0")
+    axes[2].plot(*decimate(t, column(frame, "clbeta")), lw=0.6, color="C1")
     style(axes[2], "paper's partials", "time [s]")
-    for ax in axes:
-        legend(ax)
+    subtitle(
+        axes[2],
+        _ident_label(med, "clp", "Clp (blue)")
+        + ", "
+        + _ident_label(med, "clbeta", "Clbeta (orange)"),
+        fontsize=7,
+    )
     k_med, d_med = scalars.get("stiffness_k_median"), scalars.get("damping_total_median")
-    parts = [f"{meta['run_id']}: roll derivatives along the run (band: +-1 bootstrap SE)"]
+    parts = [f"{meta['run_id']}: roll derivatives along the run"]
     if k_med is not None and d_med is not None:
         parts.append(f"medians K {k_med:.3g}, damping {d_med:.3g}")
     title(fig, "; ".join(parts))
@@ -152,21 +160,31 @@ def derivatives_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[
 
 
 def _state_figure(frame: pd.DataFrame, k, damping, meta: dict[str, Any]):  # noqa: ANN001
-    """K against the roll angle and the damping against the local amplitude."""
-    fig = new_figure(3.0)
-    gs = grid(fig, 1, 2, bottom=0.5)
-    ax_k, ax_d = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
+    """K against the roll angle, the damping against the local amplitude and the paper's
+    partials against the sideslip (on the rig beta follows the roll angle and the
+    sting pitch: sin beta = sin theta sin phi), coloured by time."""
+    fig, (ax_k, ax_d, ax_b) = reused(
+        "derivatives_state", 3.0, lambda f: subplots(f, grid(f, 1, 3, bottom=0.5), [0, 1, 2])
+    )
     ok = np.flatnonzero(np.isfinite(k) & np.isfinite(damping))
     step = max(1, ok.size // 1500)
     idx = ok[::step]
-    phi = np.rad2deg(column(frame, "phi_rad"))[idx]
-    amp = np.rad2deg(column(frame, "amp_local_rad"))[idx]
+    deg = np.rad2deg
     shade = column(frame, "time_s")[idx]
-    ax_k.scatter(phi, k[idx], s=2, c=shade, cmap="viridis", lw=0, rasterized=False)
+    dots = {"s": 2, "c": shade, "cmap": "viridis", "lw": 0}
+    ax_k.scatter(deg(column(frame, "phi_rad"))[idx], k[idx], **dots)
     ax_k.axhline(0.0, color="0.4", lw=0.6)
     style(ax_k, "stiffness K [1/rad]", "roll angle [deg]")
-    ax_d.scatter(amp, damping[idx], s=2, c=shade, cmap="viridis", lw=0)
+    ax_d.scatter(deg(column(frame, "amp_local_rad"))[idx], damping[idx], **dots)
     ax_d.axhline(0.0, color="0.4", lw=0.6)
     style(ax_d, "damping [per p_hat]", "local amplitude [deg]")
+    beta = deg(column(frame, "beta_rad"))[idx] if "beta_rad" in frame else None
+    if beta is not None and "clbeta" in frame:
+        ax_b.scatter(beta, column(frame, "clbeta")[idx], s=2, color="C1", lw=0)
+        if "clp" in frame:
+            ax_b.scatter(beta, column(frame, "clp")[idx], s=2, color="C0", lw=0)
+        subtitle(ax_b, "Clbeta (orange), Clp (blue)", fontsize=7)
+    ax_b.axhline(0.0, color="0.4", lw=0.6)
+    style(ax_b, "paper's partials", "sideslip beta [deg]")
     title(fig, f"{meta['run_id']}: derivatives against the state (colour: time, dark = early)")
     return fig

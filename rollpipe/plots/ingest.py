@@ -11,15 +11,21 @@ from rollpipe.plots._draw import (
     decimate,
     grid,
     legend,
-    new_figure,
     period_of,
     plot_envelope,
+    reused,
     style,
+    subplots,
     subtitle,
     title,
     window,
     zoom_windows,
 )
+
+
+def _layout(fig: Figure) -> list:
+    gs = grid(fig, 2, 2, height_ratios=[1.2, 1.0])
+    return subplots(fig, gs, [(0, slice(None)), (1, 0), (1, 1)])
 
 
 def ingest_figure(frame: pd.DataFrame, title_text: str, scalars: dict | None = None) -> Figure:
@@ -28,10 +34,7 @@ def ingest_figure(frame: pd.DataFrame, title_text: str, scalars: dict | None = N
     Forced oscillation: the motion over the run, and with the response over a few cycles."""
     t = column(frame, "time_s")
     period = period_of(frame, scalars)
-    fig = new_figure(4.4)
-    gs = grid(fig, 2, 2, height_ratios=[1.2, 1.0])
-    whole = fig.add_subplot(gs[0, :])
-    zooms = [fig.add_subplot(gs[1, 0]), fig.add_subplot(gs[1, 1])]
+    fig, (whole, *zooms) = reused("ingest", 4.4, _layout)
     if "motion_rad" not in frame.columns:  # free to roll
         phi = np.rad2deg(column(frame, "phi_rad"))
         amp = np.rad2deg(column(frame, "amp_local_rad"))

@@ -38,13 +38,18 @@ CAPTIONS = {
     "residual over the whole run.",
     "derivatives": "Stiffness along the path (-K) and total damping over time with their "
     "bootstrap standard error band; the paper's partials.",
-    "derivatives_state": "The same derivatives against the state they depend on: roll angle "
-    "and local amplitude (coloured by time).",
+    "derivatives_state": "The same derivatives against the state they depend on: the "
+    "stiffness against the roll angle, the damping against the local amplitude and the "
+    "paper's partials against the sideslip beta (coloured by time).",
     "classify": "Roll angle (envelope) with the wing-drop departures and dwell levels, "
-    "stiffness K along the path; zooms at each event.",
-    "discrepancy": "The identified model replayed in the rig over the measurement: short "
-    "windows from the measured state (what the loop judges), and the whole run.",
+    "stiffness K along the path; zooms at each event (a run without events: the release "
+    "and the steady part are zoomed on the ingest figure).",
+    "discrepancy": "The identified model replayed in the rig over the measurement: the whole "
+    "run, and a zoom of the replays over short windows restarted from the measured state "
+    "with the accepted extension's held-out replays (each block's extension fitted without "
+    "it: what the gain is computed on), the window errors of both.",
     "discrepancy_phase": "Phase portrait (roll angle, roll rate) of the measurement with the "
+    "window replays (the baseline's and the extension's held-out ones) and the whole-run "
     "replays over it.",
     "bode": "Bode plot of the in-phase and quadrature derivatives against reduced frequency, "
     "both models.",

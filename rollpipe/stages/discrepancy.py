@@ -129,6 +129,9 @@ def run(
     }
     if d.phi_extended_rad is not None:
         out["phi_replay_ext_rad"] = d.phi_extended_rad
+        # plot data: the held-out window replays the gain was computed on
+        out["phi_heldout_base_rad"] = d.phi_heldout_base_rad
+        out["phi_heldout_ext_rad"] = d.phi_heldout_ext_rad
         scalars["replay_extended"] = d.extended
     return StageResult(out, scalars, [])
 

@@ -179,3 +179,20 @@ def test_spectral_check_flags_the_biased_damping_of_a_turbulence_driven_run():
     assert check["agree"] is False and check["model"] > 0 > check["spectrum"]
     assert check["iv"] < 0 and abs(check["spectrum"] / true - 1) < 0.15
     assert "spectral check" in result.scalars["cause_evidence"]
+
+
+@pytest.mark.parametrize("which", ["hid_friction", "ftr_wingdrops_a9p57"])
+def test_the_heldout_replay_columns_are_what_the_gain_was_computed_on(which):
+    """The report draws the accepted extension's held-out window replays: their SSE
+    against the measurement gives the gain (a rig cause: the baseline's windows; the
+    turbulence bias: the least-squares model fitted without each block)."""
+    result = _loop(which)[0] if which.startswith("hid") else _sample_loop(which)[0]
+    f, s = result.frame, result.scalars
+    phi = f["phi_rad"].to_numpy()
+    base, ext = f["phi_heldout_base_rad"].to_numpy(), f["phi_heldout_ext_rad"].to_numpy()
+    held = np.isfinite(ext)
+    assert held.mean() > 0.8 and np.array_equal(held, np.isfinite(base))
+    gain = 100 * (1 - np.sum((ext - phi)[held] ** 2) / np.sum((base - phi)[held] ** 2))
+    assert gain == pytest.approx(s["gain_pct"], rel=1e-9, abs=1e-9)
+    if s["cause"] != "turbulence_bias":  # a rig cause keeps the baseline's windows
+        np.testing.assert_array_equal(base[held], f["phi_window_rad"].to_numpy()[held])
