@@ -9,7 +9,12 @@ own default dpi, and save the PNGs (``rollpipe.io.figures.save_figures``): what 
 stage loop does after each stage. The base tree is ``git archive BASE rollpipe``,
 imported through ``PYTHONPATH`` in a subprocess; the trees alternate, ``--repeats``
 times each, and the medians are compared in one run (the machine is noisy). Reading the
-artifacts is not timed. ``--profile`` prints cProfile's top functions of each tree.
+artifacts is not timed. Both the wall time and the process's CPU time are reported: on a
+machine shared with other work the wall time also counts the waits for the core, the
+CPU time only what drawing costs. A tree that reuses its figures across runs
+(``rollpipe.plots._draw.reused``) starts the timed part with none built: the warm-up
+draw (imports) is dropped from the pool. ``--profile`` prints cProfile's top functions
+of each tree.
 """
 
 from __future__ import annotations
@@ -49,16 +54,24 @@ def worker(out_dir: Path, png_dir: Path, profile: bool) -> None:
                 frame, info = read_artifact(path)
                 work.append((run_dir.name, stage, frame, info))
     run_figures("ingest", work[0][2], work[0][3]["scalars"], work[0][3]["run"])  # warm imports
+    try:  # a tree that reuses figures: the timed part builds each one itself
+        from rollpipe.plots import _draw
+
+        _draw._POOL.__dict__.clear()
+    except (ImportError, AttributeError):
+        pass
     prof = cProfile.Profile() if profile else None
     per_run: dict[str, float] = {}
+    cpu_run: dict[str, float] = {}
     n_files = 0
     for run_id, stage, frame, info in work:
         if prof:
             prof.enable()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         figs = run_figures(stage, frame, info.get("scalars", {}), info.get("run", {}))
         n_files += len(save_figures(figs, png_dir, f"{run_id}_{stage}", dpi))
         per_run[run_id] = per_run.get(run_id, 0.0) + time.perf_counter() - t0
+        cpu_run[run_id] = cpu_run.get(run_id, 0.0) + time.process_time() - c0
         if prof:
             prof.disable()
     size = sum(p.stat().st_size for p in png_dir.glob("*.png"))
@@ -66,6 +79,7 @@ def worker(out_dir: Path, png_dir: Path, profile: bool) -> None:
         "tree": str(Path(rollpipe.__file__).parent),
         "dpi": dpi,
         "per_run": per_run,
+        "cpu_run": cpu_run,
         "files": n_files,
         "bytes": size,
     }
@@ -133,27 +147,35 @@ def main() -> None:
         if args.profile:
             for label, tree in trees.items():
                 print(f"== cProfile, {label}\n{_draw(tree, out, tmp, True)['profile']}")
+    n_runs = len(results["current"][0]["per_run"])
     print(
-        f"run-level figures of the demo (configs/example.yaml, {len(results['current'][0]['per_run'])}"
-        f" runs), median of {args.repeats}:"
+        f"run-level figures of the demo (configs/example.yaml, {n_runs} runs), median of {args.repeats}:"
     )
+    base_label = "base " + args.base
+    for key, what in (("per_run", "wall time"), ("cpu_run", "CPU time")):
+        _table(results, key, what, base_label)
+
+
+def _table(results: dict[str, list[dict]], key: str, what: str, base_label: str) -> None:
+    """The totals, the slowest run and the per-run ratios of one timer."""
+    print(f"-- {what}")
     print(f"{'tree':>14} {'dpi':>4} {'files':>6} {'MB':>6} {'total s':>8}  slowest run")
     totals = {}
     for label, reps in results.items():
-        totals[label] = statistics.median(sum(r["per_run"].values()) for r in reps)
-        runs = reps[0]["per_run"]
-        slow = max(runs, key=lambda r: statistics.median(x["per_run"][r] for x in reps))
-        t_slow = statistics.median(x["per_run"][slow] for x in reps)
+        totals[label] = statistics.median(sum(r[key].values()) for r in reps)
+        runs = reps[0][key]
+        slow = max(runs, key=lambda r: statistics.median(x[key][r] for x in reps))
+        t_slow = statistics.median(x[key][slow] for x in reps)
         print(
             f"{label:>14} {reps[0]['dpi']:>4} {reps[0]['files']:>6} "
             f"{reps[0]['bytes'] / 1e6:>6.2f} {totals[label]:>8.2f}  {slow} {t_slow:.2f} s"
         )
-    base, current = totals["base " + args.base], totals["current"]
-    print(f"current / base: {current / base:.2f} (target <= 0.40)")
+    base, current = totals[base_label], totals["current"]
+    print(f"current / base ({what}): {current / base:.2f} (target <= 0.40)")
     print("per run [s]:")
-    for run_id in results["current"][0]["per_run"]:
-        b = statistics.median(x["per_run"][run_id] for x in results["base " + args.base])
-        c = statistics.median(x["per_run"][run_id] for x in results["current"])
+    for run_id in results["current"][0][key]:
+        b = statistics.median(x[key][run_id] for x in results[base_label])
+        c = statistics.median(x[key][run_id] for x in results["current"])
         print(f"  {run_id:<22} base {b:6.2f}  current {c:6.2f}  ratio {c / b:5.2f}")
 
 

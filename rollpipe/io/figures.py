@@ -17,6 +17,9 @@ from rollpipe.io.atomic import atomic_write_text, atomic_write_with
 #: PNG settings: the fastest zlib level (the encoding is a tenth of a figure's cost at
 #: level 6, for files a few per cent smaller)
 PNG = {"format": "png", "pil_kwargs": {"compress_level": 1}}
+#: drawing settings: text without hinting (the glyphs are most of a report figure's
+#: drawing time; at report dpi the text reads the same)
+DRAW_RC = {"text.hinting": "no_hinting"}
 
 
 def save_figures(figures: dict[str, Any], directory: Path, prefix: str, dpi: int) -> list[str]:
@@ -24,11 +27,14 @@ def save_figures(figures: dict[str, Any], directory: Path, prefix: str, dpi: int
 
     Returns the file names written.
     """
+    import matplotlib as mpl  # only where figures are saved
+
     written = []
-    for name, fig in figures.items():
-        path = directory / (f"{prefix}_{name}.png" if name else f"{prefix}.png")
-        atomic_write_with(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=dpi, **PNG))
-        written.append(path.name)
+    with mpl.rc_context(DRAW_RC):
+        for name, fig in figures.items():
+            path = directory / (f"{prefix}_{name}.png" if name else f"{prefix}.png")
+            atomic_write_with(path, lambda tmp, fig=fig: fig.savefig(tmp, dpi=dpi, **PNG))
+            written.append(path.name)
     return written
 
 

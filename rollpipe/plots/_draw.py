@@ -148,7 +148,9 @@ def style(ax, ylabel: str = "", xlabel: str = "") -> None:  # noqa: ANN001
     if not getattr(ax, "_rollpipe_styled", False):
         ax.grid(alpha=0.3, lw=0.5)
         ax.tick_params(labelsize=7)
-        ax.locator_params(nbins=5)  # fewer ticks: fewer texts to lay out (the figures' cost)
+        # fewer ticks: fewer texts to draw (the figures' cost)
+        ax.locator_params(axis="x", nbins=5)
+        ax.locator_params(axis="y", nbins=4)
         ax._rollpipe_styled = True
     if ylabel:
         ax.set_ylabel(ylabel, fontsize=8)

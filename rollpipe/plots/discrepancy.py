@@ -114,43 +114,58 @@ def discrepancy_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[
         fig,
         f"{meta['run_id']}: cause {cause}" + (f", gain {gain:.1f} %" if gain is not None else ""),
     )
-    phase = _phase_figure(frame, phi, base_w, ext_w, replay, ext, cause, meta)
+    phase = _phase_figure(frame, phi, base_w, ext_w, replay, ext, cause, meta, window_s)
     return {"": fig, "phase": phase}
 
 
 def _phase_layout(fig):  # noqa: ANN001, ANN202
-    ax, ax2 = subplots(fig, grid(fig, 1, 2, bottom=0.5), [0, 1])
-    ax2.sharex(ax)
-    ax2.sharey(ax)
-    return ax, ax2
+    return subplots(fig, grid(fig, 1, 2, bottom=0.5), [0, 1])
 
 
-def _phase_figure(frame, phi, win, ext_w, replay, ext, cause, meta):  # noqa: ANN001, ANN202
+def _window_rate(x: np.ndarray, t: np.ndarray, window_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Window replays and their rates by differencing inside each window: the last
+    sample of every window is a gap (no line, no rate across a restart)."""
+    x = np.array(x, dtype=float)
+    if window_s > 0:
+        n = max(2, int(round(window_s / float(np.median(np.diff(t))))))
+        x[n - 1 :: n] = np.nan
+    return x, np.gradient(x, t)
+
+
+def _phase_figure(frame, phi, win, ext_w, replay, ext, cause, meta, window_s):  # noqa: ANN001, ANN202
     """Phase portrait (phi, p) of the measurement with the window replays (left: the
-    baseline's and the extension's held-out ones) and the whole-run replays (right);
-    the replays' rates by differencing."""
+    baseline's and the extension's held-out ones, viewed over the measurement's range) and
+    the whole-run replays (right); the replays' rates by differencing."""
     fig, (ax, ax2) = reused("discrepancy_phase", 3.6, _phase_layout)
     t = column(frame, "time_s")
     p = np.rad2deg(column(frame, "p_rad_s"))
     ax.plot(*_thin(phi, p), lw=0.35, color="k", alpha=0.6, label="measured")
-    ax.plot(
-        *_thin(win, np.gradient(win, t)), lw=0.35, color="C0", alpha=0.7, label="baseline, windows"
-    )
+    ax.plot(*_thin(*_window_rate(win, t, window_s)), lw=0.35, color="C0", alpha=0.7)
     text = "measured (black), baseline over windows (blue)"
     if ext_w is not None:
-        ax.plot(*_thin(ext_w, np.gradient(ext_w, t)), lw=0.35, color="C3", alpha=0.7)
+        ax.plot(*_thin(*_window_rate(ext_w, t, window_s)), lw=0.35, color="C3", alpha=0.7)
         text += ", extension held out (red)"
     style(ax, "roll rate p [deg/s]", "roll angle [deg]")
     subtitle(ax, text)
-    ax2.plot(*_thin(phi, p), lw=0.35, color="k", alpha=0.6, label="measured")
-    ax2.plot(*_thin(replay, np.gradient(replay, t)), lw=0.5, color="C0", label="baseline")
+    ax2.plot(*_thin(phi, p), lw=0.35, color="k", alpha=0.6)
+    ax2.plot(*_thin(replay, np.gradient(replay, t)), lw=0.5, color="C0")
+    text = "whole-run replays: measured (black), baseline (blue)"
     if ext is not None:
-        ax2.plot(*_thin(ext, np.gradient(ext, t)), lw=0.5, color="C3", label=f"extended ({cause})")
-    subtitle(ax2, "whole-run replays", fontsize=7)
+        ax2.plot(*_thin(ext, np.gradient(ext, t)), lw=0.5, color="C3")
+        text += f", extended ({cause}, red)"
+    subtitle(ax2, text, fontsize=7)
     style(ax2, "", "roll angle [deg]")
-    legend(ax2, loc="upper left")
+    ax.set_xlim(*_around(phi))  # a window replay may run away before its restart
+    ax.set_ylim(*_around(p))
     title(fig, f"{meta['run_id']}: phase portrait (phi, p) with the replays")
     return fig
+
+
+def _around(x: np.ndarray, margin: float = 0.3) -> tuple[float, float]:
+    """The measurement's range widened by ``margin`` of it on each side."""
+    lo, hi = float(np.nanmin(x)), float(np.nanmax(x))
+    pad = margin * max(hi - lo, 1e-6)
+    return lo - pad, hi + pad
 
 
 def _thin(x: np.ndarray, y: np.ndarray, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:

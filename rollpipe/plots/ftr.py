@@ -42,8 +42,12 @@ def friction_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str
     zoom.plot(t[sl], column(frame, "cl_corr")[sl], lw=0.8, color="C0", label="cl_corr")
     zoom.plot(t[sl], column(frame, "cl_friction")[sl], lw=0.9, color="C3", label="cl_friction")
     style(zoom, "rolling moment", "time [s]")
-    subtitle(zoom, "zoom, steady part: cl_corr = cl_balance - cl_friction", fontsize=7)
-    legend(zoom)
+    subtitle(
+        zoom,
+        "zoom, steady part: cl_balance (grey), cl_corr = cl_balance - cl_friction (blue), "
+        "cl_friction (red)",
+        fontsize=7,
+    )
     c = scalars.get("friction_coulomb_m")
     se = scalars.get("friction_coulomb_m_se")
     text = f"method {scalars.get('friction_method')}"
@@ -83,8 +87,7 @@ def fit_figure(frame: pd.DataFrame, scalars: dict[str, Any], meta: dict[str, Any
     zoom.plot(t[sl], y[sl], lw=0.6, color="0.45", label=target)
     zoom.plot(t[sl], model[sl], lw=0.9, color="C0", label="fuzzy model")
     style(zoom, "coefficient")
-    subtitle(zoom, "zoom, steady part", fontsize=7)
-    legend(zoom)
+    subtitle(zoom, f"zoom, steady part: {target} (grey), fuzzy model (blue)", fontsize=7)
     plot_envelope(resid, t, y - model, period, "C3", "residual (envelope)")
     style(resid, "residual", "time [s]")
     subtitle(resid, "residual over the whole run (envelope over each cycle)", fontsize=7)
