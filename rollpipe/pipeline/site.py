@@ -76,8 +76,11 @@ def _run_page(out: Path, row: dict[str, Any], record, configured) -> RunPage:  #
     )
 
 
-def _groups(out: Path, kind: str, rows: dict[str, dict], runs: dict[str, RunPage]) -> dict:
-    """The group artifacts of ``<out>/<kind>/`` whose members are runs of the folder."""
+def _groups(out: Path, kind: str, rows: dict[str, dict], configured) -> dict:  # noqa: ANN001
+    """The group artifacts of ``<out>/<kind>/`` whose members are runs of the folder;
+    their figures where one of the group's stages is configured for its members' test
+    type (``configured`` None: the last batch's, as the artifact records them; a run's
+    row file holds its run-level stages only)."""
     found: dict[str, GroupPage] = {}
     for path in sorted((out / kind).glob("*.parquet")):
         info = read_artifact_info(path) or {}
@@ -85,7 +88,9 @@ def _groups(out: Path, kind: str, rows: dict[str, dict], runs: dict[str, RunPage
         if gid is None or not members:
             continue
         stages = info.get("stages", [])
-        shown = any(s in runs[m].stages for m in members for s in stages)
+        shown = configured is None or any(
+            s in configured.get(rows[m].get("test_type"), ()) for m in members for s in stages
+        )
         found[str(gid)] = GroupPage(
             kind,
             str(gid),
@@ -115,8 +120,8 @@ def read_site(out: Path, configured: dict[str, tuple[str, ...]] | None = None) -
     records = {r.outcome.run_id: r for r in read_row_files(out)}
     by_id = {r["run_id"]: r for r in rows}
     runs = {r["run_id"]: _run_page(out, r, records.get(r["run_id"]), configured) for r in rows}
-    series = _groups(out, "series", by_id, runs)
-    fits = _groups(out, "campaigns", by_id, runs)
+    series = _groups(out, "series", by_id, configured)
+    fits = _groups(out, "campaigns", by_id, configured)
     campaigns: dict[str, GroupPage] = {}
     for r in rows:
         name = r.get("campaign")

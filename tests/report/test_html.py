@@ -123,6 +123,14 @@ def test_a_run_page_shows_its_configured_stages_figures_only(folder, tmp_path):
     assert 'src="classify.png"' not in page and 'src="friction.png"' in page
 
 
+def test_a_series_page_shows_its_bode_polar_and_cross_plots(folder):
+    """The group stages are in the config, not in the members' row files."""
+    (series,) = [p for p in (folder / "series").glob("*.html") if "sweep" not in p.name]
+    images = _parse(series).images
+    for name in ("bode", "polar", "cross"):
+        assert any(src.endswith(f"_{name}.png") for src in images), (name, images)
+
+
 def test_rollpipe_report_rewrites_the_pages(folder, tmp_path):
     out = tmp_path / "out"
     shutil.copytree(folder, out)
