@@ -373,7 +373,7 @@ def write_report(
     reasons: dict[str, int] = {}
     for x in grid_rows:
         if x["status"] != "ok":
-            key = str(x["status"]).split(" (")[0]
+            key = str(x["status"]).split(" (")[0].split(" K ")[0]
             reasons[key] = reasons.get(key, 0) + 1
     why = "; ".join(f"{n} x {k}" for k, n in sorted(reasons.items())) or "none"
     lines += [

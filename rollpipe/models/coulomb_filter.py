@@ -360,6 +360,12 @@ class CoulombFilterML:
         starts = [self._start(aux, rig, dt, a, fc, cv, line)]
         if fc > 0 or cv > 0:
             starts.append(self._start(aux, rig, dt, a, 0.0, 0.0, line))
+        starts = [z0 for z0 in starts if run(z0)[0] < 1e299]
+        if not starts:
+            # the linear fit is off the filter's domain (it happens on a record whose
+            # Whittle fit ran away): the roll spectrum's peak, 10 % damping, the forcing
+            # at twice the peak
+            starts = [self._generic_start(aux, rig, dt, a, b, line)]
         fits = [scoring(run, z0) for z0 in starts]
         z, f0, info, converged = min(fits, key=lambda r: r[1])
         K_best = math.exp(2.0 * z[0]) / rig.alpha
@@ -409,6 +415,8 @@ class CoulombFilterML:
                 f"{self.exchanged_[0]:.4g} or {self.exchanged_[1]:.4g}: a second-order forcing "
                 "enters the motion only through the product of the two spectra)"
             )
+        if not np.all(np.isfinite(info)):
+            raise ValueError("the filter's information matrix is not finite at its optimum")
         cov_z = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
         *_, K, D, _, _ = state_space(z, order, vib, rig, cv)
         jac = np.zeros((2, z.size))
@@ -444,6 +452,33 @@ class CoulombFilterML:
             r = float(x[k:] @ x[:-k]) / c0
             q += r * r / (n - k)
         return n * (n + 2) * q
+
+    @staticmethod
+    def _generic_start(aux: LinearRollML, rig, dt, a, b, line) -> NDArray:
+        f, pxx = signal.welch(a, fs=1.0 / dt, nperseg=min(a.size, int(8.0 / dt)))
+        band = (f > 0.2) & (f < 15.0)
+        wn = 2.0 * math.pi * float(f[band][np.argmax(pxx[band])])
+        forcing = (
+            [math.log(2.0 * wn)] if aux.forcing_order_ == 1 else [math.log(2.0 * wn), math.log(0.5)]
+        )
+        r1 = max(float(np.var(np.diff(a, 2))) / 6.0, 1e-20)
+        r2 = max(0.05 * float(np.var(b)), 1e-20)
+        z = [
+            math.log(wn),
+            math.log(0.1),
+            *forcing,
+            math.log(max(float(np.std(b)), 1e-12)),
+            math.log(r1),
+            math.log(r2),
+        ]
+        if line is not None:
+            z += [
+                math.log(line[0]),
+                math.log(line[1]),
+                math.log(line[2]),
+                math.log(line[2] * math.sqrt(line[1] * line[0])),
+            ]
+        return np.array(z)
 
     @staticmethod
     def _start(aux: LinearRollML, rig, dt, a, fc, cv, line) -> NDArray:

@@ -30,6 +30,8 @@ def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-6, fixed: tu
     info = np.eye(z.size)
     for _ in range(iterations):
         grad, info = information(run, z, v, sv, free)
+        if not (np.all(np.isfinite(grad)) and np.all(np.isfinite(info))):
+            break  # a sensitivity left the model's domain: not converged here
         step = None
         for _ in range(12):
             M = info + lam * np.diag(np.diag(info))
