@@ -257,14 +257,12 @@ def discretise(A: NDArray, Qc: NDArray, h: float) -> tuple[NDArray, NDArray]:
     return np.ascontiguousarray(Phi), np.ascontiguousarray(0.5 * (Q + Q.T))
 
 
-def exchange(z: NDArray) -> NDArray:
-    """Parameters with the roll mode and a second-order forcing's resonance exchanged,
-    the forcing's level scaled so that the product of their spectra is unchanged."""
-    out = z.copy()
-    out[0], out[1], out[2], out[3] = z[2], z[3], z[0], z[1]
-    # sigma_w^2 zeta_w w_w^3 is the product's level
-    out[4] = z[4] + 0.5 * ((z[3] + 3.0 * z[2]) - (z[1] + 3.0 * z[0]))
-    return out
+def _line_start(line: tuple[float, float, float] | None) -> list[float]:
+    """The balance line's start (log frequency, damping ratio, rms, displacement input)."""
+    if line is None:
+        return []
+    w, zeta, rms = line
+    return [math.log(w), math.log(zeta), math.log(rms), math.log(rms * math.sqrt(zeta * w))]
 
 
 class CoulombFilterML:
@@ -471,14 +469,7 @@ class CoulombFilterML:
             math.log(r1),
             math.log(r2),
         ]
-        if line is not None:
-            z += [
-                math.log(line[0]),
-                math.log(line[1]),
-                math.log(line[2]),
-                math.log(line[2] * math.sqrt(line[1] * line[0])),
-            ]
-        return np.array(z)
+        return np.array(z + _line_start(line))
 
     @staticmethod
     def _start(aux: LinearRollML, rig, dt, a, fc, cv, line) -> NDArray:
@@ -514,14 +505,7 @@ class CoulombFilterML:
             math.log(r1),
             float(th[-1]),
         ]
-        if line is not None:
-            z += [
-                math.log(line[0]),
-                math.log(line[1]),
-                math.log(line[2]),
-                math.log(line[2] * math.sqrt(line[1] * line[0])),
-            ]
-        return np.array(z)
+        return np.array(z + _line_start(line))
 
     def summary(self) -> dict[str, Any]:
         if not hasattr(self, "damping_"):
