@@ -57,38 +57,65 @@ hidden: $(STAMP)
 # Bare data files (no sidecar: metadata from the config's run_log / meta_defaults) are
 # targets too; give RUN_LOG=FILE so that editing the run log redoes the runs (make cannot
 # read the config), and a run log inside RUNS is not taken for a run.
+# On one machine the recipes call run-one / merge through a fork server (SERVE=1, the
+# default): `rollpipe serve` (an order-only prerequisite, started once per make, files
+# <OUT>/.rollpipe-serve.*) imports rollpipe once and forks each run-one, which
+# rollpipe/serve_client.py (stdlib only, ~20 ms) asks for, relaying its output and exit
+# code; without a server the client runs `rollpipe run-one` itself. The server exits
+# after the merge, when make exits (however), or after IDLE seconds idle.
+# SERVE=0: one `rollpipe run-one` process per run.
 ROLLPIPE ?= $(BIN)/rollpipe
 RUN_LOG ?=
+SERVE ?= 1
+IDLE ?= 120
+CLIENT_PY ?= $(firstword $(wildcard $(BIN)/python) python3)
+CLIENT := $(CLIENT_PY) -I -S $(CURDIR)/rollpipe/serve_client.py --via '$(ROLLPIPE)'
+ifeq ($(SERVE),1)
+RUN_ONE := $(CLIENT) run-one
+MERGE := $(CLIENT) merge
+STOP_SERVER := $(CLIENT) stop --out $(OUT)
+SERVER := serve-start
+else
+RUN_ONE := $(ROLLPIPE) run-one
+MERGE := $(ROLLPIPE) merge
+STOP_SERVER := true
+SERVER :=
+endif
 ifdef RUNS
 RUN_FILES := $(filter-out $(RUN_LOG) $(abspath $(RUN_LOG)),$(wildcard $(RUNS)/*.csv $(RUNS)/*.parquet $(RUNS)/*.mat))
 RUN_IDS := $(sort $(basename $(notdir $(RUN_FILES))))
 ROW_FILES := $(foreach r,$(RUN_IDS),$(OUT)/verdict_rows/$(r).json)
 endif
 
+.PHONY: serve-start
 batch: $(OUT)/verdicts.parquet
 
 $(OUT)/verdicts.parquet: $(ROW_FILES) $(CONFIG)
 	@test -n "$(RUNS)" || { echo "make batch: give RUNS=DIR (and OUT=DIR)" >&2; exit 2; }
-	$(ROLLPIPE) merge $(CONFIG) --out $(OUT)
+	$(MERGE) $(CONFIG) --out $(OUT); status=$$?; $(STOP_SERVER); exit $$status
 
-$(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG)
-	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+# $$PPID: make's process id (the server exits when make does)
+serve-start:
+	-$(ROLLPIPE) serve --out $(OUT) --watch-pid $$PPID --idle-timeout $(IDLE)
 
-$(OUT)/verdict_rows/%.json: $(RUNS)/%.parquet $(RUNS)/%.yaml $(CONFIG)
-	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG) | $(SERVER)
+	$(RUN_ONE) $(CONFIG) $< --out $(OUT)
 
-$(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(RUNS)/%.yaml $(CONFIG)
-	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.parquet $(RUNS)/%.yaml $(CONFIG) | $(SERVER)
+	$(RUN_ONE) $(CONFIG) $< --out $(OUT)
+
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(RUNS)/%.yaml $(CONFIG) | $(SERVER)
+	$(RUN_ONE) $(CONFIG) $< --out $(OUT)
 
 # without a sidecar (make takes the first rule whose prerequisites exist)
-$(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(CONFIG) $(RUN_LOG)
-	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(CONFIG) $(RUN_LOG) | $(SERVER)
+	$(RUN_ONE) $(CONFIG) $< --out $(OUT)
 
-$(OUT)/verdict_rows/%.json: $(RUNS)/%.parquet $(CONFIG) $(RUN_LOG)
-	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.parquet $(CONFIG) $(RUN_LOG) | $(SERVER)
+	$(RUN_ONE) $(CONFIG) $< --out $(OUT)
 
-$(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(CONFIG) $(RUN_LOG)
-	$(ROLLPIPE) run-one $(CONFIG) $< --out $(OUT)
+$(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(CONFIG) $(RUN_LOG) | $(SERVER)
+	$(RUN_ONE) $(CONFIG) $< --out $(OUT)
 
 # the recovery grid of the turbulence-driven damping (issue 11): docs/VALIDATION.md
 validate: $(STAMP)

@@ -196,6 +196,33 @@ def merge(
 
 
 @app.command()
+def serve(
+    out: Annotated[Path, typer.Option("--out", help="Output folder of the make batch.")],
+    watch_pid: Annotated[
+        int | None,
+        typer.Option("--watch-pid", help="Exit when this process ends (make: $$PPID in a recipe)."),
+    ] = None,
+    idle_timeout: Annotated[
+        float,
+        typer.Option("--idle-timeout", min=1.0, help="Exit after this many seconds idle [s]."),
+    ] = 120.0,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+) -> None:
+    """Start, in the background, the fork server of a single-machine `make -j N batch`:
+    it imports rollpipe once and forks a `run-one` / `merge` per request of
+    rollpipe/serve_client.py (the Makefile's recipes), at <out>/.rollpipe-serve.sock.
+    A cluster's array job calls `rollpipe run-one` instead."""
+    STATE["debug"] = debug
+    from rollpipe.serve import start
+
+    try:
+        line = start(out, watch_pid, idle_timeout)
+    except Exception as exc:
+        _fail(exc)
+    typer.echo(line)
+
+
+@app.command()
 def report(
     out: Annotated[Path, typer.Argument(help="Output folder of `rollpipe run`.")],
     config: Annotated[

@@ -14,11 +14,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, Protocol
 
-__all__ = ["ONE_THREAD", "Executor"]
+from rollpipe.threads import ONE_THREAD
 
-#: the environment of every worker process: BLAS / OpenMP pools of one thread, set
-#: before the worker imports numpy (N processes x N threads thrash N cores)
-ONE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+__all__ = ["ONE_THREAD", "Executor"]
 
 
 class Executor(Protocol):

@@ -1,0 +1,477 @@
+"""``rollpipe serve``: the fork server of a single-machine ``make -j N batch``.
+
+A make batch is one make target per run, each a new process; ``rollpipe run-one``
+pays ~2 s of Python start-up and imports (numpy, scipy, pandas, pyarrow, matplotlib,
+the stages) against ~3 s of work per sample run. The fork server pays them once: it
+imports everything, then forks a child per request, and the child, a copy of the
+warm process, runs ``rollpipe run-one`` (or ``merge``) exactly as the command would,
+on the standard input, output and error of the client that asked
+(:mod:`rollpipe.serve_client`, a stdlib-only script; the file descriptors are passed
+over the Unix socket), in its working folder and environment. The client exits with
+the child's exit status, so make's error handling (``-k``, the failing target, the
+run's one-line error) is that of ``run-one``.
+
+Started by the Makefile (an order-only prerequisite of every row file) with
+``--watch-pid`` make's process id; its files are under the output folder:
+``.rollpipe-serve.sock`` (the socket), ``.rollpipe-serve.pid``, ``.rollpipe-serve.log``
+(the server's own messages). It exits
+
+- when asked (``serve_client.py stop``: the merge target does, after the merge),
+  once its children have ended;
+- when the watched process (make) ends, however it ends (an error without ``-k``, an
+  interrupt): its children are then terminated;
+- after ``idle_s`` without a request or a child.
+
+A child whose client goes away (make interrupted) is terminated. Nothing is lost
+or half-written when the server or a child dies: a row file and every artifact are
+written atomically, a client that finds no server runs ``rollpipe run-one`` itself,
+and a child whose server died still reports its exit status to its client.
+
+The per-run command of a cluster array job stays ``rollpipe run-one`` (README).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import gc
+import importlib
+import io
+import json
+import os
+import selectors
+import signal
+import socket
+import sys
+import threading
+import time
+import traceback
+from pathlib import Path
+
+from rollpipe.serve_client import COMMANDS, SOCKET_NAME, alive, connect
+from rollpipe.threads import ONE_THREAD
+
+PID_NAME = ".rollpipe-serve.pid"
+LOG_NAME = ".rollpipe-serve.log"
+
+#: imported once by the server so that no child pays for them: what ``run-one`` and
+#: ``merge`` import, at the top or when first needed (figure modules, numba's kernel)
+WARM_MODULES = (
+    "rollpipe.cli",
+    "rollpipe.cli_output",
+    "rollpipe.config",
+    "rollpipe.pipeline",
+    "rollpipe.stages",
+    "rollpipe.plots",
+    "rollpipe.plots.ingest",
+    "rollpipe.plots.ftr",
+    "rollpipe.plots.classify",
+    "rollpipe.plots.discrepancy",
+    "rollpipe.plots.oscillation",
+    "rollpipe.plots.oscillation_time",
+    "rollpipe.plots.campaign",
+    "rollpipe.plots.campaign_view",
+    "rollpipe.physics.spectral",
+    "rollpipe.models.blocks",
+    "rollpipe.models.fuzzy",
+    "scipy.io",
+    "scipy.linalg",
+    "scipy.interpolate",
+    "numba",
+)
+
+#: seconds a terminated child is given before it is killed
+GRACE_S = 5.0
+
+
+def start(out: Path, watch_pid: int | None = None, idle_s: float = 120.0) -> str:
+    """Start the server of output folder ``out`` in the background; return a line
+    saying what happened. Returns once the socket accepts connections (clients then
+    wait while the server imports); nothing is started if a server already answers."""
+    out.mkdir(parents=True, exist_ok=True)
+    probe = connect(str(out))
+    if probe is not None:
+        probe.close()
+        return f"rollpipe serve: already running for {out}"
+    listener = _listen(out)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid:
+        listener.close()
+        return f"rollpipe serve: pid {pid}, {out / SOCKET_NAME}"
+    code = 1
+    try:  # the server: a session of its own, no terminal, make's pipes closed
+        os.setsid()
+        _detach(out / LOG_NAME, keep=listener.fileno())
+        Server(out, listener, watch_pid, idle_s).serve()
+        code = 0
+    except BaseException:  # noqa: BLE001 - the log is the only place left to say it
+        traceback.print_exc()
+    finally:
+        with contextlib.suppress(Exception):
+            sys.stderr.flush()
+        os._exit(code)
+
+
+def _listen(out: Path) -> socket.socket:
+    """A listening socket at ``out/SOCKET_NAME``: bound under a temporary name, then
+    renamed, so a client never meets a bound socket that does not listen yet (and a
+    stale socket file of a dead server is replaced)."""
+    here = os.getcwd()
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    tmp = f"{SOCKET_NAME}.{os.getpid()}"
+    try:
+        os.chdir(out)  # relative names: a socket path is limited to ~107 bytes
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        old = os.umask(0o177)
+        try:
+            sock.bind(tmp)
+        finally:
+            os.umask(old)
+        sock.listen(128)
+        os.replace(tmp, SOCKET_NAME)
+    finally:
+        os.chdir(here)
+    return sock
+
+
+def _detach(log: Path, keep: int) -> None:
+    """Standard input from /dev/null, output and error to ``log``; every other
+    inherited file descriptor (make's pipes, its job server's) closed."""
+    null = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(null, 0)
+    os.close(null)
+    fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+    os.dup2(fd, 1)
+    os.dup2(fd, 2)
+    os.close(fd)
+    os.closerange(3, keep)
+    os.closerange(keep + 1, 65536)
+    _reopen_stdio()
+
+
+def _reopen_stdio() -> None:
+    """New ``sys.stdin/stdout/stderr`` over file descriptors 0, 1, 2, buffered as
+    Python's start-up would buffer them for what they now are (a terminal: by line)."""
+    for fd, name in ((0, "stdin"), (1, "stdout"), (2, "stderr")):
+        old = getattr(sys, name)
+        with contextlib.suppress(Exception):
+            if name != "stdin":
+                old.flush()
+        tty = os.isatty(fd)
+        raw = io.FileIO(fd, "r" if fd == 0 else "w", closefd=False)
+        buffered = io.BufferedReader(raw) if fd == 0 else io.BufferedWriter(raw)
+        stream = io.TextIOWrapper(
+            buffered,
+            encoding=getattr(old, "encoding", None) or "utf-8",
+            errors="backslashreplace" if fd == 2 else getattr(old, "errors", None),
+            line_buffering=tty or fd == 2,
+            write_through=fd == 2,
+        )
+        setattr(sys, name, stream)
+        setattr(sys, f"__{name}__", stream)
+
+
+class Server:
+    """The server's loop: accept requests, fork a child for each, reap them, and stop
+    when asked, when the watched process ends or after ``idle_s`` idle."""
+
+    def __init__(
+        self, out: Path, listener: socket.socket, watch_pid: int | None, idle_s: float
+    ) -> None:
+        self.out = out.resolve()
+        self.listener: socket.socket | None = listener
+        self.socket_ino = os.stat(self.out / SOCKET_NAME).st_ino
+        self.watch_pid = watch_pid
+        self.idle_s = idle_s
+        self.children: dict[int, socket.socket] = {}  # child pid -> its client
+        self.doomed: dict[int, float] = {}  # terminated child -> when to kill it
+        self.stopping = False
+        self.warm = False
+        self.last = time.monotonic()
+        self.wake_r, self.wake_w = os.pipe()
+        os.set_blocking(self.wake_r, False)
+        os.set_blocking(self.wake_w, False)
+
+    # -- start-up -------------------------------------------------------------------
+    def serve(self) -> None:
+        """Write the pid file, import what the children need, then serve until done."""
+        os.environ.update(ONE_THREAD)  # before numpy is imported, as for --jobs workers
+        os.environ.setdefault("MPLBACKEND", "Agg")
+        _write_pid(self.out / PID_NAME, self.watch_pid)
+        if self.watch_pid is not None:
+            threading.Thread(target=self._watch, daemon=True).start()
+        signal.signal(signal.SIGCHLD, lambda *_: None)
+        signal.signal(signal.SIGTERM, lambda *_: self._stop(terminate=True))
+        signal.set_wakeup_fd(self.wake_w)
+        self._warm_up()
+        self.warm = True
+        try:
+            self._loop()
+        finally:
+            self._remove_files()
+
+    def _warm_up(self) -> None:
+        for name in WARM_MODULES:
+            try:
+                importlib.import_module(name)
+            except Exception as exc:  # noqa: BLE001 - an optional one (numba) may be absent
+                print(f"rollpipe serve: not preloaded: {name} ({exc})", file=sys.stderr)
+        from rollpipe._version import code_hash
+
+        code_hash()  # hashed once here, not in every child
+        gc.collect()
+        gc.freeze()  # the children's collections then leave the server's objects (and pages) alone
+
+    def _watch(self) -> None:
+        """Thread: wait for the watched process to end; then stop (at once if the
+        server is still importing: there is no child yet)."""
+        pid = self.watch_pid
+        try:
+            fd = os.pidfd_open(pid)
+        except (AttributeError, OSError):
+            fd = None
+        if fd is not None:
+            with selectors.DefaultSelector() as sel:
+                sel.register(fd, selectors.EVENT_READ)
+                while not sel.select(None):
+                    pass
+        else:
+            while alive(pid):
+                time.sleep(0.2)
+        if not self.warm:
+            self._remove_files()
+            os._exit(0)
+        with contextlib.suppress(OSError):
+            os.write(self.wake_w, b"w")  # the loop sees it
+
+    # -- the loop -------------------------------------------------------------------
+    def _loop(self) -> None:
+        sel = selectors.DefaultSelector()
+        sel.register(self.wake_r, selectors.EVENT_READ, "wake")
+        if self.listener is not None:
+            sel.register(self.listener, selectors.EVENT_READ, "listen")
+        self.sel = sel
+        while True:
+            self._reap()
+            if self.watch_pid is not None and not alive(self.watch_pid):
+                self._stop(terminate=True)
+            self._kill_overdue()
+            if self.stopping and not self.children:
+                return
+            timeout = None
+            if self.doomed:
+                timeout = max(0.0, min(self.doomed.values()) - time.monotonic())
+            elif not self.children:
+                timeout = self.last + self.idle_s - time.monotonic()
+                if timeout <= 0:
+                    print("rollpipe serve: idle, exiting", file=sys.stderr)
+                    return
+            for key, _ in sel.select(timeout):
+                if key.data == "wake":
+                    with contextlib.suppress(OSError):
+                        while os.read(self.wake_r, 512):
+                            pass
+                elif key.data == "listen":
+                    self._accept()
+                else:
+                    self._client_event(key.data, key.fileobj)
+
+    def _accept(self) -> None:
+        if self.listener is None:
+            return
+        try:
+            conn, _ = self.listener.accept()
+        except OSError:
+            return
+        self.last = time.monotonic()
+        try:
+            request, fds = _read_request(conn)
+        except (OSError, ValueError) as exc:
+            print(f"rollpipe serve: a bad request ({exc})", file=sys.stderr)
+            conn.close()
+            return
+        if request.get("stop"):
+            _send(conn, {"stopping": os.getpid()})
+            conn.close()
+            self._stop(terminate=False)
+            return
+        argv = request.get("argv") or []
+        if len(fds) != 3 or not argv or argv[0] not in COMMANDS:
+            _send(conn, {"refused": f"expected {' or '.join(COMMANDS)} with 3 descriptors"})
+            for fd in fds:
+                os.close(fd)
+            conn.close()
+            return
+        _send(conn, {"started": True})
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:
+            self._child(conn, fds, request)  # never returns
+        for fd in fds:
+            os.close(fd)
+        self.children[pid] = conn
+        self.sel.register(conn, selectors.EVENT_READ, pid)
+
+    def _client_event(self, pid: int, conn: socket.socket) -> None:
+        """The client of child ``pid`` sent something or went away: only the latter is
+        expected (make interrupted): terminate its child."""
+        try:
+            data = conn.recv(512)
+        except OSError:
+            data = b""
+        if not data:
+            self.sel.unregister(conn)
+            self._terminate(pid)
+
+    def _reap(self) -> None:
+        while True:
+            try:
+                pid, status = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                return
+            if pid == 0:
+                return
+            self.doomed.pop(pid, None)
+            conn = self.children.pop(pid, None)
+            self.last = time.monotonic()
+            if conn is None:
+                continue
+            with contextlib.suppress(KeyError, ValueError):
+                self.sel.unregister(conn)
+            if os.WIFSIGNALED(status):
+                _send(conn, {"signal": os.WTERMSIG(status)})
+            else:  # the child sent it too; the client keeps the first
+                _send(conn, {"exit": os.waitstatus_to_exitcode(status)})
+            conn.close()
+
+    def _terminate(self, pid: int) -> None:
+        if pid in self.children and pid not in self.doomed:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGTERM)
+            self.doomed[pid] = time.monotonic() + GRACE_S
+
+    def _kill_overdue(self) -> None:
+        now = time.monotonic()
+        for pid, when in list(self.doomed.items()):
+            if when <= now:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGKILL)
+                self.doomed[pid] = now + 3600.0  # reaped soon; do not kill it again
+
+    def _stop(self, terminate: bool) -> None:
+        """Take no more requests; with ``terminate``, end the children too."""
+        self.stopping = True
+        if self.listener is not None:
+            with contextlib.suppress(KeyError, ValueError, AttributeError):
+                self.sel.unregister(self.listener)
+            self.listener.close()
+            self.listener = None
+            self._remove_files()
+        if terminate:
+            for pid in list(self.children):
+                self._terminate(pid)
+
+    def _remove_files(self) -> None:
+        """The socket and pid files, if they are still this server's."""
+        sock = self.out / SOCKET_NAME
+        with contextlib.suppress(OSError):
+            if os.stat(sock).st_ino == self.socket_ino:
+                sock.unlink()
+        pid_file = self.out / PID_NAME
+        with contextlib.suppress(OSError, ValueError, KeyError, TypeError):
+            if json.loads(pid_file.read_text())["pid"] == os.getpid():
+                pid_file.unlink()
+        log = self.out / LOG_NAME
+        with contextlib.suppress(OSError):
+            if log.stat().st_size == 0:  # nothing to say: no file left behind
+                log.unlink()
+
+    # -- a child ----------------------------------------------------------------------
+    def _child(self, conn: socket.socket, fds: list[int], request: dict) -> None:
+        """Run ``rollpipe ARGV`` on the client's descriptors, send the exit status, exit."""
+        code = 1
+        try:
+            signal.set_wakeup_fd(-1)
+            signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+            signal.signal(signal.SIGTERM, _raise_interrupt)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            self.sel.close()
+            for fd in (self.wake_r, self.wake_w):
+                os.close(fd)
+            if self.listener is not None:
+                self.listener.close()
+            for other in self.children.values():
+                other.close()
+            for target, fd in enumerate(fds):
+                os.dup2(fd, target)
+                os.close(fd)
+            _reopen_stdio()
+            os.chdir(request.get("cwd") or "/")
+            os.environ.clear()
+            os.environ.update(request.get("env") or {})
+            code = _run_cli(request["argv"])
+        except BaseException:  # noqa: BLE001 - said on the client's stderr
+            with contextlib.suppress(BaseException):
+                traceback.print_exc()
+        finally:
+            # done: a terminate now (the client left with the status) must not turn
+            # this exit into another
+            with contextlib.suppress(BaseException):
+                signal.signal(signal.SIGTERM, signal.SIG_IGN)
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+            with contextlib.suppress(BaseException):
+                sys.stdout.flush()
+            with contextlib.suppress(BaseException):
+                sys.stderr.flush()
+            with contextlib.suppress(BaseException):
+                _send(conn, {"exit": code})
+            os._exit(code)
+
+
+def _run_cli(argv: list[str]) -> int:
+    """``rollpipe ARGV`` as the console script runs it; its exit code."""
+    from rollpipe.cli import app
+
+    sys.argv = ["rollpipe", *argv]
+    try:
+        app(args=list(argv), prog_name="rollpipe")
+    except SystemExit as exc:
+        if exc.code is None:
+            return 0
+        if isinstance(exc.code, int):
+            return exc.code
+        print(exc.code, file=sys.stderr)
+        return 1
+    return 0
+
+
+def _raise_interrupt(*_: object) -> None:
+    raise KeyboardInterrupt  # unwinds: temporary files of atomic writes are removed
+
+
+def _read_request(conn: socket.socket) -> tuple[dict, list[int]]:
+    """One newline-ended JSON request and the file descriptors sent with it."""
+    conn.settimeout(10.0)
+    data, fds, _, _ = socket.recv_fds(conn, 1 << 16, 3)
+    while b"\n" not in data:
+        more = conn.recv(1 << 16)
+        if not more:
+            raise ValueError("the request ended early")
+        data += more
+    conn.settimeout(None)
+    return json.loads(data.split(b"\n", 1)[0]), list(fds)
+
+
+def _send(conn: socket.socket, message: dict) -> None:
+    with contextlib.suppress(OSError):
+        conn.sendall(json.dumps(message).encode() + b"\n")
+
+
+def _write_pid(path: Path, watch_pid: int | None) -> None:
+    from rollpipe.io.atomic import atomic_write_text  # noqa: PLC0415
+
+    record = {"pid": os.getpid(), "socket": SOCKET_NAME, "watch_pid": watch_pid}
+    atomic_write_text(path, json.dumps(record) + "\n")
