@@ -25,6 +25,11 @@ out: ../out
 # Runs processed in parallel (processes). --jobs overrides.
 jobs: 1
 
+# A run's wall-clock limit [s] (null: none; --run-timeout overrides). Set, every run of
+# `rollpipe run` goes to a worker process (even with jobs: 1); a run still going after
+# this long is killed, retried once, then given an error row, and the batch goes on.
+run_timeout_s: null
+
 # Stage order per test type, checked against the registry when the config loads.
 # Design card: free_to_roll: ingest -> friction -> filter -> fuzzy_fit -> derivatives
 # -> classify; forced_oscillation: ingest -> frequency_response -> atf_fit -> compare.

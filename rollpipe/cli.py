@@ -89,6 +89,15 @@ def run(
         str | None,
         typer.Option("--scheduler", help="Dask scheduler address (tcp://HOST:8786)."),
     ] = None,
+    run_timeout: Annotated[
+        float | None,
+        typer.Option(
+            "--run-timeout",
+            min=0.001,
+            help="A run's wall-clock limit [s] (config run_timeout_s; default none): a hung "
+            "run's worker is killed, the run retried once, then given an error row.",
+        ),
+    ] = None,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
     """Run the configured stages over every run; write artifacts and the verdict table."""
@@ -122,6 +131,7 @@ def run(
                     on_start=view.start,
                     executor=executor,
                     scheduler=scheduler,
+                    run_timeout_s=run_timeout,
                 )
     except Exception as exc:
         _fail(exc)

@@ -60,6 +60,9 @@ class Config:
     runs: tuple[str, ...] = ("sample_runs/*",)
     out: str = "out"
     jobs: int = option(1, lo=1, hi=64)
+    #: a run's wall-clock limit [s] in a worker process (hung: killed, retried once,
+    #: then an error row); None: no limit. Set, even ``--jobs 1`` runs in a worker.
+    run_timeout_s: float | None = option(None, lo=0.0, lo_open=True)
     pipeline: PipelineConfig = field(default_factory=PipelineConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
     stages: dict[str, Any] = field(default_factory=dict)

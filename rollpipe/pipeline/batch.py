@@ -64,6 +64,7 @@ def run_pipeline(
     worker: Callable[..., RunOutcome] = process_run,
     executor: str = "local",
     scheduler: str | None = None,
+    run_timeout_s: float | None = None,
 ) -> PipelineReport:
     """Process every run matched by ``runs`` (else the config's globs); write verdicts.
 
@@ -72,7 +73,10 @@ def run_pipeline(
     module-level, so spawned workers can load it (the tests inject one that kills its
     worker). ``executor``: ``local`` (this process with ``jobs`` 1, else a pool of
     ``jobs`` processes) or ``dask`` (the runs and the groups on the Dask scheduler at
-    ``scheduler``, else on a ``LocalCluster`` of ``jobs`` workers).
+    ``scheduler``, else on a ``LocalCluster`` of ``jobs`` workers). ``run_timeout_s``
+    (else the config's ``run_timeout_s``): a run's wall-clock limit on the local pool,
+    which then runs even one job in a worker process (a hung run is killed, retried
+    once, then given an error row).
     """
     if executor not in EXECUTORS:
         raise ConfigError(f"--executor: expected one of {', '.join(EXECUTORS)}, got {executor!r}")
@@ -82,7 +86,10 @@ def run_pipeline(
     out = output_dir(cfg, out_dir)
     out.mkdir(parents=True, exist_ok=True)
     jobs = jobs or cfg.jobs
-    pool = open_executor(executor, jobs, scheduler, len(refs))
+    timeout = run_timeout_s if run_timeout_s is not None else cfg.run_timeout_s
+    if timeout is not None and executor == "dask":
+        raise ConfigError("run_timeout_s: expected --executor local with it (dask: not supported)")
+    pool = open_executor(executor, jobs, scheduler, len(refs), timeout)
     try:
         if on_start:
             on_start(refs)
@@ -99,14 +106,20 @@ EXECUTORS = ("local", "dask")
 
 
 def open_executor(
-    kind: str, jobs: int, scheduler: str | None = None, n_runs: int = 2
+    kind: str,
+    jobs: int,
+    scheduler: str | None = None,
+    n_runs: int = 2,
+    timeout_s: float | None = None,
 ) -> Executor | None:
     """The executor of a batch: ``None`` (this process: ``local`` with one job or one
-    run), the local pool, or Dask (imported here, only when chosen)."""
+    run and no timeout), the local pool, or Dask (imported here, only when chosen)."""
     if kind == "dask":
         from rollpipe.pipeline.dask_pool import DaskExecutor
 
         return DaskExecutor(scheduler, jobs)
+    if timeout_s is not None:  # only a worker process can be killed when it hangs
+        return LocalPool(max(1, min(jobs, n_runs)), timeout_s)
     return LocalPool(jobs) if jobs > 1 and n_runs > 1 else None
 
 
@@ -197,7 +210,8 @@ def merge_outputs(
 def lost_run(ref: RunRef, out_dir: Path, why: str) -> RunOutcome:
     """The error outcome of a run whose worker process died (``why``: how, one line)."""
     test_type, meta = known_test_type(ref, out_dir, input_hash(ref))
-    message = f"{ref.label}: internal error: {why} (out of memory, or a crash in a native library?)"
+    hint = " (out of memory, or a crash in a native library?)" if "died" in why else ""
+    message = f"{ref.label}: internal error: {why}{hint}"
     outcome = RunOutcome(ref.stem, ref.label, test_type or "", "error", message, "internal")
     outcome.meta = meta or {}
     outcome.row = verdict_row(ref.stem, outcome.test_type, "error", message, meta=outcome.meta)

@@ -14,6 +14,7 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import time
 from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -27,12 +28,14 @@ __all__ = ["LocalPool", "map_surviving", "single_threaded_children"]
 
 class LocalPool:
     """The local executor (``--executor local``): :func:`map_surviving` with ``jobs``
-    spawned workers, each with one BLAS thread (:func:`single_threaded_children`)."""
+    spawned workers, each with one BLAS thread (:func:`single_threaded_children`), and
+    each call limited to ``timeout_s`` seconds of wall-clock time (None: no limit)."""
 
     name = "local pool"
 
-    def __init__(self, jobs: int) -> None:
+    def __init__(self, jobs: int, timeout_s: float | None = None) -> None:
         self.jobs = jobs
+        self.timeout_s = timeout_s
 
     def map(
         self,
@@ -41,7 +44,7 @@ class LocalPool:
         on_done: Callable[[Any, Any], None],
         on_lost: Callable[[Any, str], None],
     ) -> None:
-        map_surviving(fn, items, self.jobs, on_done, on_lost)
+        map_surviving(fn, items, self.jobs, on_done, on_lost, self.timeout_s)
 
     def close(self) -> None:
         """Nothing to release: each :func:`map_surviving` call has its own pool."""
@@ -53,48 +56,80 @@ def map_surviving(
     jobs: int,
     on_done: Callable[[Any, Any], None],
     on_lost: Callable[[Any, str], None],
+    timeout_s: float | None = None,
 ) -> None:
     """Call ``fn(item)`` in worker processes; ``on_done(item, result)`` as each ends.
 
     ``fn`` must be picklable (a module-level function or a ``functools.partial`` of
     one): the workers are spawned. An item whose worker died twice (or whose call
-    raised) gets ``on_lost(item, why)``, ``why`` one line.
+    raised) gets ``on_lost(item, why)``, ``why`` one line. With ``timeout_s``, a call
+    still running that many seconds after its worker began it (hung) has its worker
+    killed; the other calls in flight go back to the queue, the hung item is retried
+    once alone, and if it hangs (or dies) again it is lost.
     """
     queue = deque(items)
     while queue:
-        suspects = _drain(fn, queue, jobs, on_done, on_lost)
-        for item, _ in suspects:  # retried alone: if it dies again, it was this one
-            again = _drain(fn, deque([item]), 1, on_done, on_lost)
+        suspects, hung = _drain(fn, queue, jobs, on_done, on_lost, timeout_s)
+        for item, how in suspects:  # retried alone: if it dies again, it was this one
+            again, again_hung = _drain(fn, deque([item]), 1, on_done, on_lost, timeout_s)
             if again:
                 on_lost(item, f"the worker process died twice on it ({again[0][1]})")
+            elif again_hung:
+                on_lost(item, f"the worker process died on it ({how}), then {_past(timeout_s)}")
+        for item in hung:
+            again, again_hung = _drain(fn, deque([item]), 1, on_done, on_lost, timeout_s)
+            if again_hung:
+                on_lost(item, f"{_past(timeout_s)}, twice (hung?)")
+            elif again:
+                on_lost(
+                    item,
+                    f"{_past(timeout_s)}; retried, the worker process died on it ({again[0][1]})",
+                )
 
 
-def _drain(fn, queue: deque, jobs: int, on_done, on_lost) -> list:  # noqa: ANN001
+def _past(timeout_s: float | None) -> str:
+    return f"it ran past the run timeout of {timeout_s:g} s and its worker was killed"
+
+
+def _drain(fn, queue: deque, jobs: int, on_done, on_lost, timeout_s=None) -> tuple[list, list]:  # noqa: ANN001
     """Run the queue's items until it is empty or the pool breaks; return what was in
-    flight when it broke, as ``(item, how a worker died)``."""
+    flight when it broke, as ``(item, how a worker died)``, and the items whose call
+    ran past ``timeout_s`` (their workers killed; the other calls in flight are put
+    back at the head of the queue)."""
     in_flight: dict[Future, Any] = {}
     broken: list = []
+    hung: list = []
+    ctx = multiprocessing.get_context("spawn")
+    starts = ctx.SimpleQueue() if timeout_s else None  # (call, worker pid, start time)
+    keys: dict[Future, int] = {}
+    began: dict[int, tuple[int, float]] = {}
     with (
         single_threaded_children(),
         ProcessPoolExecutor(
-            max_workers=jobs, mp_context=multiprocessing.get_context("spawn")
+            max_workers=jobs,
+            mp_context=ctx,
+            initializer=_init_worker if starts else None,
+            initargs=(starts,) if starts else (),
         ) as pool,
     ):
         processes: list = []
         refused = False  # the pool broke before a call we were about to submit
-        while (queue or in_flight) and not (broken or refused):
+        while (queue or in_flight) and not (broken or refused or hung):
             while queue and len(in_flight) < jobs:
                 item = queue.popleft()
+                key = len(keys)
                 try:
-                    in_flight[pool.submit(fn, item)] = item
+                    future = pool.submit(_timed, fn, key, item) if starts else pool.submit(fn, item)
                 except BrokenProcessPool:
                     queue.appendleft(item)  # not started: it goes to the next pool
                     refused = True
                     break
+                in_flight[future], keys[future] = item, key
                 processes = list((getattr(pool, "_processes", None) or {}).values()) or processes
             if refused or not in_flight:
                 continue
-            done, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+            poll = None if not timeout_s else min(1.0, max(0.02, timeout_s / 20))
+            done, _ = wait(in_flight, timeout=poll, return_when=FIRST_COMPLETED)
             for future in done:
                 item = in_flight.pop(future)
                 try:
@@ -106,12 +141,15 @@ def _drain(fn, queue: deque, jobs: int, on_done, on_lost) -> list:  # noqa: ANN0
                     on_lost(item, f"{type(exc).__name__}: {exc}")
                     continue
                 on_done(item, result)
-        if broken or refused:
+            if starts is not None and not broken:
+                hung = _kill_overdue(starts, began, in_flight, keys, timeout_s)
+        if broken or refused or hung:
             for future, item in in_flight.items():  # broken too, once they are collected
                 try:
                     result = future.result()
                 except BrokenProcessPool:
-                    broken.append(item)
+                    # we killed a hung worker: the others were not at fault, start again
+                    (queue.appendleft if hung else broken.append)(item)
                     continue
                 except Exception as exc:  # noqa: BLE001
                     on_lost(item, f"{type(exc).__name__}: {exc}")
@@ -119,7 +157,37 @@ def _drain(fn, queue: deque, jobs: int, on_done, on_lost) -> list:  # noqa: ANN0
                 on_done(item, result)
             pool.shutdown(wait=True, cancel_futures=True)
     how = _how_it_died(processes) if broken else ""
-    return [(item, how) for item in broken]
+    return [(item, how) for item in broken], hung
+
+
+def _kill_overdue(starts, began: dict, in_flight: dict, keys: dict, timeout_s: float) -> list:  # noqa: ANN001
+    """Kill the workers of calls running longer than ``timeout_s``; their items (taken
+    out of ``in_flight``)."""
+    while not starts.empty():
+        key, pid, t0 = starts.get()
+        began[key] = (pid, t0)
+    now, hung = time.monotonic(), []
+    for future in list(in_flight):
+        pid, t0 = began.get(keys[future], (None, now))
+        if pid is not None and now - t0 > timeout_s and not future.done():
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+            hung.append(in_flight.pop(future))
+    return hung
+
+
+_STARTS: list = []
+
+
+def _init_worker(starts) -> None:  # noqa: ANN001
+    _STARTS.append(starts)
+
+
+def _timed(fn: Callable[[Any], Any], key: int, item: Any) -> Any:
+    """``fn(item)`` in a worker, after telling the parent which process began it when
+    (CLOCK_MONOTONIC is one clock for every process of the machine)."""
+    _STARTS[0].put((key, os.getpid(), time.monotonic()))
+    return fn(item)
 
 
 def _how_it_died(processes: list) -> str:

@@ -3,7 +3,8 @@
 Module-level functions (bound with ``functools.partial``) so spawned worker processes
 can load them: ``die_on`` kills its own worker process on one run, as an out-of-memory
 kill or a segfault in a native library would; ``slow`` makes each run take a while, so
-a test can interrupt a batch half-way; ``blas_env`` reports a worker's BLAS threads.
+a test can interrupt a batch half-way; ``hang_on`` hangs on one run (a run timeout
+must kill it); ``blas_env`` reports a worker's BLAS threads.
 """
 
 from __future__ import annotations
@@ -21,6 +22,13 @@ def die_on(run_id: str, ref, *args, **kwargs):  # noqa: ANN001, ANN201
     """``process_run``, except that the worker process is SIGKILLed on ``run_id``."""
     if ref.stem == run_id:
         os.kill(os.getpid(), signal.SIGKILL)
+    return process_run(ref, *args, **kwargs)
+
+
+def hang_on(run_id: str, ref, *args, **kwargs):  # noqa: ANN001, ANN201
+    """``process_run``, except that the call hangs (an hour's sleep) on ``run_id``."""
+    if ref.stem == run_id:
+        time.sleep(3600)
     return process_run(ref, *args, **kwargs)
 
 

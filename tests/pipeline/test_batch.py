@@ -21,7 +21,7 @@ from rollpipe.cli import app
 from rollpipe.config import load_config
 from rollpipe.pipeline import run_pipeline
 from tests.conftest import ftr_frame, write_ftr
-from tests.pipeline._workers import die_on
+from tests.pipeline._workers import die_on, hang_on
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = "runs: [runs/*]\nout: out\nreport:\n  plots: false\npipeline:\n  free_to_roll: [ingest, friction]\n"
@@ -117,6 +117,24 @@ def test_two_processes_into_one_folder_lose_no_row(run_dir, tmp_path):
     report = (out / "report.md").read_text()
     assert "8 runs, 0 errors" in report
     assert all(f"### {r}" in report for r in ids)
+
+
+def test_a_hung_run_is_killed_retried_once_then_an_error_row(run_dir, tmp_path):
+    ids = _runs(run_dir, 3)
+    out = tmp_path / "out"
+    cfg = load_config(_config(tmp_path))
+    t0 = time.monotonic()
+    report = run_pipeline(
+        cfg, out_dir=out, jobs=2, worker=functools.partial(hang_on, "r01"), run_timeout_s=1.0
+    )
+    assert time.monotonic() - t0 < 60  # not the hour the run would hang
+    rows = pd.read_parquet(out / "verdicts.parquet").set_index("run_id")
+    assert sorted(rows.index) == ids
+    assert rows.loc["r01", "status"] == "error"
+    assert "ran past the run timeout of 1 s" in rows.loc["r01", "error"]
+    assert "twice" in rows.loc["r01", "error"]
+    assert (rows.drop(index="r01")["status"] == "ok").all()
+    assert report.exit_code == 1
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="needs make")
