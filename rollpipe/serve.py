@@ -14,7 +14,7 @@ run's one-line error) is that of ``run-one``.
 Started by the Makefile (an order-only prerequisite of every row file) with
 ``--watch-pid`` make's process id; its files are under the output folder:
 ``.rollpipe-serve.sock`` (the socket), ``.rollpipe-serve.pid``, ``.rollpipe-serve.log``
-(the server's own messages). It exits
+(a line per request served, and the server's own messages). It exits
 
 - when asked (``serve_client.py stop``: the merge target does, after the merge),
   once its children have ended;
@@ -186,6 +186,7 @@ class Server:
         self.watch_pid = watch_pid
         self.idle_s = idle_s
         self.children: dict[int, socket.socket] = {}  # child pid -> its client
+        self.requests: dict[int, tuple[list[str], float]] = {}  # child pid -> argv, start
         self.doomed: dict[int, float] = {}  # terminated child -> when to kill it
         self.stopping = False
         self.warm = False
@@ -313,6 +314,7 @@ class Server:
         for fd in fds:
             os.close(fd)
         self.children[pid] = conn
+        self.requests[pid] = (argv, time.monotonic())
         self.sel.register(conn, selectors.EVENT_READ, pid)
 
     def _client_event(self, pid: int, conn: socket.socket) -> None:
@@ -337,6 +339,9 @@ class Server:
             self.doomed.pop(pid, None)
             conn = self.children.pop(pid, None)
             self.last = time.monotonic()
+            argv, t0 = self.requests.pop(pid, ([], self.last))
+            how = f"exit {os.waitstatus_to_exitcode(status)}"
+            print(f"served {' '.join(argv)}: {how} in {self.last - t0:.2f} s", file=sys.stderr)
             if conn is None:
                 continue
             with contextlib.suppress(KeyError, ValueError):
@@ -386,7 +391,7 @@ class Server:
                 pid_file.unlink()
         log = self.out / LOG_NAME
         with contextlib.suppress(OSError):
-            if log.stat().st_size == 0:  # nothing to say: no file left behind
+            if log.stat().st_size == 0:  # nothing served, nothing to say: no file left
                 log.unlink()
 
     # -- a child ----------------------------------------------------------------------
