@@ -8,8 +8,11 @@ copies its own frequency series). Each way starts from an empty output folder. T
 saving figures, and the end of the batch (groups, verdict table, report), so it also
 gives the per-run split: read, stages (the stages and their artifact writes: the rest
 of each run's time), figures, report (the end of the batch divided by N). ``make -j 2
-batch`` includes a Python start-up per run (the cost of one process per run, as an
-array job pays it); its children get one BLAS thread each, as ``--jobs`` workers do.
+batch`` goes through the Makefile's fork server (``rollpipe serve``, started by make:
+one Python start-up and import for the whole batch, a forked child and a ~20 ms
+stdlib client per run); its processes get one BLAS thread each, as ``--jobs`` workers
+do. ``--make-serve 0`` gives ``make -j 2 batch SERVE=0`` instead: a ``rollpipe run-one``
+process per run, the cost of one process per run as an array job pays it.
 """
 
 from __future__ import annotations
@@ -111,38 +114,65 @@ def copied_campaign(tmp: Path, n: int, config_src: Path) -> tuple[Path, list[str
     return run_dir, ids, config
 
 
+def served_times(out: Path) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """The wall and CPU times [s] of the requests the make batch's fork server served
+    (its log)."""
+    times: dict[str, list[float]] = {"run-one": [], "merge": []}
+    cpu: dict[str, list[float]] = {"run-one": [], "merge": []}
+    log = out / ".rollpipe-serve.log"
+    for line in log.read_text().splitlines() if log.exists() else []:
+        parts = line.split()
+        if parts[:1] == ["served"] and parts[1] in times and parts[-1] == "s":
+            times[parts[1]].append(float(parts[-2]))
+            cpu[parts[1]].append(float(parts[-5].rstrip(",")))
+    return times, cpu
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=100, help="number of runs")
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "example.yaml")
+    ap.add_argument("--make-serve", choices=("0", "1"), default="1", help="make's SERVE=")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         run_dir, ids, config = copied_campaign(tmp, args.n, args.config)
         cfg = load_config(config)
 
+        cpu0 = time.process_time()
         serial, timers = timed_serial(cfg, tmp / "out1")
+        serial_cpu = time.process_time() - cpu0
         t0 = time.perf_counter()
         run_pipeline(cfg, out_dir=tmp / "out2", jobs=2)
         parallel = time.perf_counter() - t0
         make = [
             "make", "-C", str(ROOT), "-j", "2", "batch", f"RUNS={run_dir}",
             f"OUT={tmp / 'out3'}", f"CONFIG={config}", f"ROLLPIPE={sys.executable} -m rollpipe",
+            f"SERVE={args.make_serve}",
         ]  # fmt: skip
         t0 = time.perf_counter()
         done = subprocess.run(make, env=child_env(), capture_output=True, text=True)
         made = time.perf_counter() - t0
         if done.returncode not in (0, 1, 2) or not (tmp / "out3" / "verdicts.parquet").exists():
             sys.exit(f"make batch failed ({done.returncode}): {done.stderr.strip()[-500:]}")
+        served, served_cpu = served_times(tmp / "out3")
 
     n, t = len(ids), timers.total
     stages = t["run"] - t["read"] - t["figures"]
     print(f"{n} runs ({args.config.name}), one repeat each, {os.cpu_count()} cores:")
-    print(f"  --jobs 1          : {serial:8.2f} s")
+    print(f"  --jobs 1          : {serial:8.2f} s   (CPU {1000 * serial_cpu / n:.1f} ms per run)")
     print(
         f"  --jobs 2          : {parallel:8.2f} s   ratio {serial / parallel:5.2f}x (target >= 1.8)"
     )
     print(f"  make -j 2 batch   : {made:8.2f} s   ratio {serial / made:5.2f}x (target >= 1.8)")
+    if served["run-one"]:
+        one, merge, cpu = served["run-one"], served["merge"], served_cpu["run-one"]
+        print(
+            f"    fork server: {len(one)} run-one served, mean {1000 * sum(one) / len(one):.1f} ms"
+            f" (CPU {1000 * sum(cpu) / len(cpu):.1f} ms) in a forked child; merge {sum(merge):.2f} s"
+        )
+    else:
+        print("    fork server: none served (SERVE=0, or every client fell back to run-one)")
     print("  per run (--jobs 1), mean:")
     for what, value in (
         ("read", t["read"]),

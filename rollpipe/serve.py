@@ -331,7 +331,7 @@ class Server:
     def _reap(self) -> None:
         while True:
             try:
-                pid, status = os.waitpid(-1, os.WNOHANG)
+                pid, status, usage = os.wait4(-1, os.WNOHANG)
             except ChildProcessError:
                 return
             if pid == 0:
@@ -341,7 +341,11 @@ class Server:
             self.last = time.monotonic()
             argv, t0 = self.requests.pop(pid, ([], self.last))
             how = f"exit {os.waitstatus_to_exitcode(status)}"
-            print(f"served {' '.join(argv)}: {how} in {self.last - t0:.2f} s", file=sys.stderr)
+            cpu = usage.ru_utime + usage.ru_stime
+            print(
+                f"served {' '.join(argv)}: {how}, cpu {cpu:.2f} s, in {self.last - t0:.2f} s",
+                file=sys.stderr,
+            )
             if conn is None:
                 continue
             with contextlib.suppress(KeyError, ValueError):
