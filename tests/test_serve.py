@@ -135,21 +135,52 @@ def test_an_interrupted_make_leaves_no_server_and_no_child(tmp_path):
     make = subprocess.Popen(
         cmd, env=_env(), stdout=subprocess.PIPE, text=True, start_new_session=True
     )
-    deadline = time.monotonic() + 60
-    children: list[int] = []
-    while not children and time.monotonic() < deadline:  # until both runs are under way
+    pid, children = _children_of_server(out, 2)
+    os.killpg(make.pid, signal.SIGINT)  # Ctrl-C: make and its recipes
+    make.communicate(timeout=60)
+    _assert_no_server_left(out, [pid, *children], within_s=10.0)
+    assert not list(out.rglob("*.tmp"))  # no half-written file
+
+
+def _children_of_server(out: Path, n: int, within_s: float = 60.0) -> tuple[int, list[int]]:
+    """The server's pid (from its pid file) once it runs ``n`` children, and theirs."""
+    deadline = time.monotonic() + within_s
+    while time.monotonic() < deadline:
         time.sleep(0.05)
         try:
             pid = int((out / PID_NAME).read_text().split('"pid": ')[1].split(",")[0])
             kids = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
         except (OSError, IndexError, ValueError):
             continue
-        children = [int(k) for k in kids] if len(kids) == 2 else []
-    assert children, "the server never ran two children"
-    os.killpg(make.pid, signal.SIGINT)  # Ctrl-C: make and its recipes
-    make.communicate(timeout=60)
-    _assert_no_server_left(out, [pid, *children], within_s=10.0)
-    assert not list(out.rglob("*.tmp"))  # no half-written file
+        if len(kids) == n:
+            return pid, [int(k) for k in kids]
+    raise AssertionError(f"the server never ran {n} children")
+
+
+@pytest.mark.slow
+@needs_make
+def test_a_killed_server_loses_nothing(tmp_path):
+    """SIGKILL the server with two runs in its children: they finish and report their
+    exit; the later targets and the merge run without it (run-one, merge themselves)."""
+    run_dir, config = _campaign(tmp_path, 4)
+    config.write_text(CONFIG.replace("[ingest, friction]", "[ingest, friction, filter, fuzzy_fit]"))
+    out = tmp_path / "out"
+    cmd = ["make", "-C", str(ROOT), "-j", "2", "batch", f"RUNS={run_dir}", f"OUT={out}",
+           f"CONFIG={config}", f"ROLLPIPE={ROLLPIPE}"]  # fmt: skip
+    make = subprocess.Popen(
+        cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    pid, _ = _children_of_server(out, 2)
+    os.kill(pid, signal.SIGKILL)
+    stdout, stderr = make.communicate(timeout=300)
+    assert make.returncode == 0, stderr
+    assert stdout.count(" run-one ") == 4
+    direct = tmp_path / "direct"
+    run_pipeline(load_config(config), out_dir=direct, jobs=1)
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(out / "verdicts.parquet"), pd.read_parquet(direct / "verdicts.parquet")
+    )
+    assert not list(out.rglob("*.tmp"))
 
 
 @pytest.mark.slow
