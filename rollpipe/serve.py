@@ -48,6 +48,7 @@ import traceback
 from pathlib import Path
 
 from rollpipe.serve_client import COMMANDS, SOCKET_NAME, alive, connect
+from rollpipe.serve_io import detach, listen, read_request, reopen_stdio, send, write_pid
 from rollpipe.threads import ONE_THREAD
 
 PID_NAME = ".rollpipe-serve.pid"
@@ -92,7 +93,7 @@ def start(out: Path, watch_pid: int | None = None, idle_s: float = 120.0) -> str
     if probe is not None:
         probe.close()
         return f"rollpipe serve: already running for {out}"
-    listener = _listen(out)
+    listener = listen(out)
     sys.stdout.flush()
     sys.stderr.flush()
     pid = os.fork()
@@ -102,7 +103,7 @@ def start(out: Path, watch_pid: int | None = None, idle_s: float = 120.0) -> str
     code = 1
     try:  # the server: a session of its own, no terminal, make's pipes closed
         os.setsid()
-        _detach(out / LOG_NAME, keep=listener.fileno())
+        detach(out / LOG_NAME, keep=listener.fileno())
         Server(out, listener, watch_pid, idle_s).serve()
         code = 0
     except BaseException:  # noqa: BLE001 - the log is the only place left to say it
@@ -111,66 +112,6 @@ def start(out: Path, watch_pid: int | None = None, idle_s: float = 120.0) -> str
         with contextlib.suppress(Exception):
             sys.stderr.flush()
         os._exit(code)
-
-
-def _listen(out: Path) -> socket.socket:
-    """A listening socket at ``out/SOCKET_NAME``: bound under a temporary name, then
-    renamed, so a client never meets a bound socket that does not listen yet (and a
-    stale socket file of a dead server is replaced)."""
-    here = os.getcwd()
-    sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
-    tmp = f"{SOCKET_NAME}.{os.getpid()}"
-    try:
-        os.chdir(out)  # relative names: a socket path is limited to ~107 bytes
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        old = os.umask(0o177)
-        try:
-            sock.bind(tmp)
-        finally:
-            os.umask(old)
-        sock.listen(128)
-        os.replace(tmp, SOCKET_NAME)
-    finally:
-        os.chdir(here)
-    return sock
-
-
-def _detach(log: Path, keep: int) -> None:
-    """Standard input from /dev/null, output and error to ``log``; every other
-    inherited file descriptor (make's pipes, its job server's) closed."""
-    null = os.open(os.devnull, os.O_RDONLY)
-    os.dup2(null, 0)
-    os.close(null)
-    fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-    os.dup2(fd, 1)
-    os.dup2(fd, 2)
-    os.close(fd)
-    os.closerange(3, keep)
-    os.closerange(keep + 1, 65536)
-    _reopen_stdio()
-
-
-def _reopen_stdio() -> None:
-    """New ``sys.stdin/stdout/stderr`` over file descriptors 0, 1, 2, buffered as
-    Python's start-up would buffer them for what they now are (a terminal: by line)."""
-    for fd, name in ((0, "stdin"), (1, "stdout"), (2, "stderr")):
-        old = getattr(sys, name)
-        with contextlib.suppress(Exception):
-            if name != "stdin":
-                old.flush()
-        tty = os.isatty(fd)
-        raw = io.FileIO(fd, "r" if fd == 0 else "w", closefd=False)
-        buffered = io.BufferedReader(raw) if fd == 0 else io.BufferedWriter(raw)
-        stream = io.TextIOWrapper(
-            buffered,
-            encoding=getattr(old, "encoding", None) or "utf-8",
-            errors="backslashreplace" if fd == 2 else getattr(old, "errors", None),
-            line_buffering=tty or fd == 2,
-            write_through=fd == 2,
-        )
-        setattr(sys, name, stream)
-        setattr(sys, f"__{name}__", stream)
 
 
 class Server:
@@ -200,7 +141,7 @@ class Server:
         """Write the pid file, import what the children need, then serve until done."""
         os.environ.update(ONE_THREAD)  # before numpy is imported, as for --jobs workers
         os.environ.setdefault("MPLBACKEND", "Agg")
-        _write_pid(self.out / PID_NAME, self.watch_pid)
+        write_pid(self.out / PID_NAME, self.watch_pid)
         if self.watch_pid is not None:
             threading.Thread(target=self._watch, daemon=True).start()
         signal.signal(signal.SIGCHLD, lambda *_: None)
@@ -222,6 +163,8 @@ class Server:
         from rollpipe._version import code_hash
 
         code_hash()  # hashed once here, not in every child
+        with contextlib.suppress(Exception):
+            _draw_a_figure()  # fonts and the Agg renderer loaded once
         gc.collect()
         gc.freeze()  # the children's collections then leave the server's objects (and pages) alone
 
@@ -288,24 +231,24 @@ class Server:
             return
         self.last = time.monotonic()
         try:
-            request, fds = _read_request(conn)
+            request, fds = read_request(conn)
         except (OSError, ValueError) as exc:
             print(f"rollpipe serve: a bad request ({exc})", file=sys.stderr)
             conn.close()
             return
         if request.get("stop"):
-            _send(conn, {"stopping": os.getpid()})
+            send(conn, {"stopping": os.getpid()})
             conn.close()
             self._stop(terminate=False)
             return
         argv = request.get("argv") or []
         if len(fds) != 3 or not argv or argv[0] not in COMMANDS:
-            _send(conn, {"refused": f"expected {' or '.join(COMMANDS)} with 3 descriptors"})
+            send(conn, {"refused": f"expected {' or '.join(COMMANDS)} with 3 descriptors"})
             for fd in fds:
                 os.close(fd)
             conn.close()
             return
-        _send(conn, {"started": True})
+        send(conn, {"started": True})
         sys.stdout.flush()
         sys.stderr.flush()
         pid = os.fork()
@@ -351,9 +294,9 @@ class Server:
             with contextlib.suppress(KeyError, ValueError):
                 self.sel.unregister(conn)
             if os.WIFSIGNALED(status):
-                _send(conn, {"signal": os.WTERMSIG(status)})
+                send(conn, {"signal": os.WTERMSIG(status)})
             else:  # the child sent it too; the client keeps the first
-                _send(conn, {"exit": os.waitstatus_to_exitcode(status)})
+                send(conn, {"exit": os.waitstatus_to_exitcode(status)})
             conn.close()
 
     def _terminate(self, pid: int) -> None:
@@ -417,7 +360,7 @@ class Server:
             for target, fd in enumerate(fds):
                 os.dup2(fd, target)
                 os.close(fd)
-            _reopen_stdio()
+            reopen_stdio()
             os.chdir(request.get("cwd") or "/")
             os.environ.clear()
             os.environ.update(request.get("env") or {})
@@ -436,7 +379,7 @@ class Server:
             with contextlib.suppress(BaseException):
                 sys.stderr.flush()
             with contextlib.suppress(BaseException):
-                _send(conn, {"exit": code})
+                send(conn, {"exit": code})
             os._exit(code)
 
 
@@ -457,30 +400,15 @@ def _run_cli(argv: list[str]) -> int:
     return 0
 
 
+def _draw_a_figure() -> None:
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2, 1.5))
+    ax = fig.subplots()
+    ax.plot([0, 1], [0, 1])
+    ax.set_title("warm-up")
+    fig.savefig(io.BytesIO(), format="png", dpi=50)
+
+
 def _raise_interrupt(*_: object) -> None:
     raise KeyboardInterrupt  # unwinds: temporary files of atomic writes are removed
-
-
-def _read_request(conn: socket.socket) -> tuple[dict, list[int]]:
-    """One newline-ended JSON request and the file descriptors sent with it."""
-    conn.settimeout(10.0)
-    data, fds, _, _ = socket.recv_fds(conn, 1 << 16, 3)
-    while b"\n" not in data:
-        more = conn.recv(1 << 16)
-        if not more:
-            raise ValueError("the request ended early")
-        data += more
-    conn.settimeout(None)
-    return json.loads(data.split(b"\n", 1)[0]), list(fds)
-
-
-def _send(conn: socket.socket, message: dict) -> None:
-    with contextlib.suppress(OSError):
-        conn.sendall(json.dumps(message).encode() + b"\n")
-
-
-def _write_pid(path: Path, watch_pid: int | None) -> None:
-    from rollpipe.io.atomic import atomic_write_text  # noqa: PLC0415
-
-    record = {"pid": os.getpid(), "socket": SOCKET_NAME, "watch_pid": watch_pid}
-    atomic_write_text(path, json.dumps(record) + "\n")
