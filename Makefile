@@ -62,12 +62,12 @@ hidden: $(STAMP)
 # <OUT>/.rollpipe-serve.*) imports rollpipe once and forks each run-one, which
 # rollpipe/serve_client.py (stdlib only, ~20 ms) asks for, relaying its output and exit
 # code; without a server the client runs `rollpipe run-one` itself. The server exits
-# after the merge, when make exits (however), or after IDLE seconds idle.
+# after the merge, when make exits (however), or after SERVE_IDLE seconds idle.
 # SERVE=0: one `rollpipe run-one` process per run.
 ROLLPIPE ?= $(BIN)/rollpipe
 RUN_LOG ?=
 SERVE ?= 1
-IDLE ?= 120
+SERVE_IDLE ?= 120
 CLIENT_PY ?= $(firstword $(wildcard $(BIN)/python) python3)
 CLIENT := $(CLIENT_PY) -I -S $(CURDIR)/rollpipe/serve_client.py --via '$(ROLLPIPE)'
 ifeq ($(SERVE),1)
@@ -96,7 +96,7 @@ $(OUT)/verdicts.parquet: $(ROW_FILES) $(CONFIG)
 
 # $$PPID: make's process id (the server exits when make does)
 serve-start:
-	-$(ROLLPIPE) serve --out $(OUT) --watch-pid $$PPID --idle-timeout $(IDLE)
+	-$(ROLLPIPE) serve --out $(OUT) --watch-pid $$PPID --idle-timeout $(SERVE_IDLE)
 
 $(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG) | $(SERVER)
 	$(RUN_ONE) $(CONFIG) $< --out $(OUT)
