@@ -49,12 +49,28 @@ def _campaign(tmp_path: Path, n: int, bad: bool = False) -> tuple[Path, Path]:
     return run_dir, config
 
 
-def _make(run_dir: Path, out: Path, config: Path, *extra: str) -> subprocess.CompletedProcess:
-    cmd = [
-        "make", "-C", str(ROOT), "-j", "2", *extra, "batch", f"RUNS={run_dir}", f"OUT={out}",
+def _make_cmd(run_dir: Path, out: Path, config: Path) -> list[str]:
+    return [
+        "make", "-C", str(ROOT), "-j", "2", "batch", f"RUNS={run_dir}", f"OUT={out}",
         f"CONFIG={config}", f"ROLLPIPE={ROLLPIPE}",
     ]  # fmt: skip
+
+
+def _make(run_dir: Path, out: Path, config: Path) -> subprocess.CompletedProcess:
+    cmd = _make_cmd(run_dir, out, config)
     return subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=300)
+
+
+def _start_slow_make(
+    tmp_path: Path, n: int, **popen: object
+) -> tuple[subprocess.Popen, Path, Path]:
+    """``make -j 2 batch`` in the background on ``n`` runs of a few seconds each:
+    (make, its output folder, the config)."""
+    run_dir, config = _campaign(tmp_path, n)
+    config.write_text(CONFIG.replace("[ingest, friction]", "[ingest, friction, filter, fuzzy_fit]"))
+    out = tmp_path / "out"
+    cmd = _make_cmd(run_dir, out, config)
+    return subprocess.Popen(cmd, env=_env(), text=True, **popen), out, config
 
 
 def _server_pids(stdout: str) -> list[int]:
@@ -127,14 +143,7 @@ def test_without_a_server_the_client_runs_run_one_itself(tmp_path):
 @pytest.mark.slow
 @needs_make
 def test_an_interrupted_make_leaves_no_server_and_no_child(tmp_path):
-    run_dir, config = _campaign(tmp_path, 2)
-    config.write_text(CONFIG.replace("[ingest, friction]", "[ingest, friction, filter, fuzzy_fit]"))
-    out = tmp_path / "out"
-    cmd = ["make", "-C", str(ROOT), "-j", "2", "batch", f"RUNS={run_dir}", f"OUT={out}",
-           f"CONFIG={config}", f"ROLLPIPE={ROLLPIPE}"]  # fmt: skip
-    make = subprocess.Popen(
-        cmd, env=_env(), stdout=subprocess.PIPE, text=True, start_new_session=True
-    )
+    make, out, _ = _start_slow_make(tmp_path, 2, stdout=subprocess.PIPE, start_new_session=True)
     pid, children = _children_of_server(out, 2)
     os.killpg(make.pid, signal.SIGINT)  # Ctrl-C: make and its recipes
     make.communicate(timeout=60)
@@ -162,13 +171,8 @@ def _children_of_server(out: Path, n: int, within_s: float = 60.0) -> tuple[int,
 def test_a_killed_server_loses_nothing(tmp_path):
     """SIGKILL the server with two runs in its children: they finish and report their
     exit; the later targets and the merge run without it (run-one, merge themselves)."""
-    run_dir, config = _campaign(tmp_path, 4)
-    config.write_text(CONFIG.replace("[ingest, friction]", "[ingest, friction, filter, fuzzy_fit]"))
-    out = tmp_path / "out"
-    cmd = ["make", "-C", str(ROOT), "-j", "2", "batch", f"RUNS={run_dir}", f"OUT={out}",
-           f"CONFIG={config}", f"ROLLPIPE={ROLLPIPE}"]  # fmt: skip
-    make = subprocess.Popen(
-        cmd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    make, out, config = _start_slow_make(
+        tmp_path, 4, stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     pid, _ = _children_of_server(out, 2)
     os.kill(pid, signal.SIGKILL)
