@@ -89,6 +89,15 @@ def run(
         str | None,
         typer.Option("--scheduler", help="Dask scheduler address (tcp://HOST:8786)."),
     ] = None,
+    run_timeout: Annotated[
+        float | None,
+        typer.Option(
+            "--run-timeout",
+            min=0.001,
+            help="A run's wall-clock limit [s] (config run_timeout_s; default none): a hung "
+            "run's worker is killed, the run retried once, then given an error row.",
+        ),
+    ] = None,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
     """Run the configured stages over every run; write artifacts and the verdict table."""
@@ -122,6 +131,7 @@ def run(
                     on_start=view.start,
                     executor=executor,
                     scheduler=scheduler,
+                    run_timeout_s=run_timeout,
                 )
     except Exception as exc:
         _fail(exc)
@@ -193,6 +203,33 @@ def merge(
             typer.echo(f"error: {outcome.error}", err=True)
     print_summary(report)
     raise typer.Exit(report.exit_code)
+
+
+@app.command()
+def serve(
+    out: Annotated[Path, typer.Option("--out", help="Output folder of the make batch.")],
+    watch_pid: Annotated[
+        int | None,
+        typer.Option("--watch-pid", help="Exit when this process ends (make: $$PPID in a recipe)."),
+    ] = None,
+    idle_timeout: Annotated[
+        float,
+        typer.Option("--idle-timeout", min=1.0, help="Exit after this many seconds idle [s]."),
+    ] = 120.0,
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
+) -> None:
+    """Start, in the background, the fork server of a single-machine `make -j N batch`:
+    it imports rollpipe once and forks a `run-one` / `merge` per request of
+    rollpipe/serve_client.py (the Makefile's recipes), at <out>/.rollpipe-serve.sock.
+    A cluster's array job calls `rollpipe run-one` instead."""
+    STATE["debug"] = debug
+    from rollpipe.serve import start
+
+    try:
+        line = start(out, watch_pid, idle_timeout)
+    except Exception as exc:
+        _fail(exc)
+    typer.echo(line)
 
 
 @app.command()
