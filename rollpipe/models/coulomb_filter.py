@@ -24,17 +24,17 @@ rate is well determined (most of a turbulence-driven record) that is the exact
 slope's gain holds ``p`` near zero, which is what a stuck bearing does (runs stuck more
 than ``ml_max_stuck`` of the time are refused upstream).
 
-The record is first low-passed (zero-phase Butterworth, both channels alike, so their
-relation is unchanged in band) and decimated to about ``rate_hz`` (default 50 Hz, cut-off
-0.4 of it): the balance's structural line (45 Hz on the sample rig) and the encoder's
-quantisation above the band leave, and the filter runs on 1/4 of the samples with
-``substeps`` Heun steps between them (2.5 ms: a reversal is placed within that).
-Parameters are ``(log w_n, log zeta)`` of the aerodynamic spring and damper (stable by
-construction), the forcing's log-parameters and the two noise levels; the optimum is
-found by a simplex then quasi-Newton from the linear likelihood's estimate with the
-bearing's share taken out, standard errors from the observed information
-(Cramer-Rao). Compiled with numba (one likelihood of 2,250 samples ~ 2 ms; the same loop
-in Python ~1 s).
+The filter runs at the record's own rate (low-passing and decimating first doubled K:
+the turbulence loses its content above the cut-off, docs/IDENTIFICATION.md); the linear
+part is discretised exactly (Van Loan) and the bearing applied in steps of at most
+``step_s`` between samples. The balance's structural line, where the periodogram shows
+one above the band, is two more states. Parameters are ``(log w_n, log zeta)`` of the
+aerodynamic spring and damper (stable by construction), the forcing's log-parameters, the
+two noise levels and the line's; the optimum is found by Fisher scoring
+(:mod:`rollpipe.models.innovation_scoring`) from the linear likelihood's estimate, and
+the standard errors are the inverse Fisher information (Cramer-Rao). Compiled with numba
+(:mod:`rollpipe.models._coulomb_kernel`; one likelihood of 12,000 samples ~ 5 ms, the
+same loop in Python ~1 s).
 """
 
 from __future__ import annotations

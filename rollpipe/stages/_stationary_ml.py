@@ -127,24 +127,10 @@ def stationary_ml(
         }
     out.update(ml.summary())
     if not ml.converged_:
-        return {
-            **out,
-            **dict.fromkeys(
-                ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se"), math.nan
-            ),
-            "ml_status": "not computed: the filter's likelihood did not converge",
-        }
-    # a second-order forcing's resonance and the roll mode enter the motion only through
-    # the product of their spectra (CoulombFilterML.exchanged_)
-    pair = ml.exchanged_
-    if pair is not None:
-        return {
-            **out,
-            **dict.fromkeys(
-                ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se"), math.nan
-            ),
-            "ml_status": f"not_identifiable: {ml.ambiguity_}",
-        }
+        return _withheld(out, "not computed: the filter's likelihood did not converge")
+    # two stiffnesses the record cannot tell apart (CoulombFilterML.exchanged_)
+    if ml.exchanged_ is not None:
+        return _withheld(out, f"not_identifiable: {ml.ambiguity_}")
     out["ml_stuck_fraction"] = float(stick) if stick is not None else math.nan
     out["ml_bearing_nm"] = f_nm if bearing is not None else math.nan
     if f_nm > 0 and bearing is not None:
@@ -153,6 +139,12 @@ def stationary_ml(
         share = (out["damping_ml_total"] - ml.damping_) / f_nm
         out["damping_ml_se"] = math.hypot(ml.damping_se_, share * f_se)
     return {**out, "ml_status": "ok"}
+
+
+def _withheld(out: dict[str, Any], status: str) -> dict[str, Any]:
+    """The fit's diagnostics with its estimates left out, and the status saying why."""
+    estimates = ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se")
+    return {**out, **dict.fromkeys(estimates, math.nan), "ml_status": status}
 
 
 def evidence(ml: Mapping[str, Any]) -> str:
