@@ -11,15 +11,28 @@ by the simulator's true ``mu r``, viscous coefficient and stuck fraction) and le
 of ``cl`` on ``(1, phi, p_hat)`` run on the same record.
 
 Cells vary one factor at a time around a centre (theta 6 deg, D -0.25, 45 s, turbulence
-3e-4, first-order forcing at 8 Hz, the sample bearing). Per cell: the median of
+3e-4, first-order forcing at 8 Hz, the sample bearing); the forcing outside a one-pole
+model has two real poles (1.9 and 13 Hz). A resonant forcing is not identifiable from a
+stationary record (it trades places with the roll mode: the motion holds only the
+product of the two spectra), so its cells are shown apart, where ``not_identifiable`` is
+the right answer. Per cell: the median of
 ``D / D_true``, RMS error, the Cramer-Rao bound at the truth (Whittle's Fisher
 information of the linear model; with a bearing, of its self-consistent statistical
 linearisation), 95 % interval coverage, the sign. Cells outside the issue's grid (the
-bearing stuck more than 10 % of the time) are shown apart and not pooled.
+bearing stuck more than 10 % of the time; a resonant forcing) are shown apart and not
+pooled.
+
+Seeds: 40 per cell (``make validate``). The RMS-over-bound criterion (<= 1.3) is itself
+an estimate: over n seeds its relative standard error is about ``1 / sqrt(2 n)``, 0.16
+at 20 seeds, so an efficient estimator (true ratio 1.0) fails a cell about 3 % of the
+time and one of 13 cells about a third of the time. At 40 seeds (0.11) a cell at 1.0
+fails with probability ~0.4 %, one at 1.1 with ~4 %. (Session 5's 20 seeds had both
+D -0.05 cells at 1.44-1.50; 60 further seeds of the no-bearing one gave 1.05 and 1.01
+per 30, i.e. seeds 0-19 are a tail draw shared by the cells through common seeds.)
 
 Usage::
 
-    python tools/validate_ml.py [--seeds 20] [--jobs 2] [--out docs/VALIDATION.md]
+    python tools/validate_ml.py [--seeds 40] [--jobs 2] [--out docs/VALIDATION.md]
 """
 
 from __future__ import annotations
@@ -78,20 +91,33 @@ CELLS = [
     replace(CENTRE, name="60 s", duration_s=60.0),
     replace(CENTRE, name="turb 1.5e-4", turbulence=1.5e-4),
     replace(CENTRE, name="turb 1.5e-3", turbulence=1.5e-3),
-    replace(CENTRE, name="forcing 2nd order", shape="second_order", forcing_hz=4.0),
+    # outside a one-pole model: two real poles (1.9 and 13 Hz), the roll mode at 2.3 Hz
     replace(
         CENTRE,
-        name="forcing 2nd order, 8 Hz",
+        name="forcing 2 real poles",
         shape="second_order",
-        forcing_hz=8.0,
-        forcing_zeta=0.7,
+        forcing_hz=5.0,
+        forcing_zeta=1.5,
     ),
     replace(CENTRE, name="no bearing", bearing="none"),
     replace(CENTRE, name="2.5x Coulomb", bearing="2.5x"),
     replace(CENTRE, name="no bearing, D -0.05", bearing="none", damping=-0.05),
 ]
-#: outside the issue's grid (the bearing stuck more than 10 % of the time), shown apart
-OUTSIDE = [replace(CENTRE, name="turb 1e-4 (stuck > 10 %)", turbulence=1e-4)]
+#: outside the issue's grid (the bearing stuck more than 10 % of the time; a resonant
+#: forcing, not identifiable), shown apart
+OUTSIDE = [
+    replace(CENTRE, name="turb 1e-4 (stuck > 10 %)", turbulence=1e-4),
+    # a resonant forcing trades places with the roll mode (the motion holds only the
+    # product of the two spectra): not identifiable, whatever the estimator
+    replace(CENTRE, name="resonant forcing 4 Hz, zeta 0.5", shape="second_order", forcing_hz=4.0),
+    replace(
+        CENTRE,
+        name="resonant forcing 8 Hz, zeta 0.7",
+        shape="second_order",
+        forcing_hz=8.0,
+        forcing_zeta=0.7,
+    ),
+]
 
 
 def simulate(cell: Cell, seed: int):
@@ -435,7 +461,7 @@ def _figure(sums: list[dict], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--seeds", type=int, default=40)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)

@@ -10,6 +10,8 @@ Jategaonkar, *Flight Vehicle System Identification*, ch. 5)::
     phi' = p
     p'   = alpha (-K phi + D beta p + w) - f_c E[sign p] - c_v p
     w    : Gauss-Markov of order 1 (w' = -a w + xi) or 2 (w'' + 2 z_w w_w w' + w_w^2 w = xi)
+           (order 2 with two real poles, zeta_w >= 1: a turbulence without a resonance;
+           one the record shows is reported, since it trades places with the roll mode)
     y1   = phi + e1                      (encoder)
     y2   = -K phi + D beta p + w + e2    (balance: cl, the bearing's torque is not in it)
 
@@ -53,6 +55,8 @@ from rollpipe.models.linear_ml import LinearRollML, RigConstants
 
 #: 5 % critical value of chi-square with one degree of freedom
 CHI2_1_95 = 3.841
+#: 1 % critical value of chi-square with one degree of freedom
+CHI2_1_99 = 6.635
 
 
 def vibration_line(dt_s: float, cl: NDArray, above_hz: float) -> tuple[float, float, float] | None:
@@ -85,12 +89,12 @@ def vibration_line(dt_s: float, cl: NDArray, above_hz: float) -> tuple[float, fl
 
 
 def state_space(
-    z: NDArray, order: int, vib: bool, rig: RigConstants, cv: float
+    z: NDArray, order: int, vib: bool, rig: RigConstants, cv: float, resonant: bool = False
 ) -> tuple[NDArray, NDArray, NDArray, NDArray, float, float, float, float]:
     """Continuous ``A``, ``Qc``, ``H``; (r1, r2); K and D of the parameters ``z`` (module
-    doc): ``log w_n, log zeta``, the forcing's ``log a`` or ``log w_w, log zeta_w``,
-    ``log sigma_w``, ``log r1, log r2``, and with a vibration line ``log w_v, log zeta_v,
-    log sigma_v``."""
+    doc): ``log w_n, log zeta``, the forcing's ``log a`` or ``log w_w, log(zeta_w - 1)``
+    (two real poles; ``resonant``: ``log zeta_w``, any damping), ``log sigma_w``,
+    ``log r1, log r2``, and with a vibration line ``log w_v, log zeta_v, log sigma_v``."""
     wn, zeta = math.exp(z[0]), math.exp(z[1])
     K = wn * wn / rig.alpha
     D = -2.0 * zeta * wn / (rig.alpha * rig.beta)
@@ -110,7 +114,8 @@ def state_space(
         A[2, 2] = -a
         Qc[2, 2] = 2.0 * a * sig_w**2
     else:
-        ww, zw = math.exp(z[2]), math.exp(z[3])
+        ww = math.exp(z[2])
+        zw = math.exp(z[3]) if resonant else 1.0 + math.exp(z[3])
         A[2, 3] = 1.0
         A[3, 2], A[3, 3] = -ww * ww, -2.0 * zw * ww
         Qc[3, 3] = 4.0 * zw * ww**3 * sig_w**2
@@ -148,6 +153,37 @@ def _line_start(line: tuple[float, float, float] | None) -> list[float]:
         return []
     w, zeta, rms = line
     return [math.log(w), math.log(zeta), math.log(rms), math.log(rms * math.sqrt(zeta * w))]
+
+
+def _two_poles(z1: NDArray) -> NDArray:
+    """An order-2 start from an order-1 optimum: the forcing's pole ``a`` and a second
+    real pole at ``10 a`` (``w_w = a sqrt 10``, ``zeta_w = 11 / (2 sqrt 10)``)."""
+    a = math.exp(z1[2])
+    zeta = 11.0 / (2.0 * math.sqrt(10.0))
+    return np.concatenate([z1[:2], [math.log(a * math.sqrt(10.0)), math.log(zeta - 1.0)], z1[3:]])
+
+
+def _exchange(z: NDArray) -> NDArray:
+    """Parameters (order 2, any forcing damping) with the roll mode and the forcing's
+    pair exchanged; the white input's intensity ``4 zeta_w w_w^3 sigma_w^2`` kept, so
+    the motion's spectrum is the same."""
+    e = z.copy()
+    e[0], e[1], e[2], e[3] = z[2], z[3], z[0], z[1]
+    e[4] = z[4] + 0.5 * (z[3] + 3.0 * z[2] - z[1] - 3.0 * z[0])
+    return e
+
+
+def _exchange_theta(th: NDArray, rig: RigConstants) -> NDArray:
+    """The linear likelihood's order-2 parameters with the roll mode and the forcing's
+    pair exchanged (its forcing level is the white input's: unchanged)."""
+    K, D = float(th[0]), float(th[1])
+    wn = math.sqrt(max(K * rig.alpha, 1e-12))
+    zeta = max(-D * rig.alpha * rig.beta / (2.0 * wn), 1e-4)
+    wf, zf = math.exp(th[2]), math.exp(th[3])
+    e = np.array(th, dtype=float)
+    e[0], e[1] = wf * wf / rig.alpha, -2.0 * zf * wf / (rig.alpha * rig.beta)
+    e[2], e[3] = math.log(wn), math.log(zeta)
+    return e
 
 
 class CoulombFilterML:
@@ -205,7 +241,6 @@ class CoulombFilterML:
         y = np.asarray(cl, dtype=float)
         aux = self.aux.fit(t, phi, y, rig)
         self.aux_ = aux
-        self.forcing_order_ = order = aux.forcing_order_
         dt = float(np.median(np.diff(t)))
         fc, cv = float(coulomb_rad_s2), float(viscous_1_s)
         self.coulomb_rad_s2, self.viscous_1_s = fc, cv
@@ -218,39 +253,58 @@ class CoulombFilterML:
         b = np.ascontiguousarray(y - y.mean())
         kern = _kernel()
 
-        def run(z: NDArray) -> tuple[float, NDArray, NDArray]:
-            v = np.zeros((a.size, 2))
-            sv = np.ones((a.size, 3))
-            if not np.all(np.abs(z) < 60):
-                return 1e300, v, sv
-            A, Qc, H, r, *_ = state_space(z, order, vib, rig, cv)
-            Phi, Q = discretise(A, Qc, h)
-            x0 = np.zeros(A.shape[0])
-            x0[0] = a[0]
-            try:
-                P0 = linalg.solve_continuous_lyapunov(A, -Qc)
-                P0 = 0.5 * (P0 + P0.T)
-            except (ValueError, np.linalg.LinAlgError):
-                P0 = np.eye(A.shape[0]) * 1e-6
-            if not np.all(np.isfinite(P0)):
-                P0 = np.eye(A.shape[0]) * 1e-6
-            value = kern(a, b, Phi, Q, H, r[0], r[1], x0, P0, nsub, h, 1, fc, nskip, v, sv)
-            return (value if math.isfinite(value) else 1e300), v[nskip:], sv[nskip:]
+        def objective(order: int, resonant: bool = False):
+            def run(z: NDArray) -> tuple[float, NDArray, NDArray]:
+                v = np.zeros((a.size, 2))
+                sv = np.ones((a.size, 3))
+                if not np.all(np.abs(z) < 60):
+                    return 1e300, v, sv
+                A, Qc, H, r, *_ = state_space(z, order, vib, rig, cv, resonant)
+                Phi, Q = discretise(A, Qc, h)
+                x0 = np.zeros(A.shape[0])
+                x0[0] = a[0]
+                try:
+                    P0 = linalg.solve_continuous_lyapunov(A, -Qc)
+                    P0 = 0.5 * (P0 + P0.T)
+                except (ValueError, np.linalg.LinAlgError):
+                    P0 = np.eye(A.shape[0]) * 1e-6
+                if not np.all(np.isfinite(P0)):
+                    P0 = np.eye(A.shape[0]) * 1e-6
+                value = kern(a, b, Phi, Q, H, r[0], r[1], x0, P0, nsub, h, 1, fc, nskip, v, sv)
+                return (value if math.isfinite(value) else 1e300), v[nskip:], sv[nskip:]
 
-        # two starts where a bearing is known: the linear fit with Booton's share of the
-        # bearing taken out, and the linear fit's total as it is (the bearing's share then
-        # leaves through the likelihood); the better optimum is kept
-        starts = [self._start(aux, rig, dt, a, fc, cv, line)]
+            return run
+
+        def best(run, starts: list[NDArray]):
+            starts = [z0 for z0 in starts if run(z0)[0] < 1e299]
+            return min((scoring(run, z0) for z0 in starts), key=lambda r: r[1]) if starts else None
+
+        # order 1; two starts where a bearing is known: the linear fit with Booton's share
+        # of the bearing taken out, and the linear fit's total as it is (the bearing's
+        # share then leaves through the likelihood); the better optimum is kept
+        th1 = aux.fits_[1].theta
+        starts = [self._start(th1, 1, rig, dt, a, fc, cv, line)]
         if fc > 0 or cv > 0:
-            starts.append(self._start(aux, rig, dt, a, 0.0, 0.0, line))
-        starts = [z0 for z0 in starts if run(z0)[0] < 1e299]
-        if not starts:
-            # the linear fit is off the filter's domain (it happens on a record whose
-            # Whittle fit ran away): the roll spectrum's peak, 10 % damping, the forcing
-            # at twice the peak
-            starts = [self._generic_start(aux, rig, dt, a, b, line)]
-        fits = [scoring(run, z0) for z0 in starts]
-        z, f0, info, converged = min(fits, key=lambda r: r[1])
+            starts.append(self._start(th1, 1, rig, dt, a, 0.0, 0.0, line))
+        run = objective(1)
+        # the linear fit off the filter's domain (a Whittle fit that ran away): the roll
+        # spectrum's peak, 10 % damping, the forcing at twice the peak
+        fit = best(run, starts) or scoring(run, self._generic_start(1, rig, dt, a, b, line))
+        order = 1
+        # order 2 where the linear likelihood's test chose it: two real poles (a
+        # turbulence without a resonance), kept on this likelihood's own ratio test (1 %)
+        if aux.forcing_order_ == 2:
+            th2 = aux.fits_[2].theta
+            starts2 = [self._start(th2, 2, rig, dt, a, fc, cv, line), _two_poles(fit[0])]
+            if math.exp(th2[3]) < 1.0:  # the linear fit's forcing resonant: exchanged too
+                starts2.append(self._start(_exchange_theta(th2, rig), 2, rig, dt, a, fc, cv, line))
+            run2 = objective(2)
+            fit2 = best(run2, starts2)
+            self.order_lr_ = 2.0 * (fit[1] - fit2[1]) if fit2 is not None else math.nan
+            if fit2 is not None and self.order_lr_ > CHI2_1_99:
+                order, run, fit = 2, run2, fit2
+        self.forcing_order_ = order
+        z, f0, info, converged = fit
         K_best = math.exp(2.0 * z[0]) / rig.alpha
         # global identifiability of the roll frequency: a heavily damped roll mode is
         # nearly a pair of real poles, which the forcing's pole can trade places with (the
@@ -284,20 +338,29 @@ class CoulombFilterML:
                 break
             z, f0, info, converged = scoring(run, better[0])
             K_best = math.exp(2.0 * z[0]) / rig.alpha
-        # a second-order forcing and the roll mode enter the linear likelihood only through
+        # a resonant second-order forcing and the roll mode enter the motion only through
         # the product of their spectra: exchanged, they fit exactly as well without a
-        # bearing, and with one only the bearing's feedback through the roll mode tells
-        # them apart. Measured on the grid's second-order cell (docs/IDENTIFICATION.md)
-        # that feedback picked the wrong resonance on 2 of 4 seeds with likelihood ratios
-        # of 6-12: not a basis for a verdict, so the pair is reported (not_identifiable
-        # downstream)
+        # bearing (with one, its feedback picked the wrong one on 2 of 4 seeds with
+        # likelihood ratios of 6-12, docs/IDENTIFICATION.md). Two real poles cannot take
+        # the roll mode's place; a forcing whose resonance the record shows (any damping
+        # fits better by the 5 % likelihood-ratio test) leaves the pair undecided
+        self.resonance_lr_ = math.nan
         if order == 2:
-            self.exchanged_ = (K_best, math.exp(2.0 * z[2]) / rig.alpha)
-            self.ambiguity_ = (
-                "the forcing's resonance and the roll mode exchange (K "
-                f"{self.exchanged_[0]:.4g} or {self.exchanged_[1]:.4g}: a second-order forcing "
-                "enters the motion only through the product of the two spectra)"
-            )
+            zr = z.copy()
+            zr[3] = math.log(1.0 + math.exp(z[3]))
+            fitr = best(objective(2, resonant=True), [zr, _exchange(zr)])
+            if fitr is not None:
+                self.resonance_lr_ = lr = 2.0 * (f0 - fitr[1])
+                zw = math.exp(fitr[0][3])
+                if lr > CHI2_1_95 and zw < 1.0:
+                    ka, kb = (math.exp(2.0 * fitr[0][i]) / rig.alpha for i in (0, 2))
+                    self.exchanged_ = (ka, kb)
+                    self.ambiguity_ = (
+                        f"the forcing has a resonance (zeta_w {zw:.2f}; likelihood ratio "
+                        f"{lr:.1f} over two real poles) that trades places with the roll "
+                        f"mode (K {ka:.4g} or {kb:.4g}: the motion holds only the product "
+                        "of the two spectra)"
+                    )
         if not np.all(np.isfinite(info)):
             raise ValueError("the filter's information matrix is not finite at its optimum")
         cov_z = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
@@ -337,13 +400,11 @@ class CoulombFilterML:
         return n * (n + 2) * q
 
     @staticmethod
-    def _generic_start(aux: LinearRollML, rig, dt, a, b, line) -> NDArray:
+    def _generic_start(order: int, rig, dt, a, b, line) -> NDArray:
         f, pxx = signal.welch(a, fs=1.0 / dt, nperseg=min(a.size, int(8.0 / dt)))
         band = (f > 0.2) & (f < 15.0)
         wn = 2.0 * math.pi * float(f[band][np.argmax(pxx[band])])
-        forcing = (
-            [math.log(2.0 * wn)] if aux.forcing_order_ == 1 else [math.log(2.0 * wn), math.log(0.5)]
-        )
+        forcing = [math.log(2.0 * wn)] if order == 1 else [math.log(2.0 * wn), math.log(0.5)]
         r1 = max(float(np.var(np.diff(a, 2))) / 6.0, 1e-20)
         r2 = max(0.05 * float(np.var(b)), 1e-20)
         z = [
@@ -357,11 +418,10 @@ class CoulombFilterML:
         return np.array(z + _line_start(line))
 
     @staticmethod
-    def _start(aux: LinearRollML, rig, dt, a, fc, cv, line) -> NDArray:
-        """The linear likelihood's estimate with the bearing's share taken out
-        (Booton's linearisation at the record's rate spread), its forcing and noises."""
-        th = aux.chosen_.theta
-        order = aux.forcing_order_
+    def _start(th: NDArray, order: int, rig, dt, a, fc, cv, line) -> NDArray:
+        """The linear likelihood's estimate ``th`` of forcing ``order`` with the bearing's
+        share taken out (Booton's linearisation at the record's rate spread), its forcing
+        (order 2: the damping at least 1.05, two real poles) and noises."""
         K, D_tot = float(th[0]), float(th[1])
         win = max(5, int(round(0.1 / dt)) | 1)
         sig_p = float(np.std(signal.savgol_filter(a, win, 2, deriv=1, delta=dt)))
@@ -377,7 +437,7 @@ class CoulombFilterML:
             var_w = math.exp(th[3]) * dt / (2.0 * fa)
         else:
             fa, fb = math.exp(th[2]), math.exp(th[3])
-            forcing = [math.log(fa), math.log(fb)]
+            forcing = [math.log(fa), math.log(max(fb - 1.0, 0.05))]
             var_w = math.exp(th[4]) * dt / (4.0 * fb * fa**3)
         # the encoder's noise: the band of the linear fit may not see it (a flat direction
         # there); the second difference of the record does (6 sigma^2 for white noise)

@@ -16,7 +16,13 @@ import numpy as np
 import pytest
 
 from rollpipe.errors import NotFittedError
-from rollpipe.models.coulomb_filter import CoulombFilterML, discretise, vibration_line
+from rollpipe.models.coulomb_filter import (
+    CoulombFilterML,
+    _exchange,
+    discretise,
+    state_space,
+    vibration_line,
+)
 from rollpipe.models.linear_ml import RigConstants
 from tools import validate_ml
 
@@ -138,10 +144,42 @@ def test_a_heavily_damped_mode_trading_places_is_said():
     assert row["status"].startswith("not_identifiable: the roll frequency's profile")
 
 
-def test_a_second_order_forcing_is_not_identifiable():
-    """Without a bearing the two resonances enter only as a product: the status says the
-    stiffness is ambiguous and gives both candidates."""
-    cell = next(c for c in validate_ml.CELLS if c.name == "forcing 2nd order")
+def test_exchanging_roll_mode_and_forcing_leaves_the_record_unchanged():
+    """The symmetry behind the resonance rule: with the roll mode's and a resonant
+    forcing's pairs exchanged (the white input's intensity kept), the spectra of both
+    channels (encoder, balance) are the same at every frequency, to rounding."""
+    z = np.array(
+        [math.log(14.7), math.log(0.42), math.log(25.0), math.log(0.5), math.log(3e-4)]
+        + [math.log(1e-7), math.log(1e-8)]
+    )
+    e = _exchange(z)
+    assert not np.allclose(e[:4], z[:4])
+
+    def spectra(p):
+        A, Qc, H, r, *_ = state_space(p, 2, False, RIG, 0.0, resonant=True)
+        out = []
+        for w in np.linspace(1.0, 150.0, 40):
+            G = H @ np.linalg.solve(1j * w * np.eye(A.shape[0]) - A, np.eye(A.shape[0]))
+            out.append(np.real(np.diag(G @ Qc @ G.conj().T)))
+        return np.array(out)
+
+    np.testing.assert_allclose(spectra(e), spectra(z), rtol=1e-9)
+
+
+def test_a_resonant_forcing_is_not_identifiable():
+    """Without a bearing the two resonances enter only as a product: a forcing whose
+    resonance the record shows is said, with both candidate stiffnesses."""
+    cell = next(c for c in validate_ml.OUTSIDE if c.name.startswith("resonant forcing 4 Hz"))
     row = validate_ml.one((cell, 1))
-    assert row["status"].startswith("not_identifiable: the forcing's resonance and the roll")
+    assert row["status"].startswith("not_identifiable: the forcing has a resonance")
     assert math.isnan(row["D"])
+
+
+def test_a_forcing_with_two_real_poles_is_identified():
+    """Outside a one-pole model but without a resonance (corners 1.9 and 13 Hz around the
+    2.3 Hz roll mode): order 2 is chosen and K, D come out within 3 standard errors."""
+    cell = next(c for c in validate_ml.CELLS if c.name == "forcing 2 real poles")
+    row = validate_ml.one((cell, 0))
+    assert row["status"] == "ok" and row["order"] == 2
+    assert abs(row["D"] - cell.damping) < 3 * row["D_se"]
+    assert abs(row["K"] - cell.stiffness) < 3 * row["K_se"]
