@@ -6,7 +6,8 @@ process: Whittle ML with forcing orders 1 and 2 (the default), and least squares
 ``cl`` on ``(1, phi, p_hat)``. Then a 60 s record of rollpipe's simulator with the
 sample bearing (tools/validate_ml.py's centre cell): the ML with the bearing in the rig's
 equation of motion (the filter-error method, models/coulomb_filter.py), as classify runs
-it, after one warm-up call (numba compiles the filter once per machine, cached on disk).
+it, after one warm-up call (numba compiles the filter once per machine, cached on disk),
+and the same filter on a record without a bearing (a linear Kalman filter).
 Median of ``--repeats``.
 
 .venv/bin/python bench/bench_linear_ml.py [--repeats 5]
@@ -65,6 +66,21 @@ def main() -> None:
         f"| ML with the sample bearing ({len(frame)} samples, filter-error method) | {t_b:.2f} s |"
         f" D {out['damping_ml']:+.4f} +- {out['damping_ml_se']:.4f} (truth {cell.damping}) |"
         f" first call {first:.2f} s |"
+    )
+
+    # classify's estimator on a run without a bearing: the same filter, linear
+    nb = replace(validate_ml.CENTRE, duration_s=60.0, bearing="none")
+    frame_nb, meta_nb, bearing_nb = validate_ml.simulate(nb, 0)
+
+    def without_bearing() -> dict:
+        t0 = float(frame_nb.time_s.iloc[0])
+        return validate_ml.stationary_ml(frame_nb, meta_nb, t0, bearing_nb, 0.5, 10.0)
+
+    t_nb, out_nb = median_time(without_bearing, args.repeats)
+    print(
+        f"| ML without a bearing ({len(frame_nb)} samples, the same filter: linear) |"
+        f" {t_nb:.2f} s | D {out_nb['damping_ml']:+.4f} +- {out_nb['damping_ml_se']:.4f}"
+        f" (truth {nb.damping}) |"
     )
 
 

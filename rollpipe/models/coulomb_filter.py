@@ -203,9 +203,13 @@ class CoulombFilterML:
     stiffness_, stiffness_se_, damping_, damping_se_ : float
         ``K`` [-/rad], ``D`` (per p_hat, the bearing excluded) and Cramer-Rao SEs.
     forcing_order_ : int
-        From the linear likelihood's test (the bearing does not change which shape fits).
+        1, or 2 (two real poles) where the linear likelihood's test proposed it and this
+        likelihood's ratio test against order 1 (1 %, ``order_lr_``) keeps it.
+    resonance_lr_ : float
+        Order 2: the likelihood ratio of a free forcing damping over two real poles
+        (NaN otherwise); above 3.84 with ``zeta_w < 1`` the forcing is resonant.
     exchanged_ : (float, float) or None
-        Two stiffnesses the record cannot tell apart (a second-order forcing, or the
+        Two stiffnesses the record cannot tell apart (a resonant forcing, or the
         roll frequency's profile likelihood), the fitted one first; ``ambiguity_`` says
         which and why.
     vibration_ : tuple or None

@@ -23,7 +23,7 @@ Scalars (docs/OUTPUT_FORMAT.md, classify):
   friction stage), ``ml_binding_gap`` (NaN: kept for the indirect inference of 0.4.0),
   ``ml_status``: ``ok``, ``not_identifiable: ...`` (the bearing stuck more than
   ``ml_max_stuck`` of the time: the motion then says little about the aerodynamics; or a
-  second-order forcing, whose resonance and the roll mode can be exchanged) or
+  resonant forcing, whose resonance and the roll mode can be exchanged) or
   ``not computed: ...`` (why).
 """
 
