@@ -69,6 +69,12 @@ hidden: $(STAMP)
 # code; without a server the client runs `rollpipe run-one` itself. The server exits
 # after the merge, when make exits (however), or after SERVE_IDLE seconds idle.
 # SERVE=0: one `rollpipe run-one` process per run.
+# The merge runs the group stages on make's own -j count of workers (GNU make puts -jN
+# in MAKEFLAGS inside recipes; 1 without -j). With WARM_RUNS or more runs (default 20)
+# the server also warms up on a real run of each test type (rollpipe/serve_warm.py:
+# seconds before the first child starts, then each child is ~as fast as a warm process).
+WARM_RUNS ?= 20
+MAKE_JOBS = $(or $(patsubst -j%,%,$(filter -j%,$(MAKEFLAGS))),1)
 ROLLPIPE ?= $(BIN)/rollpipe
 RUN_LOG ?=
 SERVE ?= 1
@@ -90,6 +96,9 @@ ifdef RUNS
 RUN_FILES := $(filter-out $(RUN_LOG) $(abspath $(RUN_LOG)),$(wildcard $(RUNS)/*.csv $(RUNS)/*.parquet $(RUNS)/*.mat))
 RUN_IDS := $(sort $(basename $(notdir $(RUN_FILES))))
 ROW_FILES := $(foreach r,$(RUN_IDS),$(OUT)/verdict_rows/$(r).json)
+ifneq ($(word $(WARM_RUNS),$(RUN_FILES)),)
+WARM_ARGS := --warm-config $(CONFIG) $(foreach f,$(RUN_FILES),--warm-run $(f))
+endif
 endif
 
 .PHONY: serve-start
@@ -97,11 +106,11 @@ batch: $(OUT)/verdicts.parquet
 
 $(OUT)/verdicts.parquet: $(ROW_FILES) $(CONFIG)
 	@test -n "$(RUNS)" || { echo "make batch: give RUNS=DIR (and OUT=DIR)" >&2; exit 2; }
-	$(MERGE) $(CONFIG) --out $(OUT); status=$$?; $(STOP_SERVER); exit $$status
+	$(MERGE) $(CONFIG) --out $(OUT) --jobs $(MAKE_JOBS); status=$$?; $(STOP_SERVER); exit $$status
 
 # $$PPID: make's process id (the server exits when make does)
 serve-start:
-	-$(ROLLPIPE) serve --out $(OUT) --watch-pid $$PPID --idle-timeout $(SERVE_IDLE)
+	-$(ROLLPIPE) serve --out $(OUT) --watch-pid $$PPID --idle-timeout $(SERVE_IDLE) $(WARM_ARGS)
 
 $(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG) | $(SERVER)
 	$(RUN_ONE) $(CONFIG) $< --out $(OUT)

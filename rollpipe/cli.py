@@ -185,6 +185,15 @@ def merge(
     out: Annotated[
         Path | None, typer.Option("--out", help="Output folder (overrides the config's out).")
     ] = None,
+    jobs: Annotated[
+        int,
+        typer.Option(
+            "--jobs",
+            "-j",
+            min=1,
+            help="Worker processes for the group stages (make batch passes make's -j).",
+        ),
+    ] = 1,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
     """Merge the verdict-row files of <out> into verdicts.parquet/.csv, run the group
@@ -195,7 +204,7 @@ def merge(
     from rollpipe.pipeline import merge_outputs
 
     try:
-        report = merge_outputs(load_config(config), out)
+        report = merge_outputs(load_config(config), out, jobs=jobs)
     except Exception as exc:
         _fail(exc)
     for outcome in report.outcomes:
@@ -216,6 +225,22 @@ def serve(
         float,
         typer.Option("--idle-timeout", min=1.0, help="Exit after this many seconds idle [s]."),
     ] = 120.0,
+    warm_config: Annotated[
+        Path | None,
+        typer.Option(
+            "--warm-config",
+            help="With --warm-run: the batch's config, to warm up with a real run.",
+        ),
+    ] = None,
+    warm_run: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--warm-run",
+            help="A run file of the batch (repeatable): the server first runs one of each "
+            "test type into a temporary folder, so no child pays a first run's costs "
+            "(seconds: for a batch of many runs).",
+        ),
+    ] = None,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
     """Start, in the background, the fork server of a single-machine `make -j N batch`:
@@ -226,7 +251,7 @@ def serve(
     from rollpipe.serve import start
 
     try:
-        line = start(out, watch_pid, idle_timeout)
+        line = start(out, watch_pid, idle_timeout, warm_config, tuple(warm_run or ()))
     except Exception as exc:
         _fail(exc)
     typer.echo(line)

@@ -34,8 +34,6 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import importlib
-import io
 import json
 import os
 import selectors
@@ -49,6 +47,7 @@ from pathlib import Path
 
 from rollpipe.serve_client import COMMANDS, SOCKET_NAME, alive, connect
 from rollpipe.serve_io import detach, listen, read_request, reopen_stdio, send, write_pid
+from rollpipe.serve_warm import warm_up, warm_up_runs
 from rollpipe.threads import ONE_THREAD
 
 PID_NAME = ".rollpipe-serve.pid"
@@ -84,10 +83,20 @@ WARM_MODULES = (
 GRACE_S = 5.0
 
 
-def start(out: Path, watch_pid: int | None = None, idle_s: float = 120.0) -> str:
+def start(
+    out: Path,
+    watch_pid: int | None = None,
+    idle_s: float = 120.0,
+    warm_config: Path | None = None,
+    warm_runs: tuple[Path, ...] = (),
+) -> str:
     """Start the server of output folder ``out`` in the background; return a line
     saying what happened. Returns once the socket accepts connections (clients then
-    wait while the server imports); nothing is started if a server already answers."""
+    wait while the server imports); nothing is started if a server already answers.
+
+    ``warm_config`` and ``warm_runs``: the server's warm-up also runs one run of each
+    test type among ``warm_runs`` with that config into a temporary folder
+    (:func:`rollpipe.serve_warm.warm_up_runs`: seconds, worth it for a long batch)."""
     out.mkdir(parents=True, exist_ok=True)
     probe = connect(str(out))
     if probe is not None:
@@ -104,7 +113,7 @@ def start(out: Path, watch_pid: int | None = None, idle_s: float = 120.0) -> str
     try:  # the server: a session of its own, no terminal, make's pipes closed
         os.setsid()
         detach(out / LOG_NAME, keep=listener.fileno())
-        Server(out, listener, watch_pid, idle_s).serve()
+        Server(out, listener, watch_pid, idle_s, warm_config, warm_runs).serve()
         code = 0
     except BaseException:  # noqa: BLE001 - the log is the only place left to say it
         traceback.print_exc()
@@ -119,9 +128,16 @@ class Server:
     when asked, when the watched process ends or after ``idle_s`` idle."""
 
     def __init__(
-        self, out: Path, listener: socket.socket, watch_pid: int | None, idle_s: float
+        self,
+        out: Path,
+        listener: socket.socket,
+        watch_pid: int | None,
+        idle_s: float,
+        warm_config: Path | None = None,
+        warm_runs: tuple[Path, ...] = (),
     ) -> None:
         self.out = out.resolve()
+        self.warm_config, self.warm_runs = warm_config, tuple(warm_runs)
         self.listener: socket.socket | None = listener
         self.socket_ino = os.stat(self.out / SOCKET_NAME).st_ino
         self.watch_pid = watch_pid
@@ -155,16 +171,12 @@ class Server:
             self._remove_files()
 
     def _warm_up(self) -> None:
-        for name in WARM_MODULES:
-            try:
-                importlib.import_module(name)
-            except Exception as exc:  # noqa: BLE001 - an optional one (numba) may be absent
-                print(f"rollpipe serve: not preloaded: {name} ({exc})", file=sys.stderr)
-        from rollpipe._version import code_hash
-
-        code_hash()  # hashed once here, not in every child
-        with contextlib.suppress(Exception):
-            _draw_a_figure()  # fonts and the Agg renderer loaded once
+        t0 = time.monotonic()
+        warm_up(WARM_MODULES)
+        if self.warm_config is not None and self.warm_runs:
+            for line in warm_up_runs(self.warm_config, list(self.warm_runs)):
+                print(f"rollpipe serve: {line}", file=sys.stderr)
+            print(f"rollpipe serve: warm in {time.monotonic() - t0:.2f} s", file=sys.stderr)
         gc.collect()
         gc.freeze()  # the children's collections then leave the server's objects (and pages) alone
 
@@ -364,6 +376,7 @@ class Server:
             os.chdir(request.get("cwd") or "/")
             os.environ.clear()
             os.environ.update(request.get("env") or {})
+            _fork_workers()
             code = _run_cli(request["argv"])
         except BaseException:  # noqa: BLE001 - said on the client's stderr
             with contextlib.suppress(BaseException):
@@ -400,14 +413,15 @@ def _run_cli(argv: list[str]) -> int:
     return 0
 
 
-def _draw_a_figure() -> None:
-    from matplotlib.figure import Figure
+def _fork_workers() -> None:
+    """A child's worker processes (``merge --jobs``) are forked from it: it is a
+    single-threaded copy of the warm server (the server's watch thread is not copied;
+    its BLAS pools have one thread), so a worker starts at once, warm, where a spawned
+    one would import for ~1.4 s."""
+    from rollpipe.pipeline import pool
 
-    fig = Figure(figsize=(2, 1.5))
-    ax = fig.subplots()
-    ax.plot([0, 1], [0, 1])
-    ax.set_title("warm-up")
-    fig.savefig(io.BytesIO(), format="png", dpi=50)
+    if threading.active_count() == 1:
+        pool.START_METHOD = "fork"
 
 
 def _raise_interrupt(*_: object) -> None:

@@ -191,10 +191,17 @@ def run_one(
 
 
 def merge_outputs(
-    cfg: Config, out_dir: str | os.PathLike | None = None, progress: ProgressFn | None = None
+    cfg: Config,
+    out_dir: str | os.PathLike | None = None,
+    progress: ProgressFn | None = None,
+    jobs: int = 1,
 ) -> PipelineReport:
     """The end of a batch made of row files (``run_one``): every run of ``out`` with
-    one, the group stages, ``verdicts.parquet`` / ``.csv`` and ``report.md``."""
+    one, the group stages, ``verdicts.parquet`` / ``.csv`` and ``report.md``.
+
+    ``jobs`` > 1: the group stages (and their figures) run on a local pool of that many
+    workers (:class:`~rollpipe.pipeline.pool.LocalPool`), the same results as one after
+    the other here; a group whose worker died twice is an error."""
     out = output_dir(cfg, out_dir)
     if not out.is_dir():
         raise ConfigError(f"{out}: no such output folder (run `rollpipe run-one` first)")
@@ -204,7 +211,8 @@ def merge_outputs(
         raise ConfigError(
             f"{out}: expected verdict-row files verdict_rows/<run_id>.json, found none"
         )
-    return finish_batch(cfg, outcomes, out, False, progress=progress)
+    pool = LocalPool(jobs) if jobs > 1 else None
+    return finish_batch(cfg, outcomes, out, False, progress=progress, executor=pool)
 
 
 def lost_run(ref: RunRef, out_dir: Path, why: str) -> RunOutcome:

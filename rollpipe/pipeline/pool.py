@@ -11,6 +11,7 @@ how the worker died) and the others go on.
 from __future__ import annotations
 
 import contextlib
+import functools
 import multiprocessing
 import os
 import signal
@@ -23,19 +24,30 @@ from typing import Any
 
 from rollpipe.pipeline.executor import ONE_THREAD
 
-__all__ = ["LocalPool", "map_surviving", "single_threaded_children"]
+__all__ = ["START_METHOD", "LocalPool", "map_surviving", "single_threaded_children"]
+
+#: how worker processes start: ``spawn`` (a fresh interpreter: ~1.4 s of imports each,
+#: safe whatever this process's threads hold). The fork server's children
+#: (:mod:`rollpipe.serve`) set ``fork``: they are single-threaded copies of a warm
+#: process whose BLAS pools were limited to one thread before numpy loaded, so a forked
+#: worker starts at once, warm.
+START_METHOD = "spawn"
 
 
 class LocalPool:
     """The local executor (``--executor local``): :func:`map_surviving` with ``jobs``
     spawned workers, each with one BLAS thread (:func:`single_threaded_children`), and
-    each call limited to ``timeout_s`` seconds of wall-clock time (None: no limit)."""
+    each call limited to ``timeout_s`` seconds of wall-clock time (None: no limit);
+    ``start_method`` (else :data:`START_METHOD`): ``spawn`` or ``fork``."""
 
     name = "local pool"
 
-    def __init__(self, jobs: int, timeout_s: float | None = None) -> None:
+    def __init__(
+        self, jobs: int, timeout_s: float | None = None, start_method: str | None = None
+    ) -> None:
         self.jobs = jobs
         self.timeout_s = timeout_s
+        self.start_method = start_method
 
     def map(
         self,
@@ -44,7 +56,7 @@ class LocalPool:
         on_done: Callable[[Any, Any], None],
         on_lost: Callable[[Any, str], None],
     ) -> None:
-        map_surviving(fn, items, self.jobs, on_done, on_lost, self.timeout_s)
+        map_surviving(fn, items, self.jobs, on_done, on_lost, self.timeout_s, self.start_method)
 
     def close(self) -> None:
         """Nothing to release: each :func:`map_surviving` call has its own pool."""
@@ -57,6 +69,7 @@ def map_surviving(
     on_done: Callable[[Any, Any], None],
     on_lost: Callable[[Any, str], None],
     timeout_s: float | None = None,
+    start_method: str | None = None,
 ) -> None:
     """Call ``fn(item)`` in worker processes; ``on_done(item, result)`` as each ends.
 
@@ -65,19 +78,21 @@ def map_surviving(
     raised) gets ``on_lost(item, why)``, ``why`` one line. With ``timeout_s``, a call
     still running that many seconds after its worker began it (hung) has its worker
     killed; the other calls in flight go back to the queue, the hung item is retried
-    once alone, and if it hangs (or dies) again it is lost.
+    once alone, and if it hangs (or dies) again it is lost. ``start_method``: how the
+    workers start (else :data:`START_METHOD`).
     """
+    drain = functools.partial(_drain, method=start_method or START_METHOD)
     queue = deque(items)
     while queue:
-        suspects, hung = _drain(fn, queue, jobs, on_done, on_lost, timeout_s)
+        suspects, hung = drain(fn, queue, jobs, on_done, on_lost, timeout_s)
         for item, how in suspects:  # retried alone: if it dies again, it was this one
-            again, again_hung = _drain(fn, deque([item]), 1, on_done, on_lost, timeout_s)
+            again, again_hung = drain(fn, deque([item]), 1, on_done, on_lost, timeout_s)
             if again:
                 on_lost(item, f"the worker process died twice on it ({again[0][1]})")
             elif again_hung:
                 on_lost(item, f"the worker process died on it ({how}), then {_past(timeout_s)}")
         for item in hung:
-            again, again_hung = _drain(fn, deque([item]), 1, on_done, on_lost, timeout_s)
+            again, again_hung = drain(fn, deque([item]), 1, on_done, on_lost, timeout_s)
             if again_hung:
                 on_lost(item, f"{_past(timeout_s)}, twice (hung?)")
             elif again:
@@ -91,7 +106,9 @@ def _past(timeout_s: float | None) -> str:
     return f"it ran past the run timeout of {timeout_s:g} s and its worker was killed"
 
 
-def _drain(fn, queue: deque, jobs: int, on_done, on_lost, timeout_s=None) -> tuple[list, list]:  # noqa: ANN001
+def _drain(
+    fn, queue: deque, jobs: int, on_done, on_lost, timeout_s=None, method="spawn"
+) -> tuple[list, list]:  # noqa: ANN001
     """Run the queue's items until it is empty or the pool breaks; return what was in
     flight when it broke, as ``(item, how a worker died)``, and the items whose call
     ran past ``timeout_s`` (their workers killed; the other calls in flight are put
@@ -99,7 +116,7 @@ def _drain(fn, queue: deque, jobs: int, on_done, on_lost, timeout_s=None) -> tup
     in_flight: dict[Future, Any] = {}
     broken: list = []
     hung: list = []
-    ctx = multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context(method)
     starts = ctx.SimpleQueue() if timeout_s else None  # (call, worker pid, start time)
     keys: dict[Future, int] = {}
     began: dict[int, tuple[int, float]] = {}

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from rollpipe.pipeline import process_run
+from rollpipe.pipeline.groups import run_group as _run_group  # before a test patches it
 
 
 def die_on(run_id: str, ref, *args, **kwargs):  # noqa: ANN001, ANN201
@@ -58,3 +59,10 @@ def blas_env(_item) -> dict:  # noqa: ANN001
 
 if __name__ == "__main__":
     main(sys.argv[1], sys.argv[2], int(sys.argv[3]), float(sys.argv[4]))
+
+
+def die_on_group(group_id: str, item, *args, **kwargs):  # noqa: ANN001, ANN201
+    """``run_group``, except that the worker process is SIGKILLed on group ``group_id``."""
+    if item[0] == group_id:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return _run_group(item, *args, **kwargs)
