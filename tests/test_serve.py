@@ -197,3 +197,39 @@ def test_an_idle_server_exits(tmp_path):
     assert started.returncode == 0, started.stderr
     (pid,) = _server_pids(started.stdout)
     _assert_no_server_left(out, [pid], within_s=30.0)
+
+
+def test_the_warm_up_runs_one_run_per_test_type_and_leaves_no_files(tmp_path, monkeypatch):
+    from rollpipe.serve_warm import warm_up, warm_up_runs
+    from tests.conftest import write_fo
+
+    run_dir, config = _campaign(tmp_path, 2)
+    write_fo(run_dir, "fo00")
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    monkeypatch.setattr("tempfile.tempdir", str(scratch))
+    warm_up(("rollpipe.cli",))
+    lines = warm_up_runs(config, sorted(run_dir.glob("*.csv")))
+    # the first run of each type, both through the pipeline
+    assert [line.split(":")[0] for line in lines] == ["warm-up run fo00", "warm-up run r00"]
+    assert all(": ok," in line for line in lines), lines
+    assert not any(scratch.iterdir())
+    assert sorted(p.name for p in tmp_path.rglob("*")) == sorted([*before, "scratch"])
+
+
+@needs_make
+def test_a_long_batch_warms_the_server_up_and_merges_on_makes_jobs(tmp_path):
+    run_dir, config = _campaign(tmp_path, 3)
+    out = tmp_path / "out"
+    cmd = [*_make_cmd(run_dir, out, config), "WARM_RUNS=2"]
+    made = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=300)
+    assert made.returncode == 0, made.stderr
+    log = (out / LOG_NAME).read_text()
+    assert "rollpipe serve: warm-up run r00: ok" in log, log
+    assert re.search(r"served merge .* --jobs 2: exit 0", log), log
+    direct = tmp_path / "direct"
+    run_pipeline(load_config(config), out_dir=direct, jobs=1)
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(out / "verdicts.parquet"), pd.read_parquet(direct / "verdicts.parquet")
+    )
