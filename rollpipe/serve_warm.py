@@ -28,6 +28,9 @@ import tempfile
 import time
 from pathlib import Path
 
+#: run files read to find one of each test type (a batch of one type is not read whole)
+SCAN_AT_MOST = 20
+
 
 def warm_up(modules: tuple[str, ...]) -> None:
     """Import ``modules``, hash the code, load the numba kernel and draw a figure."""
@@ -77,7 +80,8 @@ def draw_a_figure() -> None:
 
 
 def warm_up_runs(config: Path, run_files: list[Path]) -> list[str]:
-    """Run the first run of each test type among ``run_files`` through ``run-one``'s
+    """Run the first run of each test type among the first :data:`SCAN_AT_MOST` of
+    ``run_files`` through ``run-one``'s
     pipeline into a temporary folder (removed); return a line per run (its id and time).
 
     Nothing is written outside the temporary folder; a run that fails is only said."""
@@ -89,7 +93,7 @@ def warm_up_runs(config: Path, run_files: list[Path]) -> list[str]:
     cfg = load_config(config)
     refs = discover_runs([str(f) for f in run_files], source=cfg.source)
     chosen: dict[str, object] = {}
-    for ref in refs:
+    for ref in refs[:SCAN_AT_MOST]:
         with contextlib.suppress(Exception):
             test_type = read_run(ref).meta.get("test_type")
             if test_type in TEST_TYPES and test_type not in chosen:
