@@ -70,10 +70,11 @@ hidden: $(STAMP)
 # after the merge, when make exits (however), or after SERVE_IDLE seconds idle.
 # SERVE=0: one `rollpipe run-one` process per run.
 # The merge runs the group stages on make's own -j count of workers (GNU make puts -jN
-# in MAKEFLAGS inside recipes; 1 without -j). With WARM_RUNS or more runs (default 20)
-# the server also warms up on a real run of each test type (rollpipe/serve_warm.py:
-# seconds before the first child starts, then each child is ~as fast as a warm process).
-WARM_RUNS ?= 20
+# in MAKEFLAGS inside recipes; 1 without -j). With WARM_RUNS or more runs (default 40)
+# the server also warms up on a real run of each test type (rollpipe/serve_warm.py):
+# ~3-5 s (contended) while the first clients wait, against ~0.1-0.5 s of CPU saved per
+# child (BENCHMARKS.md), so only for a long batch.
+WARM_RUNS ?= 40
 MAKE_JOBS = $(or $(patsubst -j%,%,$(filter -j%,$(MAKEFLAGS))),1)
 ROLLPIPE ?= $(BIN)/rollpipe
 RUN_LOG ?=
