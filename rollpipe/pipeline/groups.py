@@ -67,7 +67,8 @@ def process_groups(
     configs), the group scalars and the scalars given to each member run; an
     up-to-date group is not recomputed. Member runs' verdict rows get their scalars;
     a failed group marks its members ``status = error``. With an ``executor``, the
-    groups run on its workers (a Dask cluster), else here, one after the other.
+    groups run on its workers (a Dask cluster, or the local pool of ``merge --jobs``
+    when there are two groups or more), else here, one after the other.
     """
     note = progress or (lambda *_: None)
     work = _group_work(cfg, outcomes, to_stage)
@@ -75,6 +76,8 @@ def process_groups(
         run_group, cfg=cfg, out_dir=out_dir, from_stage=from_stage, force=force
     )
     results: dict[int, GroupOutcome] = {}
+    if executor is not None and executor.name != "dask" and len(work) < 2:
+        executor = None  # one group: a local worker would only add its start-up
     if executor is None:
         for k, item in enumerate(work):
             results[k] = call(item, note=note)
