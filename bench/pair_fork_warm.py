@@ -19,16 +19,11 @@ import shutil
 import sys
 import time
 
-os.environ.update(
-    {
-        "OMP_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
-        "MKL_NUM_THREADS": "1",
-        "MPLBACKEND": "Agg",
-    }
-)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+from rollpipe.threads import ONE_THREAD  # a leaf: no numpy
+
+os.environ.update({**ONE_THREAD, "MPLBACKEND": "Agg"})
 mode = sys.argv[1]
 N = int(sys.argv[2]) if len(sys.argv) > 2 else 99
 import importlib

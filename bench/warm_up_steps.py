@@ -12,16 +12,11 @@ import os
 import sys
 import time
 
-os.environ.update(
-    {
-        "OMP_NUM_THREADS": "1",
-        "OPENBLAS_NUM_THREADS": "1",
-        "MKL_NUM_THREADS": "1",
-        "MPLBACKEND": "Agg",
-    }
-)
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
+from rollpipe.threads import ONE_THREAD  # a leaf: no numpy
+
+os.environ.update({**ONE_THREAD, "MPLBACKEND": "Agg"})
 from pathlib import Path
 
 t0 = time.perf_counter()
