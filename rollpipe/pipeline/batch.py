@@ -155,7 +155,14 @@ def _run_batch(cfg, refs, out, subset, from_stage, to_stage, force, progress, wo
             finished(ref, outcome)
 
         pool.map(call, refs, done, lost)
-    groups_on = pool if pool is not None and pool.name == "dask" else None
+    # the group stages on the batch's workers too: Dask's, or a local pool of as many
+    # (without the runs' time limit: a group may rightly take longer than one run)
+    if pool is not None and pool.name == "dask":
+        groups_on = pool
+    elif pool is not None and getattr(pool, "jobs", 1) > 1:
+        groups_on = LocalPool(pool.jobs)
+    else:
+        groups_on = None
     return finish_batch(
         cfg,
         outcomes,
