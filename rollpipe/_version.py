@@ -5,7 +5,7 @@ A leaf: low layers read both without importing the package root.
 
 from __future__ import annotations
 
-__version__ = "0.5.0"
+__version__ = "0.6.0"
 
 
 #: the code hash once computed (a test may set it to stand for changed code)
