@@ -41,6 +41,7 @@ same loop in Python ~1 s).
 
 from __future__ import annotations
 
+import contextlib
 import math
 from typing import Any
 
@@ -286,10 +287,18 @@ class CoulombFilterML:
         # order 1; two starts where a bearing is known: the linear fit with Booton's share
         # of the bearing taken out, and the linear fit's total as it is (the bearing's
         # share then leaves through the likelihood); the better optimum is kept
+        def start(th: NDArray, order: int, fc_: float, cv_: float) -> list[NDArray]:
+            # none from a linear fit that ran away (K ~ 1e150 seen on an order-2 fit)
+            try:
+                z0 = self._start(th, order, rig, dt, a, fc_, cv_, line)
+            except (ValueError, OverflowError, ZeroDivisionError):
+                return []
+            return [z0] if np.all(np.isfinite(z0)) else []
+
         th1 = aux.fits_[1].theta
-        starts = [self._start(th1, 1, rig, dt, a, fc, cv, line)]
+        starts = start(th1, 1, fc, cv)
         if fc > 0 or cv > 0:
-            starts.append(self._start(th1, 1, rig, dt, a, 0.0, 0.0, line))
+            starts += start(th1, 1, 0.0, 0.0)
         run = objective(1)
         # the linear fit off the filter's domain (a Whittle fit that ran away): the roll
         # spectrum's peak, 10 % damping, the forcing at twice the peak
@@ -299,9 +308,10 @@ class CoulombFilterML:
         # turbulence without a resonance), kept on this likelihood's own ratio test (1 %)
         if aux.forcing_order_ == 2:
             th2 = aux.fits_[2].theta
-            starts2 = [self._start(th2, 2, rig, dt, a, fc, cv, line), _two_poles(fit[0])]
+            starts2 = start(th2, 2, fc, cv) + [_two_poles(fit[0])]
             if math.exp(th2[3]) < 1.0:  # the linear fit's forcing resonant: exchanged too
-                starts2.append(self._start(_exchange_theta(th2, rig), 2, rig, dt, a, fc, cv, line))
+                with contextlib.suppress(ValueError, OverflowError):
+                    starts2 += start(_exchange_theta(th2, rig), 2, fc, cv)
             run2 = objective(2)
             fit2 = best(run2, starts2)
             self.order_lr_ = 2.0 * (fit[1] - fit2[1]) if fit2 is not None else math.nan

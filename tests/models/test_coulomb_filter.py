@@ -183,3 +183,23 @@ def test_a_forcing_with_two_real_poles_is_identified():
     assert row["status"] == "ok" and row["order"] == 2
     assert abs(row["D"] - cell.damping) < 3 * row["D_se"]
     assert abs(row["K"] - cell.stiffness) < 3 * row["K_se"]
+
+
+@pytest.mark.slow
+def test_a_linear_fit_that_ran_away_does_not_stop_the_filter(monkeypatch):
+    """The grid's centre seed 20 with Whittle's order 2 proposed: that fit ran away (K ~
+    6e150) and building its starts raised a math domain error; such starts are now
+    dropped and the filter decides the order on its own likelihood (order 1 here)."""
+    from rollpipe.models import linear_ml
+
+    fit = linear_ml.LinearRollML.fit
+
+    def proposing_order_2(self, *args, **kwargs):
+        out = fit(self, *args, **kwargs)
+        out.forcing_order_ = 2
+        return out
+
+    monkeypatch.setattr(linear_ml.LinearRollML, "fit", proposing_order_2)
+    row = validate_ml.one((validate_ml.CENTRE, 20))
+    assert row["status"] == "ok" and row["order"] == 1
+    assert abs(row["D"] - validate_ml.CENTRE.damping) < 3 * row["D_se"]
