@@ -41,7 +41,6 @@ same loop in Python ~1 s).
 
 from __future__ import annotations
 
-import contextlib
 import math
 from typing import Any
 
@@ -287,9 +286,12 @@ class CoulombFilterML:
         # order 1; two starts where a bearing is known: the linear fit with Booton's share
         # of the bearing taken out, and the linear fit's total as it is (the bearing's
         # share then leaves through the likelihood); the better optimum is kept
-        def start(th: NDArray, order: int, fc_: float, cv_: float) -> list[NDArray]:
+        def start(
+            th: NDArray, order: int, fc_: float, cv_: float, exchanged: bool = False
+        ) -> list[NDArray]:
             # none from a linear fit that ran away (K ~ 1e150 seen on an order-2 fit)
             try:
+                th = _exchange_theta(th, rig) if exchanged else th
                 z0 = self._start(th, order, rig, dt, a, fc_, cv_, line)
             except (ValueError, OverflowError, ZeroDivisionError):
                 return []
@@ -310,8 +312,7 @@ class CoulombFilterML:
             th2 = aux.fits_[2].theta
             starts2 = start(th2, 2, fc, cv) + [_two_poles(fit[0])]
             if math.exp(th2[3]) < 1.0:  # the linear fit's forcing resonant: exchanged too
-                with contextlib.suppress(ValueError, OverflowError):
-                    starts2 += start(_exchange_theta(th2, rig), 2, fc, cv)
+                starts2 += start(th2, 2, fc, cv, exchanged=True)
             run2 = objective(2)
             fit2 = best(run2, starts2)
             self.order_lr_ = 2.0 * (fit[1] - fit2[1]) if fit2 is not None else math.nan
