@@ -16,7 +16,7 @@ from typing import Any
 import pandas as pd
 
 from rollpipe.config import Config
-from rollpipe.io.artifacts import read_artifact, safe_name
+from rollpipe.io.artifacts import read_artifact, read_artifact_info, safe_name
 from rollpipe.io.metadata import TEST_TYPES
 from rollpipe.io.plotdata import load_plot_data, save_plot_data
 from rollpipe.options import as_dict
@@ -67,8 +67,8 @@ def process_groups(
     configs), the group scalars and the scalars given to each member run; an
     up-to-date group is not recomputed. Member runs' verdict rows get their scalars;
     a failed group marks its members ``status = error``. With an ``executor``, the
-    groups run on its workers (a Dask cluster, or the local pool of ``merge --jobs``
-    when there are two groups or more), else here, one after the other.
+    groups run on its workers (a Dask cluster; a local pool of ``--jobs`` takes the
+    groups that compute when there are two or more), else here, one after the other.
     """
     note = progress or (lambda *_: None)
     work = _group_work(cfg, outcomes, to_stage)
@@ -76,13 +76,20 @@ def process_groups(
         run_group, cfg=cfg, out_dir=out_dir, from_stage=from_stage, force=force
     )
     results: dict[int, GroupOutcome] = {}
-    if executor is not None and executor.name != "dask" and len(work) < 2:
-        executor = None  # one group: a local worker would only add its start-up
-    if executor is None:
-        for k, item in enumerate(work):
+    away = set(range(len(work))) if executor is not None else set()
+    if executor is not None and executor.name != "dask":
+        # a local pool takes only the groups that compute: reusing one is a metadata
+        # read here, and a single computing group would only pay a worker's start-up
+        away = {
+            k for k, item in enumerate(work) if not _fresh(item, cfg, out_dir, from_stage, force)
+        }
+        if len(away) < 2:
+            away = set()
+    for k, item in enumerate(work):
+        if k not in away:
             results[k] = call(item, note=note)
-    else:  # on the executor's workers; a group whose worker died twice is an error
-        index = {id(item): k for k, item in enumerate(work)}
+    if away:  # on the executor's workers; a group whose worker died twice is an error
+        index = {id(work[k]): k for k in away}
 
         def done(item, outcome: GroupOutcome) -> None:  # noqa: ANN001
             for stage, what in outcome.stages:
@@ -98,7 +105,7 @@ def process_groups(
             note(gid, "", "error")
             results[index[id(item)]] = outcome
 
-        executor.map(call, work, done, lost)
+        executor.map(call, [work[k] for k in sorted(away)], done, lost)
     for k, (_, members, group_names) in enumerate(work):
         _give_members(results[k], members, group_names)
     return [results[k] for k in range(len(work))]
@@ -184,6 +191,15 @@ def _group_work(
             groups.setdefault(first.group_key(o.meta), []).append(o)
         work += [(gid, members, group_names) for gid, members in sorted(groups.items())]
     return work
+
+
+def _fresh(item, cfg: Config, out_dir: Path, from_stage: str | None, force: bool) -> bool:  # noqa: ANN001
+    """Whether :func:`run_group` would reuse the group's artifact (not forced, its key
+    that of this work)."""
+    if force or from_stage in item[2]:
+        return False
+    path, _, key = _group_step(item, cfg, out_dir)
+    return is_fresh(read_artifact_info(path), key)
 
 
 def _group_step(item, cfg: Config, out_dir: Path) -> tuple[Path, list, str]:  # noqa: ANN001

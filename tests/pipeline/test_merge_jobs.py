@@ -99,3 +99,21 @@ def test_a_group_whose_worker_dies_is_an_error_and_the_others_go_on(batch, monke
     assert (rows.loc[[f"s1_f{f}" for f in FREQS], "status"] == "error").all()
     assert (rows.loc[[f"s0_f{f}" for f in FREQS], "status"] == "ok").all()
     assert report.exit_code == 1
+
+
+def test_up_to_date_groups_are_reused_here_not_sent_to_workers(batch, monkeypatch):
+    """A second merge of an unchanged folder reuses both groups in the merge process (a
+    worker would only pay its start-up) and writes the same table."""
+    cfg, _, make = batch
+    out = make("out")
+    first = merge_outputs(cfg, out, jobs=2)
+    table = pd.read_parquet(out / "verdicts.parquet")
+
+    def no_pool(*args, **kwargs):  # noqa: ANN002, ANN003
+        raise AssertionError("a local pool was used for groups that only reuse")
+
+    monkeypatch.setattr("rollpipe.pipeline.pool.LocalPool.map", no_pool)
+    again = merge_outputs(cfg, out, jobs=2)
+    assert [g.group_id for g in again.groups] == [g.group_id for g in first.groups]
+    assert all(not g.error for g in again.groups)
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "verdicts.parquet"), table)
