@@ -30,9 +30,17 @@ fails with probability ~0.4 %, one at 1.1 with ~4 %. (Session 5's 20 seeds had b
 D -0.05 cells at 1.44-1.50; 60 further seeds of the no-bearing one gave 1.05 and 1.01
 per 30, i.e. seeds 0-19 are a tail draw shared by the cells through common seeds.)
 
+Which seeds: 40-79 (``--first-seed 40``) since session 7. Seeds 0-39 were the grid of
+sessions 5-6, and the estimator's later rules were built looking at their failures
+(order 2 on every record: seeds 2, 5, ... of the two-real-pole cell; the finer profile
+ladder: D -0.5 seeds 14, 24, 29, 32, 36). A grid on the seeds an estimator was tuned on
+flatters it; 40-79 are held out from that work. The switch was decided before the
+estimator's results on 40-79 were seen. Every cell shares the seeds (common random
+numbers), so cells are compared on the same turbulence.
+
 Usage::
 
-    python tools/validate_ml.py [--seeds 40] [--jobs 2] [--out docs/VALIDATION.md]
+    python tools/validate_ml.py [--seeds 40] [--first-seed 40] [--jobs 2] [--out docs/VALIDATION.md]
 """
 
 from __future__ import annotations
@@ -287,8 +295,10 @@ def one(args: tuple[Cell, int]) -> dict:
     }
 
 
-def run_grid(cells: list[Cell], seeds: int, jobs: int, progress: bool = True) -> list[dict]:
-    tasks = [(c, s) for c in cells for s in range(seeds)]
+def run_grid(
+    cells: list[Cell], seeds: int, jobs: int, progress: bool = True, first_seed: int = 0
+) -> list[dict]:
+    tasks = [(c, s) for c in cells for s in range(first_seed, first_seed + seeds)]
     out = []
     with mp.get_context("spawn").Pool(jobs) as pool:
         for i, row in enumerate(pool.imap_unordered(one, tasks), 1):
@@ -462,11 +472,15 @@ def _figure(sums: list[dict], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=40)
+    ap.add_argument("--first-seed", type=int, default=40, help="seeds first-seed.. (docstring)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)
-    rows = run_grid(CELLS + OUTSIDE, args.seeds, args.jobs)
-    cmd = f"python tools/validate_ml.py --seeds {args.seeds} --jobs {args.jobs}"
+    rows = run_grid(CELLS + OUTSIDE, args.seeds, args.jobs, first_seed=args.first_seed)
+    cmd = (
+        f"python tools/validate_ml.py --seeds {args.seeds} --first-seed {args.first_seed} "
+        f"--jobs {args.jobs}"
+    )"
     figure = args.out.with_name("validation_ml.png")
     print(write_report(rows, CELLS, args.out, figure, cmd, OUTSIDE))
     return 0
