@@ -57,6 +57,10 @@ from rollpipe.models.linear_ml import LinearRollML, RigConstants
 CHI2_1_95 = 3.841
 #: 1 % critical value of chi-square with one degree of freedom
 CHI2_1_99 = 6.635
+#: the roll frequency's profile points, as multiples of the optimum's. Halved and doubled
+#: alone missed optima on a wrong branch at 1.5-1.7x the true frequency (K 2.2-3x; 5 of 33
+#: fitted D -0.5 runs, docs/VALIDATION.md): the halved point fell at 0.74-0.87x the truth
+PROFILE_SCALES = (0.5, 0.6, 0.75, 1.33, 1.67, 2.0)
 
 
 def vibration_line(dt_s: float, cl: NDArray, above_hz: float) -> tuple[float, float, float] | None:
@@ -306,9 +310,11 @@ class CoulombFilterML:
         # spectrum's peak, 10 % damping, the forcing at twice the peak
         fit = best(run, starts) or scoring(run, self._generic_start(1, rig, dt, a, b, line))
         order = 1
-        # order 2 where the linear likelihood's test chose it: two real poles (a
-        # turbulence without a resonance), kept on this likelihood's own ratio test (1 %)
-        if aux.forcing_order_ == 2:
+        # order 2 on every record: two real poles (a turbulence without a resonance),
+        # kept on this likelihood's own ratio test (1 %). Not only where the linear fit's
+        # test chose it: in its <= 15 Hz band Whittle proposed order 1 on 14 of 40 runs of
+        # a two-real-pole forcing, whose order-1 fits then erred 3.5 SE (docs/VALIDATION)
+        if 2 in aux.fits_:
             th2 = aux.fits_[2].theta
             starts2 = start(th2, 2, fc, cv) + [_two_poles(fit[0])]
             if math.exp(th2[3]) < 1.0:  # the linear fit's forcing resonant: exchanged too
@@ -325,15 +331,15 @@ class CoulombFilterML:
         # nearly a pair of real poles, which the forcing's pole can trade places with (the
         # product |G|^2 S_w is what the record holds), and the likelihood may then have
         # its optimum at the wrong one. The profile likelihood at the roll frequency
-        # halved and doubled (the rest refitted): where either is within the 5 %
-        # likelihood-ratio bound of the optimum, the stiffness is ambiguous
+        # scaled by PROFILE_SCALES (0.5 to 2; the rest refitted): where any is within the
+        # 5 % likelihood-ratio bound of the optimum, the stiffness is ambiguous
         # (a profile point better than the optimum is a better optimum: refitted from
         # there, and the profile taken again around it)
         self.exchanged_ = None
         for _ in range(3):
             self.exchange_lr_ = math.inf
             better = None
-            for scale in (0.5, 2.0):
+            for scale in PROFILE_SCALES:
                 z0 = z.copy()
                 z0[0] += math.log(scale)
                 zp, fp, _, _ = scoring(run, z0, iterations=10, fixed=(0,))
