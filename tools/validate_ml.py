@@ -480,7 +480,7 @@ def main(argv: list[str] | None = None) -> int:
     cmd = (
         f"python tools/validate_ml.py --seeds {args.seeds} --first-seed {args.first_seed} "
         f"--jobs {args.jobs}"
-    )"
+    )
     figure = args.out.with_name("validation_ml.png")
     print(write_report(rows, CELLS, args.out, figure, cmd, OUTSIDE))
     return 0
