@@ -80,6 +80,8 @@ ROLLPIPE ?= $(BIN)/rollpipe
 RUN_LOG ?=
 SERVE ?= 1
 SERVE_IDLE ?= 120
+# the server's long-lived run-one workers (make's -j; 0: a forked child per run-one)
+SERVE_WORKERS ?= $(MAKE_JOBS)
 CLIENT_PY ?= $(firstword $(wildcard $(BIN)/python) python3)
 CLIENT := $(CLIENT_PY) -I -S $(CURDIR)/rollpipe/serve_client.py --via '$(ROLLPIPE)'
 ifeq ($(SERVE),1)
@@ -111,7 +113,7 @@ $(OUT)/verdicts.parquet: $(ROW_FILES) $(CONFIG)
 
 # $$PPID: make's process id (the server exits when make does)
 serve-start:
-	-$(ROLLPIPE) serve --out $(OUT) --watch-pid $$PPID --idle-timeout $(SERVE_IDLE) $(WARM_ARGS)
+	-$(ROLLPIPE) serve --out $(OUT) --watch-pid $$PPID --idle-timeout $(SERVE_IDLE) --workers $(SERVE_WORKERS) $(WARM_ARGS)
 
 $(OUT)/verdict_rows/%.json: $(RUNS)/%.csv $(RUNS)/%.yaml $(CONFIG) | $(SERVER)
 	$(RUN_ONE) $(CONFIG) $< --out $(OUT)

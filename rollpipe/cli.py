@@ -241,17 +241,27 @@ def serve(
             "(seconds: for a batch of many runs).",
         ),
     ] = None,
+    workers: Annotated[
+        int,
+        typer.Option(
+            "--workers",
+            min=0,
+            help="Long-lived workers that take the run-one requests in turn (make batch "
+            "passes make's -j); 0: a forked child per request.",
+        ),
+    ] = 0,
     debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks.")] = False,
 ) -> None:
     """Start, in the background, the fork server of a single-machine `make -j N batch`:
-    it imports rollpipe once and forks a `run-one` / `merge` per request of
-    rollpipe/serve_client.py (the Makefile's recipes), at <out>/.rollpipe-serve.sock.
-    A cluster's array job calls `rollpipe run-one` instead."""
+    it imports rollpipe once, then hands each `run-one` of rollpipe/serve_client.py (the
+    Makefile's recipes) to one of its --workers, or forks a child for it (and for a
+    `merge`), at <out>/.rollpipe-serve.sock. A cluster's array job calls `rollpipe
+    run-one` instead."""
     STATE["debug"] = debug
     from rollpipe.serve import start
 
     try:
-        line = start(out, watch_pid, idle_timeout, warm_config, tuple(warm_run or ()))
+        line = start(out, watch_pid, idle_timeout, warm_config, tuple(warm_run or ()), workers)
     except Exception as exc:
         _fail(exc)
     typer.echo(line)

@@ -48,6 +48,7 @@ from pathlib import Path
 from rollpipe.serve_client import COMMANDS, SOCKET_NAME, alive, connect
 from rollpipe.serve_io import detach, listen, read_request, reopen_stdio, send, write_pid
 from rollpipe.serve_warm import warm_up, warm_up_runs
+from rollpipe.serve_workers import GRACE_S, ServerWorkers, WorkerSlot, run_cli
 from rollpipe.threads import ONE_THREAD
 
 PID_NAME = ".rollpipe-serve.pid"
@@ -79,9 +80,6 @@ WARM_MODULES = (
     "numba",
 )
 
-#: seconds a terminated child is given before it is killed
-GRACE_S = 5.0
-
 
 def start(
     out: Path,
@@ -89,6 +87,7 @@ def start(
     idle_s: float = 120.0,
     warm_config: Path | None = None,
     warm_runs: tuple[Path, ...] = (),
+    workers: int = 0,
 ) -> str:
     """Start the server of output folder ``out`` in the background; return a line
     saying what happened. Returns once the socket accepts connections (clients then
@@ -96,7 +95,12 @@ def start(
 
     ``warm_config`` and ``warm_runs``: the server's warm-up also runs one run of each
     test type among ``warm_runs`` with that config into a temporary folder
-    (:func:`rollpipe.serve_warm.warm_up_runs`: seconds, worth it for a long batch)."""
+    (:func:`rollpipe.serve_warm.warm_up_runs`: seconds, worth it for a long batch).
+
+    ``workers`` > 0: that many long-lived workers (:mod:`rollpipe.serve_workers`) take
+    the ``run-one`` requests in turn (a request finding none idle, and a merge, get a
+    child of their own); they warm up on their first runs, so the warm-up runs are not
+    made then."""
     out.mkdir(parents=True, exist_ok=True)
     probe = connect(str(out))
     if probe is not None:
@@ -113,7 +117,7 @@ def start(
     try:  # the server: a session of its own, no terminal, make's pipes closed
         os.setsid()
         detach(out / LOG_NAME, keep=listener.fileno())
-        Server(out, listener, watch_pid, idle_s, warm_config, warm_runs).serve()
+        Server(out, listener, watch_pid, idle_s, warm_config, warm_runs, workers).serve()
         code = 0
     except BaseException:  # noqa: BLE001 - the log is the only place left to say it
         traceback.print_exc()
@@ -123,9 +127,10 @@ def start(
         os._exit(code)
 
 
-class Server:
-    """The server's loop: accept requests, fork a child for each, reap them, and stop
-    when asked, when the watched process ends or after ``idle_s`` idle."""
+class Server(ServerWorkers):
+    """The server's loop: accept requests, hand each to an idle worker or fork a child
+    for it, reap them (a worker that died is replaced), and stop when asked, when the
+    watched process ends or after ``idle_s`` idle."""
 
     def __init__(
         self,
@@ -135,8 +140,12 @@ class Server:
         idle_s: float,
         warm_config: Path | None = None,
         warm_runs: tuple[Path, ...] = (),
+        workers: int = 0,
     ) -> None:
         self.out = out.resolve()
+        self.n_workers = max(0, workers)
+        self.workers: dict[int, WorkerSlot] = {}
+        self.respawns = 0
         self.warm_config, self.warm_runs = warm_config, tuple(warm_runs)
         self.listener: socket.socket | None = listener
         self.socket_ino = os.stat(self.out / SOCKET_NAME).st_ino
@@ -173,7 +182,13 @@ class Server:
     def _warm_up(self) -> None:
         t0 = time.monotonic()
         warm_up(WARM_MODULES)
-        if self.warm_config is not None and self.warm_runs:
+        if self.warm_config is not None and self.warm_runs and self.n_workers:
+            print(
+                f"rollpipe serve: no warm-up runs ({self.n_workers} workers warm up on "
+                "their first runs)",
+                file=sys.stderr,
+            )
+        elif self.warm_config is not None and self.warm_runs:
             for line in warm_up_runs(self.warm_config, list(self.warm_runs)):
                 print(f"rollpipe serve: {line}", file=sys.stderr)
             print(f"rollpipe serve: warm in {time.monotonic() - t0:.2f} s", file=sys.stderr)
@@ -209,23 +224,32 @@ class Server:
         if self.listener is not None:
             sel.register(self.listener, selectors.EVENT_READ, "listen")
         self.sel = sel
+        for _ in range(self.n_workers):
+            self._spawn()
         while True:
             self._reap()
             if self.watch_pid is not None and not alive(self.watch_pid):
                 self._stop(terminate=True)
             self._kill_overdue()
-            if self.stopping and not self.children:
+            if self.stopping and not self.children and not self.workers:
                 return
             timeout = None
             if self.doomed:
                 timeout = max(0.0, min(self.doomed.values()) - time.monotonic())
-            elif not self.children:
+            elif self.stopping:
+                timeout = 0.5  # workers ending: reaped as they exit
+            elif not self.children and all(w.idle for w in self.workers.values()):
                 timeout = self.last + self.idle_s - time.monotonic()
                 if timeout <= 0:
                     print("rollpipe serve: idle, exiting", file=sys.stderr)
-                    return
-            for key, _ in sel.select(timeout):
-                if key.data == "wake":
+                    self._stop(terminate=False)
+                    continue
+            # a worker's "done" first: its client's next request then finds it idle
+            events = sorted(sel.select(timeout), key=lambda e: not isinstance(e[0].data, tuple))
+            for key, _ in events:
+                if isinstance(key.data, tuple):
+                    self._worker_event(key.data[1])
+                elif key.data == "wake":
                     with contextlib.suppress(OSError):
                         while os.read(self.wake_r, 512):
                             pass
@@ -261,6 +285,8 @@ class Server:
             conn.close()
             return
         send(conn, {"started": True})
+        if argv[0] == "run-one" and self._to_worker(request, fds, conn):
+            return
         sys.stdout.flush()
         sys.stderr.flush()
         pid = os.fork()
@@ -273,14 +299,20 @@ class Server:
         self.sel.register(conn, selectors.EVENT_READ, pid)
 
     def _client_event(self, pid: int, conn: socket.socket) -> None:
-        """The client of child ``pid`` sent something or went away: only the latter is
-        expected (make interrupted): terminate its child."""
+        """The client of child (or worker) ``pid`` sent something or went away: only
+        the latter is expected (make interrupted): terminate its child (worker)."""
+        slot = self.workers.get(pid)
+        if slot is not None and slot.conn is not conn:
+            return  # served and closed already (its worker's "done" came first)
         try:
             data = conn.recv(512)
         except OSError:
             data = b""
         if not data:
             self.sel.unregister(conn)
+            if slot is not None:
+                slot.conn = None  # its worker is ended; no one to tell
+                conn.close()
             self._terminate(pid)
 
     def _reap(self) -> None:
@@ -292,6 +324,9 @@ class Server:
             if pid == 0:
                 return
             self.doomed.pop(pid, None)
+            if pid in self.workers:
+                self._worker_ended(pid, status)
+                continue
             conn = self.children.pop(pid, None)
             self.last = time.monotonic()
             argv, t0 = self.requests.pop(pid, ([], self.last))
@@ -312,7 +347,7 @@ class Server:
             conn.close()
 
     def _terminate(self, pid: int) -> None:
-        if pid in self.children and pid not in self.doomed:
+        if (pid in self.children or pid in self.workers) and pid not in self.doomed:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGTERM)
             self.doomed[pid] = time.monotonic() + GRACE_S
@@ -335,8 +370,11 @@ class Server:
             self.listener = None
             self._remove_files()
         if terminate:
-            for pid in list(self.children):
+            for pid in [*self.children, *self.workers]:
                 self._terminate(pid)
+        for slot in list(self.workers.values()):
+            if slot.idle:
+                self._release(slot)
 
     def _remove_files(self) -> None:
         """The socket and pid files, if they are still this server's."""
@@ -353,6 +391,22 @@ class Server:
             if log.stat().st_size == 0:  # nothing served, nothing to say: no file left
                 log.unlink()
 
+    def _close_inherited(self) -> None:
+        """In a forked worker or child: the server's descriptors closed (the listener,
+        the wake pipe, the selector, the workers' pairs and every client's connection),
+        so none outlives the server in it."""
+        self.sel.close()
+        for fd in (self.wake_r, self.wake_w):
+            os.close(fd)
+        if self.listener is not None:
+            self.listener.close()
+        for other in self.children.values():
+            other.close()
+        for slot in self.workers.values():
+            slot.ctl.close()
+            if slot.conn is not None:
+                slot.conn.close()
+
     # -- a child ----------------------------------------------------------------------
     def _child(self, conn: socket.socket, fds: list[int], request: dict) -> None:
         """Run ``rollpipe ARGV`` on the client's descriptors, send the exit status, exit."""
@@ -362,13 +416,7 @@ class Server:
             signal.signal(signal.SIGCHLD, signal.SIG_DFL)
             signal.signal(signal.SIGTERM, _raise_interrupt)
             signal.signal(signal.SIGINT, signal.default_int_handler)
-            self.sel.close()
-            for fd in (self.wake_r, self.wake_w):
-                os.close(fd)
-            if self.listener is not None:
-                self.listener.close()
-            for other in self.children.values():
-                other.close()
+            self._close_inherited()
             for target, fd in enumerate(fds):
                 os.dup2(fd, target)
                 os.close(fd)
@@ -377,7 +425,7 @@ class Server:
             os.environ.clear()
             os.environ.update(request.get("env") or {})
             _fork_workers()
-            code = _run_cli(request["argv"])
+            code = run_cli(request["argv"])
         except BaseException:  # noqa: BLE001 - said on the client's stderr
             with contextlib.suppress(BaseException):
                 traceback.print_exc()
@@ -394,23 +442,6 @@ class Server:
             with contextlib.suppress(BaseException):
                 send(conn, {"exit": code})
             os._exit(code)
-
-
-def _run_cli(argv: list[str]) -> int:
-    """``rollpipe ARGV`` as the console script runs it; its exit code."""
-    from rollpipe.cli import app
-
-    sys.argv = ["rollpipe", *argv]
-    try:
-        app(args=list(argv), prog_name="rollpipe")
-    except SystemExit as exc:
-        if exc.code is None:
-            return 0
-        if isinstance(exc.code, int):
-            return exc.code
-        print(exc.code, file=sys.stderr)
-        return 1
-    return 0
 
 
 def _fork_workers() -> None:

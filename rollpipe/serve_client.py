@@ -91,6 +91,9 @@ def relay(sock: socket.socket, command: str, args: list[str]) -> int | None:
     for msg in read_messages(sock):
         if "started" in msg:
             started = True
+        elif "error" in msg:  # a worker that died with the run: a line, a failure
+            sys.stderr.write(f"rollpipe serve: {msg['error']}\n")
+            return int(msg.get("exit", 1))
         elif "exit" in msg:
             return int(msg["exit"])
         elif "signal" in msg:

@@ -222,7 +222,9 @@ def test_the_warm_up_runs_one_run_per_test_type_and_leaves_no_files(tmp_path, mo
 def test_a_long_batch_warms_the_server_up_and_merges_on_makes_jobs(tmp_path):
     run_dir, config = _campaign(tmp_path, 3)
     out = tmp_path / "out"
-    cmd = [*_make_cmd(run_dir, out, config), "WARM_RUNS=2"]
+    # the warm-up runs are those of a server without workers (workers warm up on their
+    # own first runs: tests/test_serve_workers.py)
+    cmd = [*_make_cmd(run_dir, out, config), "WARM_RUNS=2", "SERVE_WORKERS=0"]
     made = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=300)
     assert made.returncode == 0, made.stderr
     log = (out / LOG_NAME).read_text()
