@@ -143,6 +143,34 @@ def grid(
     )
 
 
+def fixed_margins(
+    fig: Figure,
+    left: float = 0.85,
+    right: float = 0.15,
+    top: float = 0.45,
+    bottom: float = 0.5,
+    hspace: float = 0.15,
+    wspace: float = 0.0,
+) -> None:
+    """Place ``fig``'s subplots at fixed margins and gaps [in], instead of a constrained
+    layout: that one measures every text and draws the whole figure once more before it
+    is saved, two thirds of a group figure's cost (BENCHMARKS.md, issue 16)."""
+    w, h = fig.get_size_inches()
+    axes = [ax for ax in fig.axes if ax.get_subplotspec() is not None]
+    spec = axes[0].get_subplotspec().get_gridspec() if axes else None
+    nrows, ncols = spec.get_geometry() if spec is not None else (1, 1)
+    avail_h = h - top - bottom - (nrows - 1) * hspace
+    avail_w = w - left - right - (ncols - 1) * wspace
+    fig.subplots_adjust(
+        left=left / w,
+        right=1.0 - right / w,
+        top=1.0 - top / h,
+        bottom=bottom / h,
+        hspace=hspace / (avail_h / nrows),
+        wspace=wspace / (avail_w / ncols),
+    )
+
+
 def style(ax, ylabel: str = "", xlabel: str = "") -> None:  # noqa: ANN001
     """Light grid, small tick labels (axes of :func:`subplots` have them), the labels."""
     if not getattr(ax, "_rollpipe_styled", False):

@@ -7,12 +7,15 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from rollpipe.plots._draw import fixed_margins
+
 
 def campaign_figure(table: pd.DataFrame, title: str) -> Figure:
     """clbeta and its identifiability against the run's sting pitch, one colour per run."""
-    fig = Figure(figsize=(9.0, 5.0), layout="constrained")
+    fig = Figure(figsize=(9.0, 5.0))  # fixed margins, no constrained layout: cheaper
     FigureCanvasAgg(fig)
     ax, ax_id = fig.subplots(1, 2)
+    fixed_margins(fig, left=0.75, bottom=0.55, wspace=0.85)
     for i, (run_id, d) in enumerate(table.groupby("run_id", sort=True)):
         theta = np.rad2deg(d["theta_rad"].to_numpy())
         ax.scatter(theta, d["clbeta"], s=3, alpha=0.3, color=f"C{i % 10}", label=run_id)

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from rollpipe.io.atomic import atomic_path
 from rollpipe.models.atf import QuasiSteadyModel, TransferFunctionModel
 from rollpipe.physics.oscillation import FrequencyResponse
+from rollpipe.plots._draw import fixed_margins
 from rollpipe.stages._series import fr_from_dict
 
 __all__ = ["bode_figure", "cross_plot_figure", "polar_figure", "save_figure"]
@@ -36,9 +37,10 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 130) -> None:
 
 
 def _new_figure(nrows: int, figsize: tuple[float, float]) -> tuple[Figure, NDArray]:
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figsize)  # fixed margins, no constrained layout: cheaper
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, 1, sharex=nrows > 1, squeeze=False)[:, 0]
+    fixed_margins(fig)
     return fig, axes
 
 

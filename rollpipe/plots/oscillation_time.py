@@ -6,14 +6,17 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from rollpipe.plots._draw import fixed_margins
+
 LABELS = {"qs": "derivative model", "atf": "transfer function"}
 
 
 def holdout_figure(t, measured, predictions: dict, title: str) -> Figure:
     """Measured response and both models' simulations, with residuals below."""
-    fig = Figure(figsize=(9.0, 5.5), layout="constrained")
+    fig = Figure(figsize=(9.0, 5.5))  # fixed margins, no constrained layout: cheaper
     FigureCanvasAgg(fig)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=[2, 1])
+    fixed_margins(fig)
     top.plot(t, measured, color="k", lw=0.7, label="measured")
     for i, (name, pred) in enumerate(predictions.items()):
         top.plot(t, pred, lw=0.9, color=f"C{i}", label=LABELS.get(name, name))

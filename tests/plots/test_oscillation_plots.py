@@ -95,3 +95,50 @@ def test_save_failure_leaves_no_file(tmp_path):
         save_figure(fig, target)
     assert not target.exists()
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def _inside(fig: Figure) -> bool:
+    """Whether every axes with its tick labels, axis labels and legend, and the title,
+    lie inside the figure (nothing cut at the edges), and no two axes overlap."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    box = fig.bbox
+    parts = [ax.get_tightbbox(renderer) for ax in fig.axes]
+    if fig._suptitle is not None:
+        parts.append(fig._suptitle.get_window_extent(renderer))
+    inside = all(
+        b.x0 >= box.x0 - 1 and b.y0 >= box.y0 - 1 and b.x1 <= box.x1 + 1 and b.y1 <= box.y1 + 1
+        for b in parts
+    )
+    frames = [ax.get_window_extent(renderer) for ax in fig.axes]
+    apart = all(not a.overlaps(b) for i, a in enumerate(frames) for b in frames[i + 1 :])
+    return inside and apart
+
+
+@pytest.mark.parametrize("make", [bode_figure, polar_figure, cross_plot_figure])
+def test_group_figures_at_fixed_margins_cut_nothing(make, measured):
+    """The group figures are laid out at fixed margins (no constrained layout, which
+    draws each figure once more before it is saved): everything still fits."""
+    fr, models = measured
+    fig = make(fr, models, title="fighter_sway_cl_a25_c0: a long series title")
+    assert fig.get_layout_engine() is None
+    assert _inside(fig)
+
+
+def test_the_compare_and_campaign_figures_at_fixed_margins_cut_nothing():
+    import pandas as pd
+
+    from rollpipe.plots.campaign import campaign_figure
+    from rollpipe.plots.oscillation_time import holdout_figure
+
+    t = np.linspace(0.0, 20.0, 2000)
+    y = 0.015 * np.sin(1.5 * t)
+    held = holdout_figure(t, y, {"qs": 0.6 * y, "atf": 0.98 * y}, title="series: run, held out")
+    theta = np.linspace(0.0, 0.3, 50)
+    table = pd.DataFrame(
+        {"run_id": "r0", "theta_rad": theta, "clbeta": -0.1 + theta, "clbeta_ident": theta}
+    )
+    camp = campaign_figure(table, title="campaign: clbeta")
+    for fig in (held, camp):
+        assert fig.get_layout_engine() is None
+        assert _inside(fig)
