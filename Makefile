@@ -64,14 +64,16 @@ hidden: $(STAMP)
 # read the config), and a run log inside RUNS is not taken for a run.
 # On one machine the recipes call run-one / merge through a fork server (SERVE=1, the
 # default): `rollpipe serve` (an order-only prerequisite, started once per make, files
-# <OUT>/.rollpipe-serve.*) imports rollpipe once and forks each run-one, which
-# rollpipe/serve_client.py (stdlib only, ~20 ms) asks for, relaying its output and exit
-# code; without a server the client runs `rollpipe run-one` itself. The server exits
+# <OUT>/.rollpipe-serve.*) imports rollpipe once and hands each run-one, which
+# rollpipe/serve_client.py (stdlib only, ~20 ms) asks for, to one of SERVE_WORKERS
+# long-lived workers (make's -j; with none idle, and for the merge, a forked child),
+# relaying its output and exit code; without a server the client runs `rollpipe
+# run-one` itself. The server exits
 # after the merge, when make exits (however), or after SERVE_IDLE seconds idle.
 # SERVE=0: one `rollpipe run-one` process per run.
 # The merge runs the group stages on make's own -j count of workers (GNU make puts -jN
 # in MAKEFLAGS inside recipes; 1 without -j). With WARM_RUNS or more runs (default 40)
-# the server also warms up on a real run of each test type (rollpipe/serve_warm.py):
+# a server without workers (SERVE_WORKERS=0) also warms up on a real run of each test type (rollpipe/serve_warm.py):
 # ~3-5 s (contended) while the first clients wait, against ~0.1-0.5 s of CPU saved per
 # child (BENCHMARKS.md), so only for a long batch.
 WARM_RUNS ?= 40

@@ -4,7 +4,9 @@ A make batch is one make target per run, each a new process; ``rollpipe run-one`
 pays ~2 s of Python start-up and imports (numpy, scipy, pandas, pyarrow, matplotlib,
 the stages) against ~3 s of work per sample run. The fork server pays them once: it
 imports everything, then forks a child per request, and the child, a copy of the
-warm process, runs ``rollpipe run-one`` (or ``merge``) exactly as the command would,
+warm process, runs ``rollpipe run-one`` (or ``merge``) exactly as the command would
+(with ``--workers N``, make's ``-j``: long-lived forked workers take the run-ones in
+turn instead, :mod:`rollpipe.serve_workers`),
 on the standard input, output and error of the client that asked
 (:mod:`rollpipe.serve_client`, a stdlib-only script; the file descriptors are passed
 over the Unix socket), in its working folder and environment. The client exits with
