@@ -138,6 +138,36 @@ def test_a_worker_that_dies_is_replaced_and_its_client_gets_exit_1_and_a_line(tm
     assert not list(out.rglob("*.tmp"))
 
 
+def test_a_request_finding_no_idle_worker_gets_a_child_of_its_own(tmp_path):
+    run_dir, config = _campaign(tmp_path, 2)
+    config.write_text(SLOW)
+    out = tmp_path / "out"
+    server = _serve(out, workers=1)
+    (worker,) = _workers_of(server, 1)
+
+    def client(run: str) -> subprocess.Popen:
+        args = ["run-one", str(config), str(run_dir / f"{run}.csv"), "--out", str(out)]
+        return subprocess.Popen(
+            _client(*args), env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+
+    first = client("r00")
+    deadline = time.monotonic() + 60
+    while os.readlink(f"/proc/{worker}/cwd") != str(tmp_path):  # the worker is busy
+        assert time.monotonic() < deadline and first.poll() is None
+        time.sleep(0.01)
+    second = client("r01")
+    for proc, run in ((first, "r00"), (second, "r01")):
+        stdout, stderr = proc.communicate(timeout=120)
+        assert proc.returncode == 0, stderr
+        assert stdout.startswith(f"{run}: ok")
+    log = (out / LOG_NAME).read_text()
+    assert _served_by(out) == [worker]  # r00
+    assert re.search(r"served run-one \S+ \S+r01\.csv --out \S+: exit 0", log), log
+    _stop(out, [server, worker])
+
+
 def test_an_idle_server_exits_with_its_workers(tmp_path):
     out = tmp_path / "out"
     server = _serve(out, workers=2, idle_s=1.0)
