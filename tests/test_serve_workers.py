@@ -19,6 +19,7 @@ from rollpipe.config import load_config
 from rollpipe.pipeline import run_pipeline
 from rollpipe.serve import LOG_NAME, PID_NAME
 from rollpipe.serve_client import SOCKET_NAME, alive
+from tests.conftest import ftr_frame, write_ftr
 from tests.test_serve import (
     CLIENT,
     CONFIG,
@@ -62,6 +63,19 @@ def _workers_of(server: int, n: int, within_s: float = 60.0) -> list[int]:
             return [int(k) for k in kids]
         time.sleep(0.05)
     raise AssertionError(f"the server never had {n} workers")
+
+
+def _long_run(run_dir: Path) -> None:
+    """r00 made a minute long: a run of seconds, so a test sees its worker busy."""
+    write_ftr(run_dir, "r00", frame=ftr_frame(duration_s=60.0))
+
+
+def _wait_busy(worker: int, cwd: Path, client: subprocess.Popen) -> None:
+    """Until ``worker`` has taken ``client``'s request (it moved to the client's folder)."""
+    deadline = time.monotonic() + 60
+    while os.readlink(f"/proc/{worker}/cwd") != str(cwd):
+        assert time.monotonic() < deadline and client.poll() is None
+        time.sleep(0.005)
 
 
 def _served_by(out: Path) -> list[int]:
@@ -110,6 +124,7 @@ def test_a_worker_takes_requests_in_turn_with_run_ones_output_and_exit_code(tmp_
 def test_a_worker_that_dies_is_replaced_and_its_client_gets_exit_1_and_a_line(tmp_path):
     run_dir, config = _campaign(tmp_path, 2)
     config.write_text(SLOW)
+    _long_run(run_dir)
     out = tmp_path / "out"
     server = _serve(out, workers=1)
     (worker,) = _workers_of(server, 1)
@@ -118,10 +133,7 @@ def test_a_worker_that_dies_is_replaced_and_its_client_gets_exit_1_and_a_line(tm
         _client(*args), env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    deadline = time.monotonic() + 60
-    while os.readlink(f"/proc/{worker}/cwd") != str(tmp_path):  # it took the request
-        assert time.monotonic() < deadline and client.poll() is None
-        time.sleep(0.01)
+    _wait_busy(worker, tmp_path, client)
     os.kill(worker, signal.SIGKILL)
     stdout, stderr = client.communicate(timeout=60)
     assert client.returncode == 1
@@ -141,6 +153,7 @@ def test_a_worker_that_dies_is_replaced_and_its_client_gets_exit_1_and_a_line(tm
 def test_a_request_finding_no_idle_worker_gets_a_child_of_its_own(tmp_path):
     run_dir, config = _campaign(tmp_path, 2)
     config.write_text(SLOW)
+    _long_run(run_dir)
     out = tmp_path / "out"
     server = _serve(out, workers=1)
     (worker,) = _workers_of(server, 1)
@@ -153,19 +166,22 @@ def test_a_request_finding_no_idle_worker_gets_a_child_of_its_own(tmp_path):
         )  # fmt: skip
 
     first = client("r00")
-    deadline = time.monotonic() + 60
-    while os.readlink(f"/proc/{worker}/cwd") != str(tmp_path):  # the worker is busy
-        assert time.monotonic() < deadline and first.poll() is None
-        time.sleep(0.01)
-    second = client("r01")
-    for proc, run in ((first, "r00"), (second, "r01")):
-        stdout, stderr = proc.communicate(timeout=120)
-        assert proc.returncode == 0, stderr
-        assert stdout.startswith(f"{run}: ok")
+    _wait_busy(worker, tmp_path, first)
+    os.kill(worker, signal.SIGSTOP)  # busy until let go: r01 cannot be its
+    try:
+        second = client("r01")
+        stdout, stderr = second.communicate(timeout=120)
+    finally:
+        os.kill(worker, signal.SIGCONT)
+    assert second.returncode == 0, stderr
+    assert stdout.startswith("r01: ok")
+    stdout, stderr = first.communicate(timeout=120)
+    assert first.returncode == 0, stderr
+    assert stdout.startswith("r00: ok")
+    _stop(out, [server, worker])  # every line of the log written
     log = (out / LOG_NAME).read_text()
     assert _served_by(out) == [worker]  # r00
     assert re.search(r"served run-one \S+ \S+r01\.csv --out \S+: exit 0", log), log
-    _stop(out, [server, worker])
 
 
 def test_an_idle_server_exits_with_its_workers(tmp_path):
