@@ -169,7 +169,8 @@ def main() -> None:
         one, merge, cpu = served["run-one"], served["merge"], served_cpu["run-one"]
         print(
             f"    fork server: {len(one)} run-one served, mean {1000 * sum(one) / len(one):.1f} ms"
-            f" (CPU {1000 * sum(cpu) / len(cpu):.1f} ms) in a forked child; merge {sum(merge):.2f} s"
+            f" (CPU {1000 * sum(cpu) / len(cpu):.1f} ms) in a worker or forked child;"
+            f" merge {sum(merge):.2f} s"
         )
     else:
         print("    fork server: none served (SERVE=0, or every client fell back to run-one)")

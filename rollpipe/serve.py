@@ -228,6 +228,7 @@ class Server(ServerWorkers):
         self.sel = sel
         for _ in range(self.n_workers):
             self._spawn()
+        self.last = time.monotonic()  # idle from when it is ready, not from its start
         while True:
             self._reap()
             if self.watch_pid is not None and not alive(self.watch_pid):

@@ -278,6 +278,7 @@ class ServerWorkers:
     def _worker_ended(self, pid: int, status: int) -> None:
         """Reap worker ``pid``: its client (if it had one) gets exit 1 and a line
         saying so; a replacement is forked unless the server is stopping."""
+        self._worker_event(pid)  # a "done" it sent before it exited counts
         slot = self.workers.pop(pid)
         self.last = time.monotonic()
         with contextlib.suppress(KeyError, ValueError, OSError):

@@ -51,15 +51,16 @@ def _client(*args: str) -> list[str]:
     return [sys.executable, "-I", "-S", str(CLIENT), "--via", ROLLPIPE, *args]
 
 
-def _workers_of(server: int, n: int, within_s: float = 60.0) -> list[int]:
-    """The server's ``n`` children (its workers, none running a child per request)."""
+def _workers_of(server: int, n: int, within_s: float = 60.0, gone: int = 0) -> list[int]:
+    """The server's ``n`` children (its workers, none running a child per request),
+    once ``gone`` (a killed worker, listed until reaped) is not among them."""
     deadline = time.monotonic() + within_s
     while time.monotonic() < deadline:
         try:
             kids = Path(f"/proc/{server}/task/{server}/children").read_text().split()
         except OSError:
             kids = []
-        if len(kids) == n:
+        if len(kids) == n and str(gone) not in kids:
             return [int(k) for k in kids]
         time.sleep(0.05)
     raise AssertionError(f"the server never had {n} workers")
@@ -139,8 +140,7 @@ def test_a_worker_that_dies_is_replaced_and_its_client_gets_exit_1_and_a_line(tm
     assert client.returncode == 1
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and "worker" in lines[0] and "rerun make" in lines[0], stderr
-    (fresh,) = _workers_of(server, 1)
-    assert fresh != worker
+    (fresh,) = _workers_of(server, 1, gone=worker)
     again = subprocess.run(_client(*args), env=_env(), capture_output=True, text=True, timeout=120)
     assert again.returncode == 0, again.stderr
     assert again.stdout.startswith("r00: ok")
@@ -186,7 +186,7 @@ def test_a_request_finding_no_idle_worker_gets_a_child_of_its_own(tmp_path):
 
 def test_an_idle_server_exits_with_its_workers(tmp_path):
     out = tmp_path / "out"
-    server = _serve(out, workers=2, idle_s=1.0)
+    server = _serve(out, workers=2, idle_s=3.0)
     workers = _workers_of(server, 2)
     _assert_no_server_left(out, [server, *workers], within_s=30.0)
     assert not (out / SOCKET_NAME).exists() and not (out / PID_NAME).exists()
