@@ -34,6 +34,7 @@ import socket
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -142,7 +143,10 @@ def serve_one(ctl: socket.socket, request: dict, fds: list[int], own: list[int])
         os.chdir(request.get("cwd") or "/")
         os.environ.clear()
         os.environ.update(request.get("env") or {})
-        code = run_cli(request["argv"])
+        # the filters as they were, and "once" warnings shown again (catch_warnings
+        # resets the registries): each request warns as a fresh process would
+        with warnings.catch_warnings():
+            code = run_cli(request["argv"])
         clean = True
     except BaseException:  # noqa: BLE001 - said on the client's stderr
         with contextlib.suppress(BaseException):
