@@ -196,13 +196,16 @@ def test_an_idle_server_exits_with_its_workers(tmp_path):
 def test_make_batch_runs_every_run_one_on_makes_jobs_workers(tmp_path):
     run_dir, config = _campaign(tmp_path, 5)
     out = tmp_path / "out"
-    made = subprocess.run(
-        _make_cmd(run_dir, out, config), env=_env(), capture_output=True, text=True, timeout=300
-    )
+    cmd = [*_make_cmd(run_dir, out, config), "WARM_RUNS=2"]  # warm-up runs asked for
+    made = subprocess.run(cmd, env=_env(), capture_output=True, text=True, timeout=300)
     assert made.returncode == 0, made.stderr
     served = _served_by(out)
     # five runs on two workers (make -j 2): every run-one went to one, some took several
     assert len(served) == 5 and len(set(served)) <= 2, served
+    log = (out / LOG_NAME).read_text()
+    assert re.search(r"served merge .* --jobs 2: exit 0", log), log  # a child, on make's -j
+    # ... and not made: the workers warm up on their first runs
+    assert "no warm-up runs (2 workers" in log and "warm-up run r0" not in log, log
     assert not any(alive(p) for p in set(served))
     assert not (out / SOCKET_NAME).exists()
     direct = tmp_path / "direct"
