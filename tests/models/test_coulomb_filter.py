@@ -4,8 +4,8 @@ Known truth from two simulators: a fine-step Euler rig written here (the filter'
 model: white encoder and balance noise, a first-order forcing, Coulomb stick-slip at
 0.25 ms) and rollpipe's simulator (RK4 rig, static friction 1.2x, the sample effects with
 the balance's 45 Hz structural line), so agreement is not the estimator reproducing
-itself. The whole grid (13 cells x 10 seeds) is `make validate` (docs/VALIDATION.md);
-here its centre cell on four seeds.
+itself. The whole grid (13 cells and 3 outside them, 40 seeds each) is `make validate`
+(docs/VALIDATION.md); here its centre cell on four seeds.
 """
 
 from __future__ import annotations
