@@ -165,6 +165,7 @@ stages:
     ml: true
     ml_max_stuck: 0.5
     ml_min_duration_s: 10.0      # shortest stationary stretch [s]
+    ml_misfit_p: 0.001           # innovations whiteness p below this: estimates withheld
 
   discrepancy:
     # The loop (DOMAIN.md): replay the fuzzy model of cl_balance in an ideal rig over

@@ -48,7 +48,14 @@ import traceback
 from pathlib import Path
 
 from rollpipe.serve_client import COMMANDS, SOCKET_NAME, alive, connect
-from rollpipe.serve_io import detach, listen, read_request, reopen_stdio, send, write_pid
+from rollpipe.serve_io import (
+    adopt_client,
+    detach,
+    listen,
+    read_request,
+    send,
+    write_pid,
+)
 from rollpipe.serve_warm import warm_up, warm_up_runs
 from rollpipe.serve_workers import GRACE_S, ServerWorkers, WorkerSlot, run_cli
 from rollpipe.threads import ONE_THREAD
@@ -420,13 +427,7 @@ class Server(ServerWorkers):
             signal.signal(signal.SIGTERM, _raise_interrupt)
             signal.signal(signal.SIGINT, signal.default_int_handler)
             self._close_inherited()
-            for target, fd in enumerate(fds):
-                os.dup2(fd, target)
-                os.close(fd)
-            reopen_stdio()
-            os.chdir(request.get("cwd") or "/")
-            os.environ.clear()
-            os.environ.update(request.get("env") or {})
+            adopt_client(fds, request)
             _fork_workers()
             code = run_cli(request["argv"])
         except BaseException:  # noqa: BLE001 - said on the client's stderr

@@ -75,6 +75,18 @@ def reopen_stdio() -> None:
         setattr(sys, f"__{name}__", stream)
 
 
+def adopt_client(fds: list[int], request: dict) -> None:
+    """Take on the client's context: its stdin, stdout and stderr (``fds``, closed after
+    duplication onto 0-2), its working directory and its environment."""
+    for target, fd in enumerate(fds):
+        os.dup2(fd, target)
+        os.close(fd)
+    reopen_stdio()
+    os.chdir(request.get("cwd") or "/")
+    os.environ.clear()
+    os.environ.update(request.get("env") or {})
+
+
 def read_request(conn: socket.socket) -> tuple[dict, list[int]]:
     """One newline-ended JSON request and the file descriptors sent with it."""
     conn.settimeout(10.0)

@@ -38,7 +38,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from rollpipe.serve_io import reopen_stdio, send
+from rollpipe.serve_io import adopt_client, reopen_stdio, send
 
 #: seconds a terminated (or released) worker or child is given before it is killed
 GRACE_S = 5.0
@@ -136,13 +136,7 @@ def serve_one(ctl: socket.socket, request: dict, fds: list[int], own: list[int])
     t0 = _cpu_s()
     code, clean = 1, False
     try:
-        for target, fd in enumerate(fds[:3]):
-            os.dup2(fd, target)
-            os.close(fd)
-        reopen_stdio()
-        os.chdir(request.get("cwd") or "/")
-        os.environ.clear()
-        os.environ.update(request.get("env") or {})
+        adopt_client(fds[:3], request)
         # the filters as they were, and "once" warnings shown again (catch_warnings
         # resets the registries): each request warns as a fresh process would
         with warnings.catch_warnings():

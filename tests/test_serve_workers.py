@@ -122,6 +122,14 @@ def test_a_worker_takes_requests_in_turn_with_run_ones_output_and_exit_code(tmp_
     _stop(out, [server, worker])
 
 
+def _start_client(args: list[str], cwd: Path) -> subprocess.Popen:
+    """A client of the server, started and left running (its output piped)."""
+    return subprocess.Popen(
+        _client(*args), env=_env(), cwd=cwd, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+
+
 def test_a_worker_that_dies_is_replaced_and_its_client_gets_exit_1_and_a_line(tmp_path):
     run_dir, config = _campaign(tmp_path, 2)
     config.write_text(SLOW)
@@ -130,10 +138,7 @@ def test_a_worker_that_dies_is_replaced_and_its_client_gets_exit_1_and_a_line(tm
     server = _serve(out, workers=1)
     (worker,) = _workers_of(server, 1)
     args = ["run-one", str(config), str(run_dir / "r00.csv"), "--out", str(out)]
-    client = subprocess.Popen(
-        _client(*args), env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+    client = _start_client(args, tmp_path)
     _wait_busy(worker, tmp_path, client)
     os.kill(worker, signal.SIGKILL)
     stdout, stderr = client.communicate(timeout=60)
@@ -160,10 +165,7 @@ def test_a_request_finding_no_idle_worker_gets_a_child_of_its_own(tmp_path):
 
     def client(run: str) -> subprocess.Popen:
         args = ["run-one", str(config), str(run_dir / f"{run}.csv"), "--out", str(out)]
-        return subprocess.Popen(
-            _client(*args), env=_env(), cwd=tmp_path, stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
+        return _start_client(args, tmp_path)
 
     first = client("r00")
     _wait_busy(worker, tmp_path, first)

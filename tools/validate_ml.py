@@ -30,17 +30,20 @@ fails with probability ~0.4 %, one at 1.1 with ~4 %. (Session 5's 20 seeds had b
 D -0.05 cells at 1.44-1.50; 60 further seeds of the no-bearing one gave 1.05 and 1.01
 per 30, i.e. seeds 0-19 are a tail draw shared by the cells through common seeds.)
 
-Which seeds: 40-79 (``--first-seed 40``) since session 7. Seeds 0-39 were the grid of
-sessions 5-6, and the estimator's later rules were built looking at their failures
-(order 2 on every record: seeds 2, 5, ... of the two-real-pole cell; the finer profile
-ladder: D -0.5 seeds 14, 24, 29, 32, 36). A grid on the seeds an estimator was tuned on
-flatters it; 40-79 are held out from that work. The switch was decided before the
-estimator's results on 40-79 were seen. Every cell shares the seeds (common random
-numbers), so cells are compared on the same turbulence.
+Which seeds: 80-119 (``--first-seed 80``) since session 8. Seeds 0-39 were the grid of
+sessions 5-6 and 40-79 that of session 7, and the estimator's later rules were built
+looking at their failures (session 7, from 0-39: order 2 on every record, seeds 2, 5, ...
+of the two-real-pole cell; the finer profile ladder, D -0.5 seeds 14, 24, 29, 32, 36.
+Session 8, from 40-79: order 2 kept only within 2x order 1's K and a misfit withheld at
+whiteness p < 0.001, 20 s seed 51; the profile's confidence set read as one interval or
+two islands, D -0.5 seeds 40-54, with the scoring converged on the Newton decrement).
+A grid on the seeds an estimator was tuned on flatters it; each switch was decided, and
+committed, before the estimator's results on the new seeds were seen. Every cell shares
+the seeds (common random numbers), so cells are compared on the same turbulence.
 
 Usage::
 
-    python tools/validate_ml.py [--seeds 40] [--first-seed 40] [--jobs 2] [--out docs/VALIDATION.md]
+    python tools/validate_ml.py [--seeds 40] [--first-seed 80] [--jobs 2] [--out docs/VALIDATION.md]
 """
 
 from __future__ import annotations
@@ -379,7 +382,7 @@ def write_report(
         "coverage 88-98 %; the sign right on every run whose interval excludes 0.",
         "CRB: Whittle's bound of the true model at the truth (with a bearing, its",
         "self-consistent statistical linearisation: `cramer_rao`'s docstring).",
-        "Not fitted: `ml_status` other than ok (not_identifiable, with the reason).",
+        "Not fitted: `ml_status` other than ok (not_identifiable or misfit, with the reason).",
         "",
         "| cell | runs (ok) | stuck | median D/D_true | mean D/D_true | RMS(D) | CRB(D) | RMS/CRB | cover D |"
         " median K/K_true | RMS(K)/CRB | cover K | LS median D/D_true | LS median K/K_true |"
@@ -472,7 +475,7 @@ def _figure(sums: list[dict], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=40)
-    ap.add_argument("--first-seed", type=int, default=40, help="seeds first-seed.. (docstring)")
+    ap.add_argument("--first-seed", type=int, default=80, help="seeds first-seed.. (docstring)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)

@@ -50,17 +50,20 @@ from scipy import linalg, signal, stats
 
 from rollpipe.errors import NotFittedError
 from rollpipe.models._coulomb_kernel import SQRT_2_PI, _kernel
+from rollpipe.models.frequency_profile import (
+    CHI2_1_95,
+    Z_95,
+    breadth_se,
+    inside,
+    profile_frequency,
+)
 from rollpipe.models.innovation_scoring import scoring
 from rollpipe.models.linear_ml import LinearRollML, RigConstants
 
-#: 5 % critical value of chi-square with one degree of freedom
-CHI2_1_95 = 3.841
 #: 1 % critical value of chi-square with one degree of freedom
 CHI2_1_99 = 6.635
-#: the roll frequency's profile points, as multiples of the optimum's. Halved and doubled
-#: alone missed optima on a wrong branch at 1.5-1.7x the true frequency (K 2.2-3x; 5 of 33
-#: fitted D -0.5 runs, docs/VALIDATION.md): the halved point fell at 0.74-0.87x the truth
-PROFILE_SCALES = (0.5, 0.6, 0.75, 1.33, 1.67, 2.0)
+#: order 2 is kept only where its K is within this factor of order 1's
+ORDER2_MAX_K_RATIO = 2.0
 
 
 def vibration_line(dt_s: float, cl: NDArray, above_hz: float) -> tuple[float, float, float] | None:
@@ -322,43 +325,33 @@ class CoulombFilterML:
             run2 = objective(2)
             fit2 = best(run2, starts2)
             self.order_lr_ = 2.0 * (fit[1] - fit2[1]) if fit2 is not None else math.nan
-            if fit2 is not None and self.order_lr_ > CHI2_1_99:
+            # and not absurd against order 1: a runaway order-2 optimum (K 8.2x, D 20x,
+            # innovations far from white, seed 51 of the session-7 grid) passed the LR test
+            self.order2_k_ratio_ = math.exp(2.0 * (fit2[0][0] - fit[0][0])) if fit2 else math.nan
+            if (
+                fit2 is not None
+                and self.order_lr_ > CHI2_1_99
+                and 1.0 / ORDER2_MAX_K_RATIO < self.order2_k_ratio_ < ORDER2_MAX_K_RATIO
+            ):
                 order, run, fit = 2, run2, fit2
         self.forcing_order_ = order
         z, f0, info, converged = fit
+        # global identifiability of the roll frequency (frequency_profile): a second
+        # optimum the record cannot tell from this one, or a likelihood merely broad
+        prof = profile_frequency(run, fit)
+        z, f0, info, converged = prof.z, prof.nll, prof.info, prof.converged
+        self.exchange_lr_, self.profile_interval_ = prof.lr_min, prof.interval
         K_best = math.exp(2.0 * z[0]) / rig.alpha
-        # global identifiability of the roll frequency: a heavily damped roll mode is
-        # nearly a pair of real poles, which the forcing's pole can trade places with (the
-        # product |G|^2 S_w is what the record holds), and the likelihood may then have
-        # its optimum at the wrong one. The profile likelihood at the roll frequency
-        # scaled by PROFILE_SCALES (0.5 to 2; the rest refitted): where any is within the
-        # 5 % likelihood-ratio bound of the optimum, the stiffness is ambiguous
-        # (a profile point better than the optimum is a better optimum: refitted from
-        # there, and the profile taken again around it)
         self.exchanged_ = None
-        for _ in range(3):
-            self.exchange_lr_ = math.inf
-            better = None
-            for scale in PROFILE_SCALES:
-                z0 = z.copy()
-                z0[0] += math.log(scale)
-                zp, fp, _, _ = scoring(run, z0, iterations=10, fixed=(0,))
-                lr = 2.0 * (fp - f0)
-                if lr < 0 and (better is None or fp < better[1]):
-                    better = (zp, fp)
-                if lr < self.exchange_lr_:
-                    self.exchange_lr_ = lr
-                    self.exchanged_ = (K_best, K_best * scale * scale) if lr < CHI2_1_95 else None
-                    self.ambiguity_ = (
-                        f"the roll frequency's profile likelihood does not exclude K "
-                        f"{K_best * scale * scale:.4g} beside {K_best:.4g} (likelihood ratio "
-                        f"{lr:.1f} < {CHI2_1_95}: a heavily damped roll mode and the "
-                        "forcing's pole trade places)"
-                    )
-            if better is None:
-                break
-            z, f0, info, converged = scoring(run, better[0])
-            K_best = math.exp(2.0 * z[0]) / rig.alpha
+        if prof.island is not None:
+            s_i, lr, _ = prof.island
+            self.exchanged_ = (K_best, K_best * math.exp(2.0 * s_i))
+            self.ambiguity_ = (
+                f"the roll frequency's 95 % profile-likelihood set has two islands: K "
+                f"{self.exchanged_[1]:.4g} beside {K_best:.4g} (likelihood ratio {lr:.1f} "
+                f"< {CHI2_1_95}, a point outside the bound between: a heavily damped roll "
+                "mode and the forcing's pole trade places)"
+            )
         # a resonant second-order forcing and the roll mode enter the motion only through
         # the product of their spectra: exchanged, they fit exactly as well without a
         # bearing (with one, its feedback picked the wrong one on 2 of 4 seeds with
@@ -391,8 +384,15 @@ class CoulombFilterML:
         jac[1, 0] = jac[1, 1] = D
         cov = jac @ cov_z @ jac.T
         self.stiffness_, self.damping_ = float(K), float(D)
-        self.stiffness_se_ = float(math.sqrt(max(cov[0, 0], 0.0)))
-        self.damping_se_ = float(math.sqrt(max(cov[1, 1], 0.0)))
+        # the breadth the profile found (frequency_profile): K's profile interval, and D's
+        # lower bound from the in-bound ladder points
+        lo, hi = prof.interval
+        k_wide = K * (math.exp(2.0 * hi) - math.exp(2.0 * lo)) / (2.0 * Z_95)
+        d_in = [float(state_space(zi, order, vib, rig, cv)[-3]) for zi in inside(prof.points)]
+        k_fisher = math.sqrt(max(cov[0, 0], 0.0))
+        self.stiffness_se_ = float(max(k_fisher, k_wide))
+        self.damping_se_ = float(max(math.sqrt(max(cov[1, 1], 0.0)), breadth_se(d_in, D)))
+        self.profile_widened_ = bool(k_wide > k_fisher)
         self.z_, self.nll_, self.converged_ = z, f0, converged
         nf = 1 if order == 1 else 2
         self.vibration_ = (

@@ -14,27 +14,37 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-6, fixed: tuple = ()):
+def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-3, fixed: tuple = ()):
     """Fisher scoring on the innovations likelihood (Maine & Iliff's filter-error
     Gauss-Newton with the covariance terms): per iteration one filter pass per
     parameter for forward-difference sensitivities of the innovations ``v`` and their
     covariances ``S``; information ``sum dv' S^-1 dv + tr(S^-1 dS S^-1 dS) / 2``,
     gradient from the same sensitivities; Levenberg-Marquardt damping, a step kept
     only where the likelihood falls; the parameters ``fixed`` (indices) stay at ``z0``
-    (a profile likelihood). Returns (z, nll, information of the free ones, converged)."""
+    (a profile likelihood). Converged where the Newton decrement ``g' F^-1 g / 2`` (the
+    nll still to gain, to second order) is below ``tol`` in nll units, or where a
+    near-Newton step gained less than ``tol``: a likelihood ratio is read to ~0.01 (a stop
+    on the relative change of a nll of ~1e5 left profile points 0.1-1 nll short, and a
+    broad likelihood looked like several optima).
+    Returns (z, nll, information of the free ones, converged)."""
     z = np.asarray(z0, dtype=float).copy()
     free = np.array([i for i in range(z.size) if i not in fixed])
     f, v, sv = run(z)
     lam = 1e-3
     converged = False
-    info = np.eye(z.size)
+    grad, info = information(run, z, v, sv, free)
     for _ in range(iterations):
-        grad, info = information(run, z, v, sv, free)
         if not (np.all(np.isfinite(grad)) and np.all(np.isfinite(info))):
             break  # a sensitivity left the model's domain: not converged here
+        decrement = 0.5 * float(grad @ np.linalg.pinv(info, hermitian=True) @ grad)
+        if decrement < tol:
+            converged = True
+            break
         step = None
         for _ in range(12):
-            M = info + lam * np.diag(np.diag(info))
+            # Marquardt's scaling, floored: a parameter gone flat (a log scale run to its
+            # boundary, its sensitivities 0) made M singular and stopped every search
+            M = info + lam * np.diag(np.diag(info) + 1e-9 * float(np.max(np.diag(info))))
             try:
                 cand = z.copy()
                 cand[free] -= np.linalg.solve(M, grad)
@@ -47,16 +57,25 @@ def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-6, fixed: tu
                 break
             lam *= 10.0
         if step is None:
-            converged = bool(np.sqrt(grad @ np.linalg.pinv(info) @ grad) < 1e-2)
+            # no step lowers the nll: round-off in the sensitivities near the optimum (then
+            # within 0.01 of it) or a boundary of the model's domain
+            converged = decrement < 10.0 * tol
             break
-        dz = step - z
         improvement = f - fc_
         z, f, v, sv = step, fc_, vc, sc
-        lam = max(lam / 10.0, 1e-6)
-        if improvement < tol * max(1.0, abs(f)) or float(np.max(np.abs(dz))) < 1e-5:
+        grad, info = information(run, z, v, sv, free)
+        # a parameter at a boundary of its log scale (a noise or a damping going to 0):
+        # the decrement there stays put while the gain left goes to 0, so a near-Newton
+        # step (small damping) that gained less than tol also ends the search
+        if improvement < tol and lam <= 1e-2:
             converged = True
             break
-    grad, info = information(run, z, v, sv, free)
+        lam = max(lam / 10.0, 1e-6)
+    else:
+        if np.all(np.isfinite(grad)) and np.all(np.isfinite(info)):
+            # out of iterations: converged where within 10 tol of the optimum
+            decrement = 0.5 * float(grad @ np.linalg.pinv(info, hermitian=True) @ grad)
+            converged = decrement < 10.0 * tol
     return z, f, info, converged
 
 

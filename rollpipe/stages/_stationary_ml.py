@@ -23,8 +23,9 @@ Scalars (docs/OUTPUT_FORMAT.md, classify):
   friction stage), ``ml_binding_gap`` (NaN: kept for the indirect inference of 0.4.0),
   ``ml_status``: ``ok``, ``not_identifiable: ...`` (the bearing stuck more than
   ``ml_max_stuck`` of the time: the motion then says little about the aerodynamics; or a
-  resonant forcing, whose resonance and the roll mode can be exchanged) or
-  ``not computed: ...`` (why).
+  resonant forcing, whose resonance and the roll mode can be exchanged),
+  ``misfit: ...`` (the innovations' whiteness p below ``ml_misfit_p``: estimates withheld,
+  diagnostics kept) or ``not computed: ...`` (why).
 """
 
 from __future__ import annotations
@@ -42,6 +43,10 @@ from rollpipe.models.linear_ml import RigConstants
 from rollpipe.physics.stats import mad_scale
 from rollpipe.stages.handoffs import BearingTorque
 
+#: innovations whiteness p-value below which a fit is withheld as a misfit (decided
+#: before the session-8 grid: on seeds 40-79 only the runaway fit and one of a forcing
+#: outside the model were below it, of 506 fitted)
+MISFIT_P = 1e-3
 RIG_KEYS = ("ixx_kgm2", "qbar_pa", "area_m2", "span_m", "velocity_mps")
 NAN_SCALARS = {
     "damping_ml": math.nan,
@@ -74,6 +79,7 @@ def stationary_ml(
     bearing: BearingTorque | None,
     max_stuck: float,
     min_duration_s: float,
+    misfit_p: float = MISFIT_P,
 ) -> dict[str, Any]:
     """The ``*_ml`` scalars of one stationary stable run (module doc)."""
     out: dict[str, Any] = dict(NAN_SCALARS)
@@ -128,6 +134,14 @@ def stationary_ml(
     out.update(ml.summary())
     if not ml.converged_:
         return _withheld(out, "not computed: the filter's likelihood did not converge")
+    # a misfit is said, not hidden: innovations this far from white mean the model misses
+    # what drives the record (a runaway order-2 optimum, K 8.2x, had p 0 and status ok)
+    if ml.whiteness_p_ < misfit_p:
+        return _withheld(
+            out,
+            f"misfit: the filter's innovations are not white (Ljung-Box p "
+            f"{ml.whiteness_p_:.2g} < {misfit_p:g}): the linear rig model misses something",
+        )
     # two stiffnesses the record cannot tell apart (CoulombFilterML.exchanged_)
     if ml.exchanged_ is not None:
         return _withheld(out, f"not_identifiable: {ml.ambiguity_}")

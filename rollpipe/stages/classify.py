@@ -136,6 +136,9 @@ class ClassifyConfig:
     ml_min_duration_s: float = option(
         10.0, lo=1.0, doc="shortest stationary stretch for the maximum likelihood [s]"
     )
+    ml_misfit_p: float = option(
+        1e-3, lo=0.0, hi=1.0, doc="innovations whiteness p below this: estimates withheld"
+    )
 
 
 def _column(frame: pd.DataFrame, name: str) -> np.ndarray | None:
@@ -182,6 +185,7 @@ def run(
             upstream.get(BearingTorque) if upstream is not None else None,
             cfg.ml_max_stuck,
             cfg.ml_min_duration_s,
+            cfg.ml_misfit_p,
         )
     out = frame.copy()
     out["wing_drop_event"] = d.event

@@ -134,14 +134,29 @@ def test_damping_with_the_sample_bearing(centre_runs):
 
 
 @pytest.mark.slow
-def test_a_heavily_damped_mode_trading_places_is_said():
-    """The grid's D -0.5 cell, seed 10: the likelihood's first optimum sits at K 0.061
-    (truth 0.0125), D -1.17, innovations white. The roll frequency's profile finds a
-    better optimum near the truth and cannot exclude the other within the 5 % bound: the
-    status says so instead of a confident wrong number."""
+def test_a_broad_likelihood_is_fitted_with_its_breadth_in_the_interval():
+    """The grid's D -0.5 cell, seed 10: the first optimum sits at K 0.061 (truth 0.0125).
+    The roll frequency's profile finds a better optimum near the truth; its 95 % set is one
+    wide interval (a heavily damped mode: the likelihood is broad, not two-peaked), so the
+    run is fitted and K's SE is the profile interval's, wider than Cramer-Rao's, covering
+    the truth. (Session 7 refused this run: any ladder point within the bound counted as a
+    second optimum, which refused 27 of the cell's 40 runs.)"""
     cell = next(c for c in validate_ml.CELLS if c.name == "D -0.5")
     row = validate_ml.one((cell, 10))
-    assert row["status"].startswith("not_identifiable: the roll frequency's profile")
+    assert row["status"] == "ok", row["status"]
+    assert abs(row["K"] - cell.stiffness) < 1.96 * row["K_se"]
+    assert abs(row["D"] - cell.damping) < 1.96 * row["D_se"]
+    assert row["K"] < 2.5 * cell.stiffness  # not the first optimum's 4.9x
+
+
+def test_two_islands_in_the_profile_are_not_identifiable():
+    """D -0.5, seed 43: the 95 % profile set of the roll frequency has a second island at
+    ~4.8x K, with a point outside the bound between: the record cannot tell them apart,
+    and the status says so with both stiffnesses instead of picking one."""
+    cell = next(c for c in validate_ml.CELLS if c.name == "D -0.5")
+    row = validate_ml.one((cell, 43))
+    assert row["status"].startswith("not_identifiable: the roll frequency's 95 % profile")
+    assert math.isnan(row["K"]) and math.isnan(row["D"])
 
 
 def test_exchanging_roll_mode_and_forcing_leaves_the_record_unchanged():

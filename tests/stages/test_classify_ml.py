@@ -15,7 +15,7 @@ import pandas as pd
 import yaml
 
 from rollpipe.io.runfile import read_run
-from rollpipe.stages import classify, friction, ingest
+from rollpipe.stages import _stationary_ml, classify, friction, ingest
 from rollpipe.stages._stationary_ml import evidence, stationary_ml
 from rollpipe.stages.handoffs import BearingTorque
 from tests.stages._chain_runs import after
@@ -24,11 +24,11 @@ SAMPLES = Path(__file__).resolve().parents[2] / "sample_runs"
 CFG = classify.ClassifyConfig()
 
 
-def _chain(run_id: str):
+def _chain(run_id: str, cfg: classify.ClassifyConfig = CFG):
     run = read_run(str(SAMPLES / f"{run_id}.csv"))
     ing = ingest.run(run.frame, run.meta, ingest.IngestConfig())
     fr = friction.run(ing.frame, run.meta, friction.FrictionConfig(), after(ingest=ing))
-    res = classify.run(fr.frame, run.meta, CFG, after(ingest=ing, friction=fr))
+    res = classify.run(fr.frame, run.meta, cfg, after(ingest=ing, friction=fr))
     truth = yaml.safe_load((SAMPLES / f"{run_id}.truth.yaml").read_text())
     return res.scalars, truth
 
@@ -46,6 +46,28 @@ def test_the_stable_sample_run_gets_its_aerodynamic_damping():
     k_true = -truth["totals"]["dcl_dphi_total_median"]
     assert abs(s["stiffness_ml"] - k_true) < 2.5 * s["stiffness_ml_se"]
     assert "bearing" in s["verdict_evidence"] and "filter-error" in s["verdict_evidence"]
+
+
+def test_a_misfit_withholds_the_estimates_and_keeps_the_diagnostics(monkeypatch):
+    """Innovations whose whiteness p is below ``ml_misfit_p``: the run's estimates are
+    withheld, the status says misfit with the p-value, and the diagnostics (fit p, order)
+    stay. The filter's fit is the real one; only its whiteness p is set below the bound
+    (a record the model misses, such as a forcing outside it, takes a grid run to make)."""
+    real = _stationary_ml.CoulombFilterML
+
+    class Misfit(real):
+        def fit(self, *args, **kwargs):
+            out = super().fit(*args, **kwargs)
+            out.whiteness_p_ = 2e-4
+            return out
+
+    monkeypatch.setattr(_stationary_ml, "CoulombFilterML", Misfit)
+    s, _ = _chain("ftr_stable_a6")
+    assert s["ml_status"].startswith("misfit: the filter's innovations are not white"), s
+    assert "p 0.0002 < 0.001" in s["ml_status"]
+    assert math.isnan(s["damping_ml"]) and math.isnan(s["stiffness_ml_se"])
+    assert s["ml_fit_p"] == 2e-4 and s["forcing_order"] in (1, 2)
+    assert "maximum likelihood misfit" in s["verdict_evidence"]
 
 
 def test_a_stuck_bearing_is_not_identifiable():
