@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import json
 import math
 import multiprocessing as mp
 import sys
@@ -299,13 +300,32 @@ def one(args: tuple[Cell, int]) -> dict:
 
 
 def run_grid(
-    cells: list[Cell], seeds: int, jobs: int, progress: bool = True, first_seed: int = 0
+    cells: list[Cell],
+    seeds: int,
+    jobs: int,
+    progress: bool = True,
+    first_seed: int = 0,
+    journal: Path | None = None,
 ) -> list[dict]:
+    """Every (cell, seed) run; with a ``journal`` (JSON lines), each row is appended as it
+    comes (to look at a grid under way) and rows already there are not run again."""
     tasks = [(c, s) for c in cells for s in range(first_seed, first_seed + seeds)]
     out = []
+    if journal is not None and journal.exists():
+        keys = {(c.name, s) for c, s in tasks}
+        out = [
+            r
+            for r in map(json.loads, journal.read_text().splitlines())
+            if (r["cell"], r["seed"]) in keys
+        ]
+        done = {(r["cell"], r["seed"]) for r in out}
+        tasks = [(c, s) for c, s in tasks if (c.name, s) not in done]
     with mp.get_context("spawn").Pool(jobs) as pool:
         for i, row in enumerate(pool.imap_unordered(one, tasks), 1):
             out.append(row)
+            if journal is not None:
+                with journal.open("a") as fh:
+                    fh.write(json.dumps(row, default=float) + "\n")
             if progress:
                 print(f"\r{i}/{len(tasks)} runs", end="", file=sys.stderr, flush=True)
     if progress:
@@ -479,13 +499,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)
-    rows = run_grid(CELLS + OUTSIDE, args.seeds, args.jobs, first_seed=args.first_seed)
+    journal = args.out.with_name("validation_ml_runs.partial.jsonl")
+    rows = run_grid(
+        CELLS + OUTSIDE, args.seeds, args.jobs, first_seed=args.first_seed, journal=journal
+    )
     cmd = (
         f"python tools/validate_ml.py --seeds {args.seeds} --first-seed {args.first_seed} "
         f"--jobs {args.jobs}"
     )
     figure = args.out.with_name("validation_ml.png")
     print(write_report(rows, CELLS, args.out, figure, cmd, OUTSIDE))
+    journal.unlink(missing_ok=True)  # the report holds every row now
     return 0
 
 
