@@ -138,7 +138,7 @@ $(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(CONFIG) $(RUN_LOG) | $(SERVER)
 
 # the recovery grid of the turbulence-driven damping (issue 11): docs/VALIDATION.md
 validate: $(STAMP)
-	$(BIN)/python tools/validate_ml.py --seeds 40 --first-seed 80 --jobs 2
+	$(BIN)/python tools/validate_ml.py --seeds 80 --first-seed 120 --jobs 2
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

@@ -22,7 +22,7 @@ linearisation), 95 % interval coverage, the sign. Cells outside the issue's grid
 bearing stuck more than 10 % of the time; a resonant forcing) are shown apart and not
 pooled.
 
-Seeds: 40 per cell (``make validate``). The RMS-over-bound criterion (<= 1.3) is itself
+Seeds: 80 per cell (``make validate``; 40 until session 8). The RMS-over-bound criterion (<= 1.3) is itself
 an estimate: over n seeds its relative standard error is about ``1 / sqrt(2 n)``, 0.16
 at 20 seeds, so an efficient estimator (true ratio 1.0) fails a cell about 3 % of the
 time and one of 13 cells about a third of the time. At 40 seeds (0.11) a cell at 1.0
@@ -30,20 +30,31 @@ fails with probability ~0.4 %, one at 1.1 with ~4 %. (Session 5's 20 seeds had b
 D -0.05 cells at 1.44-1.50; 60 further seeds of the no-bearing one gave 1.05 and 1.01
 per 30, i.e. seeds 0-19 are a tail draw shared by the cells through common seeds.)
 
-Which seeds: 80-119 (``--first-seed 80``) since session 8. Seeds 0-39 were the grid of
-sessions 5-6 and 40-79 that of session 7, and the estimator's later rules were built
-looking at their failures (session 7, from 0-39: order 2 on every record, seeds 2, 5, ...
-of the two-real-pole cell; the finer profile ladder, D -0.5 seeds 14, 24, 29, 32, 36.
-Session 8, from 40-79: order 2 kept only within 2x order 1's K and a misfit withheld at
-whiteness p < 0.001, 20 s seed 51; the profile's confidence set read as one interval or
-two islands, D -0.5 seeds 40-54, with the scoring converged on the Newton decrement).
-A grid on the seeds an estimator was tuned on flatters it; each switch was decided, and
-committed, before the estimator's results on the new seeds were seen. Every cell shares
-the seeds (common random numbers), so cells are compared on the same turbulence.
+Which seeds: 120-199 (``--seeds 80 --first-seed 120``) from session 9 on, decided in
+session 8 before any result on them. Seeds 0-39 were the grid of sessions 5-6, 40-79
+that of session 7 and 80-119 that of session 8, and the estimator's later rules were
+built looking at their failures (session 7, from 0-39: order 2 on every record, seeds 2,
+5, ... of the two-real-pole cell; the finer profile ladder, D -0.5 seeds 14, 24, 29, 32,
+36. Session 8, from 40-79: order 2 kept only within 2x order 1's K and a misfit withheld
+at whiteness p < 0.001, 20 s seed 51; the profile's confidence set read as one interval
+or two islands, D -0.5 seeds 40-54, with the scoring converged on the Newton decrement.
+From 80-119: the profile's width used only where a ladder point is within the bound, the
+pooled K coverage having come out at 98.4 %). A grid on the seeds an estimator was tuned
+on flatters it; each switch was decided, and committed, before the estimator's results
+on the new seeds were seen.
+
+Why 80 seeds: the cells share the seeds (common random numbers, so that cells are
+compared on the same turbulence), so one seed set shifts every cell's median together:
+the same estimator gave the centre cell a median D/D_true of 1.015 on seeds 40-79 and
+0.934 on 80-119, and seeds 0-39 ran high. At 40 seeds the median's own sampling error
+(~1.25 sigma / sqrt(n)) is 0.034 in the centre cell and 0.067 in D -0.5 (sigma 0.33 of
+the truth), against the criterion's 0.10: an unbiased estimator fails D -0.5 about one
+time in seven. 80 seeds halve the variance of every cell's median and of the seed set's
+shared shift.
 
 Usage::
 
-    python tools/validate_ml.py [--seeds 40] [--first-seed 80] [--jobs 2] [--out docs/VALIDATION.md]
+    python tools/validate_ml.py [--seeds 80] [--first-seed 120] [--jobs 2] [--out docs/VALIDATION.md]
 """
 
 from __future__ import annotations
@@ -494,8 +505,8 @@ def _figure(sums: list[dict], path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, default=40)
-    ap.add_argument("--first-seed", type=int, default=80, help="seeds first-seed.. (docstring)")
+    ap.add_argument("--seeds", type=int, default=80)
+    ap.add_argument("--first-seed", type=int, default=120, help="seeds first-seed.. (docstring)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)

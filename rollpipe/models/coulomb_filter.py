@@ -386,9 +386,13 @@ class CoulombFilterML:
         self.stiffness_, self.damping_ = float(K), float(D)
         # the breadth the profile found (frequency_profile): K's profile interval, and D's
         # lower bound from the in-bound ladder points
+        # lower bound; only where a ladder point is within the bound (a broad likelihood):
+        # elsewhere the interpolation reaches far out of the quadratic region and widened
+        # K's SE ~40 % beyond what the errors were (K coverage 98.4 %, session 8)
+        in_bound = inside(prof.points)
         lo, hi = prof.interval
-        k_wide = K * (math.exp(2.0 * hi) - math.exp(2.0 * lo)) / (2.0 * Z_95)
-        d_in = [float(state_space(zi, order, vib, rig, cv)[-3]) for zi in inside(prof.points)]
+        k_wide = K * (math.exp(2.0 * hi) - math.exp(2.0 * lo)) / (2.0 * Z_95) if in_bound else 0.0
+        d_in = [float(state_space(zi, order, vib, rig, cv)[-3]) for zi in in_bound]
         k_fisher = math.sqrt(max(cov[0, 0], 0.0))
         self.stiffness_se_ = float(max(k_fisher, k_wide))
         self.damping_se_ = float(max(math.sqrt(max(cov[1, 1], 0.0)), breadth_se(d_in, D)))

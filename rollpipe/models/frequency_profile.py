@@ -11,13 +11,18 @@ of the log roll frequency ``z[0]`` (the rest refitted) at the optimum's frequenc
 - the set *disconnected* (walking out from the optimum, a point within the bound beyond
   one outside it): two islands, two stiffnesses the record cannot tell apart, and the run
   is ``not_identifiable``;
-- the set one interval, however wide: the run is fitted, and the breadth goes into the
-  interval. K's 95 % profile-likelihood interval is read off the ladder (the signed root
+- the set one interval with a ladder point inside it (a broad likelihood): the run is
+  fitted, and the breadth goes into the interval. K's 95 % profile-likelihood interval is
+  read off the ladder (the signed root
   of the likelihood ratio interpolated linearly in the log frequency, the bound where it
   crosses 1.96; where the ladder ends inside the bound, its end); its half-width over 1.96
   is K's standard error where it exceeds Cramer-Rao's. Every parameter vector inside the
   bound lies inside each parameter's profile interval, so the largest deviation of D over
-  the in-bound ladder points, over 1.96, is a lower bound on D's; the same rule.
+  the in-bound ladder points, over 1.96, is a lower bound on D's; the same rule. With no
+  ladder point in the bound the interval is Cramer-Rao's: the interpolation then spans the
+  ladder's first step (x0.75 or x1.33 in frequency, 10 SE and more on most records), far
+  out of the quadratic region, and widened K's SE ~40 % beyond the errors (session 8's
+  grid: K coverage 98.4 %).
 
 Why not a count of in-bound points: session 7 refused a run wherever a ladder point was
 within the bound, and on a merely broad likelihood (a short record, a heavily damped mode)
