@@ -56,7 +56,7 @@ def load_kernels() -> None:
     the compiled code from its cache here, not in each child."""
     import numpy as np
 
-    from rollpipe.models._coulomb_kernel import _kernel
+    from rollpipe.models._coulomb_kernel import NO_AERO, _kernel
 
     n, ns = 4, 2
     y = np.zeros(n)
@@ -65,7 +65,7 @@ def load_kernels() -> None:
     out_v, out_s = np.zeros((n, 2)), np.ones((n, 3))
     # the argument types of CoulombFilterML's call (coulomb_filter.py)
     _kernel()(y, y, eye, eye * 1e-3, h_map, 1.0, 1.0, np.zeros(ns), eye, 1, 0.01, 1, 0.5, 0,
-              out_v, out_s)  # fmt: skip
+              out_v, out_s, *NO_AERO)  # fmt: skip
 
 
 def draw_a_figure() -> None:

@@ -1,6 +1,11 @@
 """The compiled filter of :mod:`rollpipe.models.coulomb_filter` (numba, built at first use).
 
 Kept apart so that the estimator's module stays readable; see its docstring for the model.
+The same kernel carries a tabulated nonlinear aerodynamic moment ``T(phi, p)`` for
+:mod:`rollpipe.models.fuzzy_filter` (the extended Kalman filter of issue 12): a third
+operator in the split step, ``p += h ga (T + c0)`` with its Jacobian on the covariance,
+and ``T + c0`` with its gradient in the balance's prediction. ``ga = 0`` (:data:`NO_AERO`)
+is the linear filter, to the bit.
 """
 
 from __future__ import annotations
@@ -14,16 +19,32 @@ SQRT2 = math.sqrt(2.0)
 SQRT_2_PI = math.sqrt(2.0 / math.pi)
 
 
+def _bilinear_py(tab, grid, phi, p):  # pragma: no cover - compiled by numba
+    """``tab`` at ``(phi, p)``, bilinear on the grid ``(phi0, dphi, p0, dp)``, clamped."""
+    u = min(max((phi - grid[0]) / grid[1], 0.0), tab.shape[0] - 1.000001)
+    v = min(max((p - grid[2]) / grid[3], 0.0), tab.shape[1] - 1.000001)
+    i = int(u)
+    j = int(v)
+    fu = u - i
+    fv = v - j
+    a = tab[i, j] * (1.0 - fv) + tab[i, j + 1] * fv
+    b = tab[i + 1, j] * (1.0 - fv) + tab[i + 1, j + 1] * fv
+    return a * (1.0 - fu) + b * fu
+
+
 def _filter_py(  # pragma: no cover - compiled by numba (see _kernel)
-    y1, y2, Phi, Q, H, r1, r2, x0, P0, nsub, h, ip, fc, nskip, out_v, out_s
-):
+    y1, y2, Phi, Q, H, r1, r2, x0, P0, nsub, h, ip, fc, nskip, out_v, out_s,
+    tab, tab_phi, tab_p, grid, ga, c0,
+):  # fmt: skip
     """Innovations negative log-likelihood (module doc).
 
-    Between samples ``nsub`` steps of: the bearing (its expected torque over ``h`` on the
-    rate's mean, its slope on the covariance), then the linear part exactly (``Phi``,
-    ``Q`` for one step ``h``). ``H`` (2, n) maps the states to (encoder, balance). Writes
-    the innovations into ``out_v`` (n_samples, 2) and their covariances ``(S00, S01,
-    S11)`` into ``out_s`` (n_samples, 3).
+    Between samples ``nsub`` steps of: the aerodynamic table where ``ga != 0`` (``p +=
+    h ga (T(phi, p) + c0)``, the covariance through its Jacobian ``T_phi, T_p``), the
+    bearing (its expected torque over ``h`` on the rate's mean, its slope on the
+    covariance), then the linear part exactly (``Phi``, ``Q`` for one step ``h``). ``H``
+    (2, n) maps the states to (encoder, balance); the balance also reads ``T + c0``
+    (linearised at the prediction). Writes the innovations into ``out_v`` (n_samples, 2)
+    and their covariances ``(S00, S01, S11)`` into ``out_s`` (n_samples, 3).
     """
     n = y1.size
     ns = x0.size
@@ -33,10 +54,24 @@ def _filter_py(  # pragma: no cover - compiled by numba (see _kernel)
     xn = np.zeros(ns)
     ph0 = np.zeros(ns)
     ph1 = np.zeros(ns)
+    h1 = np.zeros(ns)
     nll = 0.0
     for k in range(n):
         if k > 0:
             for _ in range(nsub):
+                if ga != 0.0:
+                    g0 = h * ga * _bilinear(tab_phi, grid, x[0], x[ip])
+                    g1 = h * ga * _bilinear(tab_p, grid, x[0], x[ip])
+                    x[ip] += h * ga * (_bilinear(tab, grid, x[0], x[ip]) + c0)
+                    # P <- G P G', G = I + e_ip (g0 e_0 + g1 e_ip)'
+                    for i in range(ns):
+                        xn[i] = P[ip, i] + g0 * P[0, i] + g1 * P[ip, i]
+                    for i in range(ns):
+                        P[ip, i] = xn[i]
+                    for i in range(ns):
+                        xn[i] = P[i, ip] + g0 * P[i, 0] + g1 * P[i, ip]
+                    for i in range(ns):
+                        P[i, ip] = xn[i]
                 if fc > 0.0:
                     s = math.sqrt(max(P[ip, ip], 1e-30))
                     u = x[ip] / (SQRT2 * s)
@@ -71,11 +106,17 @@ def _filter_py(  # pragma: no cover - compiled by numba (see _kernel)
         m0 = 0.0
         m1 = 0.0
         for i in range(ns):
+            h1[i] = H[1, i]
+        if ga != 0.0:
+            m1 += _bilinear(tab, grid, x[0], x[ip]) + c0
+            h1[0] += _bilinear(tab_phi, grid, x[0], x[ip])
+            h1[ip] += _bilinear(tab_p, grid, x[0], x[ip])
+        for i in range(ns):
             a0 = 0.0
             a1 = 0.0
             for j in range(ns):
                 a0 += P[i, j] * H[0, j]
-                a1 += P[i, j] * H[1, j]
+                a1 += P[i, j] * h1[j]
             ph0[i] = a0
             ph1[i] = a1
             m0 += H[0, i] * x[i]
@@ -86,7 +127,7 @@ def _filter_py(  # pragma: no cover - compiled by numba (see _kernel)
         for i in range(ns):
             s00 += H[0, i] * ph0[i]
             s01 += H[0, i] * ph1[i]
-            s11 += H[1, i] * ph1[i]
+            s11 += h1[i] * ph1[i]
         det = s00 * s11 - s01 * s01
         if not (det > 0.0) or not (s00 > 0.0):
             return 1e300
@@ -117,6 +158,17 @@ def _filter_py(  # pragma: no cover - compiled by numba (see _kernel)
 
 
 _KERNEL: list[Any] = []
+_bilinear = _bilinear_py
+
+#: the kernel's last six arguments for the linear filter: no aerodynamic table
+NO_AERO = (
+    np.zeros((2, 2)),
+    np.zeros((2, 2)),
+    np.zeros((2, 2)),
+    np.array([0.0, 1.0, 0.0, 1.0]),
+    0.0,
+    0.0,
+)
 
 
 def _kernel() -> Any:
@@ -124,5 +176,7 @@ def _kernel() -> Any:
     if not _KERNEL:
         from numba import njit
 
+        global _bilinear  # the kernel calls the compiled one
+        _bilinear = njit(inline="always")(_bilinear_py)
         _KERNEL.append(njit(cache=True)(_filter_py))
     return _KERNEL[0]

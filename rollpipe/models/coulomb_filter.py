@@ -49,7 +49,7 @@ from numpy.typing import NDArray
 from scipy import linalg, signal, stats
 
 from rollpipe.errors import NotFittedError
-from rollpipe.models._coulomb_kernel import SQRT_2_PI, _kernel
+from rollpipe.models._coulomb_kernel import NO_AERO, SQRT_2_PI, _kernel
 from rollpipe.models.frequency_profile import (
     CHI2_1_95,
     Z_95,
@@ -281,7 +281,9 @@ class CoulombFilterML:
                     P0 = np.eye(A.shape[0]) * 1e-6
                 if not np.all(np.isfinite(P0)):
                     P0 = np.eye(A.shape[0]) * 1e-6
-                value = kern(a, b, Phi, Q, H, r[0], r[1], x0, P0, nsub, h, 1, fc, nskip, v, sv)
+                value = kern(
+                    a, b, Phi, Q, H, r[0], r[1], x0, P0, nsub, h, 1, fc, nskip, v, sv, *NO_AERO
+                )
                 return (value if math.isfinite(value) else 1e300), v[nskip:], sv[nskip:]
 
             return run

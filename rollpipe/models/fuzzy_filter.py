@@ -1,0 +1,260 @@
+"""The filter-error method for the nonlinear model (issue 12): a stiffness and damping
+correction of the equation-error fuzzy model, by maximum likelihood on the innovations.
+
+Equation error cannot see the damping where turbulence drives the motion
+(docs/IDENTIFICATION.md); the filter-error method can (:mod:`rollpipe.models.coulomb_filter`
+for the linear rig). Here the rig's aerodynamics is the identified fuzzy model itself,
+tabulated on the rig as ``T(phi, p)`` (:class:`rollpipe.models.replay.TabulatedAero`:
+every model input is a function of the roll angle and rate on the rig), plus a
+low-dimensional correction::
+
+    phi' = p
+    p'   = alpha (T(phi, p) + c0 - dK phi + dD beta p + w) - f_c E[sign p] - c_v p
+    y1   = phi + e1                                     (encoder)
+    y2   = T(phi, p) + c0 - dK phi + dD beta p + w + e2 (balance)
+
+with the forcing ``w`` Gauss-Markov of order 1 or 2 (two real poles), the noises and the
+balance's structural line as in the linear filter, and the bearing (``f_c``, ``c_v``) the
+friction stage's. The extended Kalman filter linearises ``T`` at the state estimate (its
+gradient tabulated beside it); the step between samples is split into the table's kick,
+the bearing's expected torque and the exact linear part (one compiled kernel,
+:mod:`rollpipe.models._coulomb_kernel`).
+
+Why a correction and not every consequent: the fuzzy model has 10^2-10^3 consequents;
+what the turbulence biases is the regression's split of the moment between the response
+and the forcing along ``phi`` and ``p`` (docs/IDENTIFICATION.md: equation error returns
+``E[T_f p] / (qSb E[p^2])`` for the damping and ``I E[p^2] / (qSb E[phi^2])`` for the
+stiffness), i.e. the level of the stiffness and damping, not the shape of the moment over
+the state space, which the equation-error fit holds from the data's spread in ``(phi,
+p)``. Three parameters (``dK``, ``dD``, and the trim ``c0`` they move) keep the
+likelihood well conditioned and its Fisher information a usable Cramer-Rao bound; EM over
+all consequents with a smoother would hand the M-step back to the same weighted least
+squares the bias came from, with the smoother's states in place of the measured rate. The
+corrected model is again a fuzzy model (:func:`rollpipe.models.fuzzy_correction.plus_affine`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import linalg, stats
+
+from rollpipe.errors import NotFittedError
+from rollpipe.models._coulomb_kernel import _kernel
+from rollpipe.models.coulomb_filter import (
+    CHI2_1_99,
+    CoulombFilterML,
+    discretise,
+    state_space,
+    vibration_line,
+)
+from rollpipe.models.innovation_scoring import scoring
+from rollpipe.models.linear_ml import RigConstants
+from rollpipe.models.replay import TabulatedAero
+
+#: the correction's scales (parameters are dK / K_scale, dD / D_SCALE, c0 / c0_scale)
+D_SCALE = 0.05
+#: forcing order 2 is kept only where its total stiffness is within this factor of order 1's
+ORDER2_MAX_K_RATIO = 2.0
+
+
+def gradient_tables(aero: TabulatedAero) -> tuple[NDArray, NDArray]:
+    """``dT/dphi`` and ``dT/dp`` on the table's grid (central differences inside)."""
+    d_phi, d_p = np.gradient(aero.table, aero.phi_grid, aero.p_grid)
+    return np.ascontiguousarray(d_phi), np.ascontiguousarray(d_p)
+
+
+class FuzzyFilterML:
+    """``dK``, ``dD``, ``c0`` of a tabulated model on a record by filter error (module doc).
+
+    Attributes
+    ----------
+    dK_, dD_, c0_ : float
+        The correction (``K`` per rad, ``D`` per p_hat, ``c0`` in cl), and ``*_se_``
+        their Cramer-Rao standard errors.
+    stiffness_, damping_ : float
+        The corrected model's median ``K = -dCl/dphi`` and ``D = dCl/dp_hat`` along the
+        record (the table's plus the correction).
+    forcing_order_, order_lr_ : int, float
+    whiteness_p_ : float
+        Ljung-Box p (20 lags, both standardised innovation channels, Bonferroni).
+    converged_ : bool
+    """
+
+    def __init__(self, step_s: float = 2.5e-3, skip_s: float = 0.2) -> None:
+        self.step_s = step_s
+        self.skip_s = skip_s
+
+    def fit(
+        self,
+        time_s: NDArray,
+        phi_rad: NDArray,
+        cl: NDArray,
+        p_rad_s: NDArray,
+        aero: TabulatedAero,
+        rig: RigConstants,
+        coulomb_rad_s2: float = 0.0,
+        viscous_1_s: float = 0.0,
+        orders: tuple[int, ...] = (1, 2),
+    ) -> FuzzyFilterML:
+        t = np.asarray(time_s, dtype=float)
+        phi = np.ascontiguousarray(phi_rad, dtype=float)
+        y = np.ascontiguousarray(cl, dtype=float)
+        p_meas = np.asarray(p_rad_s, dtype=float)
+        dt = float(np.median(np.diff(t)))
+        fc, cv = float(coulomb_rad_s2), float(viscous_1_s)
+        nsub = max(1, int(math.ceil(dt / self.step_s - 1e-9)))
+        h = dt / nsub
+        nskip = int(round(self.skip_s / dt))
+        tab = np.ascontiguousarray(aero.table, dtype=float)
+        t_phi, t_p = gradient_tables(aero)
+        grid = np.array(
+            [
+                aero.phi_grid[0],
+                aero.phi_grid[1] - aero.phi_grid[0],
+                aero.p_grid[0],
+                aero.p_grid[1] - aero.p_grid[0],
+            ]
+        )
+        # the table along the record: the equation-error model's own residual and slopes
+        pts = np.column_stack([phi, p_meas])
+        t_rec = _interp(aero, tab, pts)
+        k_path = -_interp(aero, t_phi, pts)
+        d_path = _interp(aero, t_p, pts) / rig.beta
+        self.table_stiffness_ = float(np.median(k_path))
+        self.table_damping_ = float(np.median(d_path))
+        k_scale = max(abs(self.table_stiffness_), 1e-3)
+        resid = y - t_rec
+        c_scale = max(float(np.std(resid)), 1e-9)
+        scales = np.array([k_scale, D_SCALE, c_scale])
+        line = vibration_line(dt, resid, 15.0)
+        vib = line is not None
+        kern = _kernel()
+
+        def objective(order: int):
+            def run(z: NDArray) -> tuple[float, NDArray, NDArray]:
+                v = np.zeros((y.size, 2))
+                sv = np.ones((y.size, 3))
+                if not np.all(np.abs(z[3:]) < 60) or not np.all(np.abs(z[:3]) < 1e3):
+                    return 1e300, v, sv
+                A, Qc, H, r = self._system(z, scales, order, vib, rig, cv)
+                Phi, Q = discretise(A, Qc, h)
+                x0 = np.zeros(A.shape[0])
+                x0[0], x0[1] = phi[0], p_meas[0]
+                P0 = _initial_covariance(A, Qc, r[0], float(np.var(np.diff(p_meas))))
+                dK, dD, c0 = z[:3] * scales
+                value = kern(
+                    phi, y, Phi, Q, H, r[0], r[1], x0, P0, nsub, h, 1, fc, nskip, v, sv,
+                    tab, t_phi, t_p, grid, rig.alpha, c0,
+                )  # fmt: skip
+                return (value if math.isfinite(value) else 1e300), v[nskip:], sv[nskip:]
+
+            return run
+
+        z1 = self._start(resid, phi, dt, line)
+        fits = {1: scoring(objective(1), z1)}
+        self.order_lr_ = math.nan
+        order = 1
+        if 2 in orders:
+            fit2 = scoring(objective(2), _two_poles(fits[1][0]))
+            self.order_lr_ = 2.0 * (fits[1][1] - fit2[1])
+            k1 = self.table_stiffness_ + fits[1][0][0] * k_scale
+            k2 = self.table_stiffness_ + fit2[0][0] * k_scale
+            ratio = k2 / k1 if k1 > 0 and k2 > 0 else math.inf
+            if self.order_lr_ > CHI2_1_99 and 1 / ORDER2_MAX_K_RATIO < ratio < ORDER2_MAX_K_RATIO:
+                fits[2] = fit2
+                order = 2
+        z, nll, info, converged = fits[order]
+        cov = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
+        se = np.sqrt(np.maximum(np.diag(cov)[:3], 0.0)) * scales
+        self.dK_, self.dD_, self.c0_ = (float(v) for v in z[:3] * scales)
+        self.dK_se_, self.dD_se_, self.c0_se_ = (float(v) for v in se)
+        self.stiffness_ = self.table_stiffness_ + self.dK_
+        self.damping_ = self.table_damping_ + self.dD_
+        self.forcing_order_, self.z_, self.nll_, self.converged_ = order, z, nll, converged
+        _, v, sv = objective(order)(z)
+        l00 = np.sqrt(sv[:, 0])
+        l10 = sv[:, 1] / l00
+        l11 = np.sqrt(np.maximum(sv[:, 2] - l10 * l10, 1e-300))
+        inn = np.column_stack([v[:, 0] / l00, (v[:, 1] - l10 * v[:, 0] / l00) / l11])
+        ps = [stats.chi2.sf(CoulombFilterML._ljung_box(inn[:, c], 20), 20) for c in range(2)]
+        self.whiteness_p_ = float(min(1.0, 2.0 * min(ps)))
+        self.innovations_ = inn
+        return self
+
+    @staticmethod
+    def _system(z, scales, order, vib, rig, cv):
+        """The linear part: the linear filter's forcing, noises and line (``z[3:]``) with
+        the correction's ``dK``, ``dD`` in place of its roll mode."""
+        dK, dD, _ = z[:3] * scales
+        A, Qc, H, r, *_ = state_space(np.concatenate([[0.0, 0.0], z[3:]]), order, vib, rig, cv)
+        A[1, 0] = -rig.alpha * dK
+        A[1, 1] = rig.alpha * dD * rig.beta - cv
+        H[1, 0], H[1, 1] = -dK, dD * rig.beta
+        return A, Qc, H, r
+
+    @staticmethod
+    def _start(resid: NDArray, phi: NDArray, dt: float, line) -> NDArray:
+        """No correction; the forcing an AR(1) of the equation error's residual; the
+        encoder's noise from the second difference; the balance's a tenth of the residual."""
+        e = resid - resid.mean()
+        rho = float(np.clip(np.dot(e[1:], e[:-1]) / max(np.dot(e, e), 1e-300), 0.05, 0.999))
+        a = -math.log(rho) / dt
+        r1 = max(float(np.var(np.diff(phi, 2))) / 6.0, 1e-20)
+        r2 = max(0.1 * float(np.var(e)), 1e-20)
+        z = [0.0, 0.0, 0.0, math.log(a), math.log(max(float(np.std(e)), 1e-12))]
+        z += [math.log(r1), math.log(r2)]
+        if line is not None:
+            w, zeta, rms = line
+            z += [math.log(w), math.log(zeta), math.log(rms), math.log(rms * math.sqrt(zeta * w))]
+        return np.array(z)
+
+    def summary(self) -> dict[str, Any]:
+        if not hasattr(self, "dK_"):
+            raise NotFittedError("FuzzyFilterML is not fitted yet: call fit first")
+        return {
+            "fuzzy_ml_dK": self.dK_,
+            "fuzzy_ml_dK_se": self.dK_se_,
+            "fuzzy_ml_dD": self.dD_,
+            "fuzzy_ml_dD_se": self.dD_se_,
+            "fuzzy_ml_c0": self.c0_,
+            "fuzzy_ml_forcing_order": self.forcing_order_,
+            "fuzzy_ml_fit_p": self.whiteness_p_,
+            "fuzzy_ml_converged": bool(self.converged_),
+        }
+
+
+def _interp(aero: TabulatedAero, tab: NDArray, pts: NDArray) -> NDArray:
+    """``tab`` bilinear at the points ``(phi, p)`` (clamped to the grid)."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    lo = [aero.phi_grid[0], aero.p_grid[0]]
+    hi = [aero.phi_grid[-1], aero.p_grid[-1]]
+    f = RegularGridInterpolator((aero.phi_grid, aero.p_grid), tab, method="linear")
+    return f(np.clip(pts, lo, hi))
+
+
+def _two_poles(z1: NDArray) -> NDArray:
+    """Order 2 from order 1: the forcing's pole ``a`` and a second at ``10 a``."""
+    a = math.exp(z1[3])
+    zeta = 11.0 / (2.0 * math.sqrt(10.0))
+    return np.concatenate([z1[:3], [math.log(a * math.sqrt(10.0)), math.log(zeta - 1.0)], z1[4:]])
+
+
+def _initial_covariance(A: NDArray, Qc: NDArray, r1: float, var_dp: float) -> NDArray:
+    """The forcing's and line's stationary covariance; the roll angle known to the
+    encoder's noise and the rate to its sample-to-sample spread (the record's start)."""
+    n = A.shape[0]
+    P0 = np.zeros((n, n))
+    sub = slice(2, n)
+    try:
+        Ps = linalg.solve_continuous_lyapunov(A[sub, sub], -Qc[sub, sub])
+        P0[sub, sub] = 0.5 * (Ps + Ps.T) if np.all(np.isfinite(Ps)) else np.eye(n - 2) * 1e-8
+    except (ValueError, np.linalg.LinAlgError):
+        P0[sub, sub] = np.eye(n - 2) * 1e-8
+    P0[0, 0] = max(r1, 1e-12)
+    P0[1, 1] = max(var_dp, 1e-10)
+    return P0
