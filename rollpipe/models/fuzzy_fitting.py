@@ -19,6 +19,7 @@ import pandas as pd
 from rollpipe.errors import ConfigError, RunDataError
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.fuzzy_correction import plus_affine
 from rollpipe.physics.stats import r2_score
 
 
@@ -84,13 +85,15 @@ def rebuild_model(
     used_filter: bool = True,
     estimator: str = "lstsq",
     iv_delay_s: float | None = None,
+    correction: tuple[float, float, float] | None = None,
 ) -> FuzzyModel:
     """Refit the fuzzy_fit model from its frame (fixed node positions).
 
     Used when the in-memory model is not at hand (e.g. an up-to-date artifact):
     the same ``inputs``, ``target``, kept points and ``nodes`` give the same
-    least-squares fit, and ``estimator="iv"`` repeats the instrumental-variable refit
-    with instruments ``iv_delay_s`` [s] earlier.
+    least-squares fit, ``estimator="iv"`` repeats the instrumental-variable refit
+    with instruments ``iv_delay_s`` [s] earlier, and ``estimator="ml"`` adds the
+    filter-error ``correction`` (dK, dD, c0; :mod:`rollpipe.models.fuzzy_correction`).
     """
     names = list(inputs)
     kept = kept_mask(frame, used_filter)
@@ -99,6 +102,9 @@ def rebuild_model(
     model = fit_fixed(x, y_all[kept], names, dict(nodes))
     if estimator == "iv":
         model = iv_refit(model, frame, names, y_all, kept, float(iv_delay_s))
+    if estimator == "ml" and correction is not None:
+        dK, dD, c0 = correction
+        model = plus_affine(model, {"phi_rad": -dK, "p_hat": dD}, c0)
     return model
 
 

@@ -56,8 +56,9 @@ from rollpipe.models.fuzzy_fitting import (
 )
 from rollpipe.options import option
 from rollpipe.physics.stats import r2_score
+from rollpipe.stages._fuzzy_ml import ml_correction, significant
 from rollpipe.stages.base import Contract, StageResult, StageSpec
-from rollpipe.stages.handoffs import FittedFuzzy
+from rollpipe.stages.handoffs import BearingTorque, FittedFuzzy
 
 COLUMNS = ("cl_model",)
 
@@ -82,15 +83,27 @@ class FuzzyFitConfig:
     ridge: float = option(1e-6, lo=0.0, lo_open=True, doc="damping of rule deviations")
     use_filter: bool = option(True, doc="fit on the filter's kept points when it has run")
     estimator: str = option(
+        # the default stays lstsq until issue 12's grid (wing drops, roll-off, mixed)
+        # validates auto: then auto
         "lstsq",
-        choices=("lstsq", "iv", "auto"),
-        doc="consequents: least squares, instrumental variables, or iv unless it fits much worse",
+        choices=("lstsq", "iv", "ml", "auto"),
+        doc="least squares, instrumental variables, ml (filter-error correction), or "
+        "auto: ml where its correction is significant, else least squares",
     )
     iv_delay_s: float = option(
         0.15, lo=0.0, lo_open=True, doc="iv: instruments are the inputs this much earlier [s]"
     )
     iv_max_mse_increase: float = option(
-        0.25, lo=0.0, doc="auto: keep iv if its mean square residual is at most this much higher"
+        0.25, lo=0.0, doc="iv: kept only where its mean square residual is at most this much higher"
+    )
+    auto_n_se: float = option(
+        2.0, lo=0.0, doc="auto: ml where dK or dD exceeds this many of its standard errors"
+    )
+    ml_max_stuck: float = option(
+        0.5, lo=0.0, hi=1.0, doc="ml: bearing stuck more than this fraction: not_identifiable"
+    )
+    ml_misfit_p: float = option(
+        1e-3, lo=0.0, hi=1.0, doc="ml: innovations whiteness p below this: not used (misfit)"
     )
 
 
@@ -124,9 +137,21 @@ def run(
         model.fit(x[kept], y[kept], names)
     for w in caught:
         warnings.warn(f"fuzzy_fit: {w.message}", w.category, stacklevel=2)
-    estimator, iv_info = "lstsq", {}
-    if cfg.estimator != "lstsq" and cfg.mode == "lstsq":
-        model, estimator, iv_info = _instrumental(model, frame, x, y, kept, cfg)
+    estimator, extra = "lstsq", {}
+    if cfg.estimator == "iv" and cfg.mode == "lstsq":
+        model, estimator, extra = _instrumental(model, frame, x, y, kept, cfg)
+    if cfg.estimator in ("ml", "auto") and cfg.target == "cl_balance":
+        bearing = upstream.get(BearingTorque) if upstream is not None else None
+        corrected, extra = ml_correction(
+            model, frame, meta, bearing, cfg.ml_max_stuck, cfg.ml_misfit_p
+        )
+        if corrected is not None and (cfg.estimator == "ml" or significant(extra, cfg.auto_n_se)):
+            # the fit scores of the model now in use (the held-out ones stay the
+            # equation-error structure's: the correction is not refitted per block)
+            fit = corrected.predict(x[kept])
+            corrected.r2_ = r2_score(y[kept], fit)
+            corrected.rms_ = float(np.sqrt(np.mean((y[kept] - fit) ** 2)))
+            model, estimator = corrected, "ml"
     pred = model.predict(x)
     out = frame.copy()
     out["cl_model"] = pred
@@ -149,7 +174,7 @@ def run(
         "fuzzy_used_filter": bool(cfg.use_filter and "kept" in frame.columns),
         "fuzzy_n_fit": int(kept.sum()),
         "fuzzy_estimator": estimator,
-        **iv_info,
+        **extra,
     }
     if cfg.mode == "lms":
         scalars["fuzzy_n_iter"] = int(model.n_iter_)

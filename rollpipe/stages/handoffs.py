@@ -114,6 +114,8 @@ class FittedFuzzy:
     used_filter: bool  #: fitted on the filter's kept points
     iv_delay_s: float | None  #: instrument delay of the IV refit [s]
     model: FuzzyModel | None = field(default=None, compare=False)  #: None if not saved
+    #: ml: the filter-error correction (dK, dD, c0) on top of the least-squares model
+    correction: tuple[float, float, float] | None = None
 
     @classmethod
     def from_outputs(cls, scalars: Mapping[str, Any], models: Mapping[str, Any]) -> FittedFuzzy:
@@ -128,6 +130,11 @@ class FittedFuzzy:
             used_filter=bool(scalars.get("fuzzy_used_filter", True)),
             iv_delay_s=float(delay) if delay is not None else None,
             model=model if isinstance(model, FuzzyModel) else None,
+            correction=(
+                tuple(float(scalars[f"fuzzy_ml_{k}"]) for k in ("dK", "dD", "c0"))
+                if scalars.get("fuzzy_estimator") == "ml"
+                else None
+            ),
         )
 
     def kept(self, frame: pd.DataFrame) -> np.ndarray:
@@ -146,6 +153,7 @@ class FittedFuzzy:
             self.used_filter,
             self.estimator,
             self.iv_delay_s,
+            self.correction,
         )
 
 

@@ -1,0 +1,112 @@
+"""fuzzy_fit's filter-error correction of the equation-error model (issue 12).
+
+:class:`rollpipe.models.fuzzy_filter.FuzzyFilterML` over the whole run: the fuzzy model
+tabulated on the rig, the friction stage's bearing in the equation of motion, a
+Gauss-Markov forcing, and ``dK``, ``dD``, ``c0`` fitted by maximum likelihood on the
+innovations. The corrected model (:func:`rollpipe.models.fuzzy_correction.plus_affine`) is
+again a fuzzy model. Scalars (docs/OUTPUT_FORMAT.md, fuzzy_fit): ``fuzzy_ml_dK``,
+``fuzzy_ml_dD`` and their ``_se``, ``fuzzy_ml_c0``, ``fuzzy_ml_forcing_order``,
+``fuzzy_ml_fit_p``, ``fuzzy_ml_converged``, ``fuzzy_ml_stiffness``, ``fuzzy_ml_damping``
+(the corrected model's medians along the run) and ``fuzzy_ml_status`` (``ok``,
+``misfit: ...``, ``not_identifiable: ...`` or ``not computed: ...``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.fuzzy_correction import plus_affine
+from rollpipe.models.fuzzy_filter import FuzzyFilterML
+from rollpipe.models.linear_ml import RigConstants
+from rollpipe.models.replay import TabulatedAero
+from rollpipe.stages._stationary_ml import despike
+from rollpipe.stages.handoffs import BearingTorque
+
+META_KEYS = ("ixx_kgm2", "qbar_pa", "area_m2", "span_m", "velocity_mps", "theta_deg")
+COLUMNS = ("time_s", "phi_rad", "p_rad_s", "cl_balance")
+#: the inputs that carry the correction (K on the roll angle, D on the rate)
+CARRIERS = ("phi_rad", "p_hat")
+
+
+def ml_correction(
+    model: FuzzyModel,
+    frame: pd.DataFrame,
+    meta: Mapping[str, Any],
+    bearing: BearingTorque | None,
+    max_stuck: float,
+    misfit_p: float,
+) -> tuple[FuzzyModel | None, dict[str, Any]]:
+    """(the corrected model or None, the ``fuzzy_ml_*`` scalars) of one run."""
+    missing = [k for k in META_KEYS if meta.get(k) is None]
+    if missing:
+        return None, {"fuzzy_ml_status": f"not computed: metadata key '{missing[0]}' missing"}
+    absent = [c for c in COLUMNS if c not in frame.columns]
+    if absent:
+        return None, {"fuzzy_ml_status": f"not computed: no {absent[0]} column"}
+    off = [c for c in CARRIERS if c not in model.active_features_]
+    if off:
+        return None, {
+            "fuzzy_ml_status": f"not computed: the model has no active input {off[0]} to "
+            "carry the correction"
+        }
+    stick = bearing.stick_fraction if bearing else None
+    if stick is not None and stick > max_stuck:
+        return None, {
+            "fuzzy_ml_status": f"not_identifiable: the bearing is stuck {stick:.0%} of the "
+            f"time (friction stage; more than {max_stuck:.0%})"
+        }
+    names = list(model.feature_names_)
+    aero = TabulatedAero.from_model(lambda f: model.predict(f[names]), names, frame, dict(meta))
+    ixx = float(meta["ixx_kgm2"])
+    load = None
+    if "radial_load_n" in frame.columns:
+        n = frame["radial_load_n"].to_numpy(dtype=float)
+        load = float(np.nanmedian(np.abs(n))) if np.isfinite(n).any() else None
+    fc = bearing.coulomb_torque_nm(load) / ixx if bearing else 0.0
+    cv = max(bearing.viscous_nms or 0.0, 0.0) / ixx if bearing else 0.0
+    col = {c: frame[c].to_numpy(dtype=float) for c in COLUMNS}
+    try:
+        ml = FuzzyFilterML().fit(
+            col["time_s"],
+            col["phi_rad"],
+            despike(col["cl_balance"]),
+            col["p_rad_s"],
+            aero,
+            RigConstants.from_meta(dict(meta)),
+            fc,
+            cv,
+        )
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+        return None, {"fuzzy_ml_status": f"not computed: {exc}"}
+    out = {
+        **ml.summary(),
+        "fuzzy_ml_stiffness": ml.stiffness_,
+        "fuzzy_ml_damping": ml.damping_,
+    }
+    if not ml.converged_:
+        return None, {**out, "fuzzy_ml_status": "not computed: the likelihood did not converge"}
+    if not (math.isfinite(ml.dD_se_) and ml.dD_se_ > 0):
+        return None, {**out, "fuzzy_ml_status": "not computed: singular information matrix"}
+    if ml.whiteness_p_ < misfit_p:
+        return None, {
+            **out,
+            "fuzzy_ml_status": f"misfit: the filter's innovations are not white (Ljung-Box "
+            f"p {ml.whiteness_p_:.2g} < {misfit_p:g})",
+        }
+    corrected = plus_affine(model, {"phi_rad": -ml.dK_, "p_hat": ml.dD_}, ml.c0_)
+    return corrected, {**out, "fuzzy_ml_status": "ok"}
+
+
+def significant(scalars: Mapping[str, Any], n_se: float) -> bool:
+    """Whether the correction differs from none by more than ``n_se`` standard errors in
+    stiffness or damping (``auto``: where it does not, least squares and ml agree)."""
+    return any(
+        abs(float(scalars[f"fuzzy_ml_{p}"])) > n_se * float(scalars[f"fuzzy_ml_{p}_se"])
+        for p in ("dK", "dD")
+    )
