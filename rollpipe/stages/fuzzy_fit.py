@@ -12,18 +12,28 @@ Output: ``cl_model`` on every point. Scalars: ``fit_r2`` (all points), ``fit_r2_
 ``fuzzy_structure``, ``fuzzy_nodes`` (node positions: enough to rebuild the model
 deterministically from the frame), ``fuzzy_n_coef`` and ``fuzzy_n_rules``.
 
-Estimator (``estimator``): least squares on the equation error (default), or
-instrumental variables for the consequents (structure from least squares). Where
-turbulence drives the motion, the turbulent moment is in ``cl_balance`` and has pushed
-the rate the same way, so least squares biases the damping towards destabilising;
-instruments ``iv_delay_s`` earlier (beyond the turbulence's correlation time) remove
-that. ``auto`` keeps the IV fit unless its mean square residual is more than
+Estimator (``estimator``): least squares on the equation error (default), instrumental
+variables for the consequents (structure from least squares), or the filter-error
+correction (``ml``, ``auto``; issue 12). Where turbulence drives the motion, the
+turbulent moment is in ``cl_balance`` and has pushed the rate the same way, so least
+squares biases the damping towards destabilising; instruments ``iv_delay_s`` earlier
+(beyond the turbulence's correlation time) remove that. ``iv_auto`` (until session 8
+called ``auto``) keeps the IV fit unless its mean square residual is more than
 ``iv_max_mse_increase`` above least squares' (weak instruments). Measured on the
 sample runs (median ``damping_total``, truth in brackets): stable run LS +0.047, IV
 -0.184 (-0.246); six-drop run LS +0.044, IV -0.061 (-0.058); wing rock LS -0.0159, IV
--0.0170 (-0.0172); single-drop run: IV residual +68 %, ``auto`` keeps LS (+0.0036,
-truth -0.027). IV costs stiffness accuracy on the six-drop run (K 0.0013 against LS
+-0.0170 (-0.0172). IV costs stiffness accuracy on the six-drop run (K 0.0013 against LS
 0.0022, truth 0.0022).
+
+``ml`` (:mod:`rollpipe.stages._fuzzy_ml`): the least-squares model tabulated on the rig
+and corrected by ``c0 - dK phi + dD p_hat``, fitted by maximum likelihood on the
+innovations of an extended Kalman filter over the whole run with the friction stage's
+bearing in the equation of motion (:mod:`rollpipe.models.fuzzy_filter`); the corrected
+model is again a fuzzy model. ``auto`` takes it where ``dK`` or ``dD`` exceeds
+``auto_n_se`` standard errors (least squares and ml disagree), else least squares. First
+numbers (session 8, the stage's derivatives, median damping_total): stable run -0.251
+(-0.246), single drop -0.013 (-0.027); work in progress (issue 12): the default stays
+``lstsq`` until the grid over wing drops, roll-off and mixed runs validates ``auto``.
 
 The fitted :class:`~rollpipe.models.fuzzy.FuzzyModel` travels in the result's
 ``models["model"]`` (the pipeline saves it with ``FuzzyModel.save`` as
@@ -86,15 +96,18 @@ class FuzzyFitConfig:
         # the default stays lstsq until issue 12's grid (wing drops, roll-off, mixed)
         # validates auto: then auto
         "lstsq",
-        choices=("lstsq", "iv", "ml", "auto"),
-        doc="least squares, instrumental variables, ml (filter-error correction), or "
-        "auto: ml where its correction is significant, else least squares",
+        choices=("lstsq", "iv", "iv_auto", "ml", "auto"),
+        doc="least squares, instrumental variables, iv_auto (iv unless it fits much worse), "
+        "ml (filter-error correction), or auto: ml where its correction is significant, "
+        "else least squares",
     )
     iv_delay_s: float = option(
         0.15, lo=0.0, lo_open=True, doc="iv: instruments are the inputs this much earlier [s]"
     )
     iv_max_mse_increase: float = option(
-        0.25, lo=0.0, doc="iv: kept only where its mean square residual is at most this much higher"
+        0.25,
+        lo=0.0,
+        doc="iv_auto: iv kept only where its mean square residual is at most this much higher",
     )
     auto_n_se: float = option(
         2.0, lo=0.0, doc="auto: ml where dK or dD exceeds this many of its standard errors"
@@ -138,7 +151,7 @@ def run(
     for w in caught:
         warnings.warn(f"fuzzy_fit: {w.message}", w.category, stacklevel=2)
     estimator, extra = "lstsq", {}
-    if cfg.estimator == "iv" and cfg.mode == "lstsq":
+    if cfg.estimator in ("iv", "iv_auto") and cfg.mode == "lstsq":
         model, estimator, extra = _instrumental(model, frame, x, y, kept, cfg)
     if cfg.estimator in ("ml", "auto") and cfg.target == "cl_balance":
         bearing = upstream.get(BearingTorque) if upstream is not None else None

@@ -40,7 +40,7 @@ def test_least_squares_damping_has_the_wrong_sign_on_a_turbulence_driven_run():
 
 
 def test_iv_recovers_the_damping_of_a_turbulence_driven_run():
-    iv, truth, scalars = _damping("ftr_stable_a6", "auto")
+    iv, truth, scalars = _damping("ftr_stable_a6", "iv_auto")
     assert scalars["fuzzy_estimator"] == "iv"
     assert iv < 0 and abs(iv / truth - 1) < 0.3, (iv, truth)
 
@@ -51,30 +51,52 @@ def test_iv_leaves_a_motion_dominated_run_alone():
     assert abs(iv / ls - 1) < 0.1 and abs(iv / truth - 1) < 0.1, (ls, iv, truth)
 
 
-def test_auto_keeps_least_squares_where_the_instruments_are_weak():
+def test_iv_auto_keeps_least_squares_where_the_instruments_are_weak():
     """Instruments 1 s old (four roll periods, far beyond the turbulence's correlation
     time and the motion's) are weak: the IV fit's residual more than 3x least squares'.
     (Until ingest sized its window from the swings, the single-drop sample run with the
     default 0.15 s delay was such a case; with the in-well rates right its instruments
     are strong: test below.)"""
     frame, meta, _ = _filtered("ftr_wingdrop_a7p85")
-    cfg = fuzzy_fit.FuzzyFitConfig(estimator="auto", iv_delay_s=1.0)
+    cfg = fuzzy_fit.FuzzyFitConfig(estimator="iv_auto", iv_delay_s=1.0)
     scalars = fuzzy_fit.run(frame, meta, cfg, Upstream()).scalars
     assert scalars["fuzzy_estimator"] == "lstsq"
     assert scalars["fuzzy_iv_mse_increase"] > cfg.iv_max_mse_increase
 
 
-def test_auto_takes_iv_on_the_single_drop_run_now_its_rates_are_right():
-    iv, truth, scalars = _damping("ftr_wingdrop_a7p85", "auto")
+def test_iv_auto_takes_iv_on_the_single_drop_run_now_its_rates_are_right():
+    iv, truth, scalars = _damping("ftr_wingdrop_a7p85", "iv_auto")
     assert scalars["fuzzy_estimator"] == "iv"
     assert scalars["fuzzy_iv_mse_increase"] < 0.1
     assert iv < 0 and truth < 0
 
 
-@pytest.mark.parametrize("estimator", ["iv", "auto"])
+@pytest.mark.parametrize("estimator", ["iv", "iv_auto"])
 def test_rebuilt_model_repeats_the_iv_fit(estimator):
     frame, meta, _ = _filtered("ftr_stable_a6")
     fz = fuzzy_fit.run(frame, meta, fuzzy_fit.FuzzyFitConfig(estimator=estimator), Upstream())
+    model = fz.models["model"]
+    rebuilt = FittedFuzzy.from_outputs(fz.scalars, {}).model_for(fz.frame)
+    x = fz.frame[model.feature_names_]
+    np.testing.assert_allclose(rebuilt.predict(x), model.predict(x), rtol=1e-9, atol=1e-12)
+
+
+def test_ml_corrects_the_damping_of_the_turbulence_driven_run_and_rebuilds_it():
+    """Issue 12's filter-error correction through the stage, with the friction stage's
+    bearing: least squares has +0.047 on this run (truth -0.246, the test above); the
+    corrected model's median damping_total comes within 15 % of the truth, its stiffness
+    within 10 %, and the model rebuilt from the scalars (no saved model) is the corrected
+    one."""
+    run = read_run(SAMPLES / "ftr_stable_a6.csv")
+    frame, res = through_filter(run.frame, run.meta)
+    truth = yaml.safe_load((SAMPLES / "ftr_stable_a6.truth.yaml").read_text())["totals"]
+    cfg = fuzzy_fit.FuzzyFitConfig(estimator="ml")
+    fz = fuzzy_fit.run(frame, run.meta, cfg, after(**res))
+    assert fz.scalars["fuzzy_estimator"] == "ml", fz.scalars["fuzzy_ml_status"]
+    d = derivatives.run(fz.frame, run.meta, FAST, after(fuzzy_fit=fz))
+    damping, stiffness = d.scalars["damping_total_median"], -d.scalars["dcl_dphi_total_median"]
+    assert abs(damping / truth["damping_total_median"] - 1) < 0.15, damping
+    assert abs(stiffness / -truth["dcl_dphi_total_median"] - 1) < 0.10, stiffness
     model = fz.models["model"]
     rebuilt = FittedFuzzy.from_outputs(fz.scalars, {}).model_for(fz.frame)
     x = fz.frame[model.feature_names_]
