@@ -310,6 +310,30 @@ def one(args: tuple[Cell, int]) -> dict:
     }
 
 
+#: the files whose code makes a grid row (the estimator, its stage and the simulator)
+SOURCES = (
+    "rollpipe/models/coulomb_filter.py",
+    "rollpipe/models/frequency_profile.py",
+    "rollpipe/models/innovation_scoring.py",
+    "rollpipe/models/_coulomb_kernel.py",
+    "rollpipe/models/linear_ml.py",
+    "rollpipe/stages/_stationary_ml.py",
+    "rollpipe/sim/ftr.py",
+    "rollpipe/sim/effects.py",
+    "tools/validate_ml.py",
+)
+
+
+def source_hash() -> str:
+    """A hash of :data:`SOURCES`: journal rows are reused only under the same code."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for rel in SOURCES:
+        h.update((ROOT / rel).read_bytes())
+    return h.hexdigest()[:16]
+
+
 def run_grid(
     cells: list[Cell],
     seeds: int,
@@ -319,20 +343,28 @@ def run_grid(
     journal: Path | None = None,
 ) -> list[dict]:
     """Every (cell, seed) run; with a ``journal`` (JSON lines), each row is appended as it
-    comes (to look at a grid under way) and rows already there are not run again."""
+    comes (to look at a grid under way, or to resume it in a later session from a
+    committed journal) and rows already there are not run again, if they were made by
+    the same estimator and simulator (:func:`source_hash`; other rows are dropped)."""
     tasks = [(c, s) for c in cells for s in range(first_seed, first_seed + seeds)]
     out = []
+    stamp = source_hash()
     if journal is not None and journal.exists():
         keys = {(c.name, s) for c, s in tasks}
-        out = [
-            r
-            for r in map(json.loads, journal.read_text().splitlines())
-            if (r["cell"], r["seed"]) in keys
-        ]
+        rows = [json.loads(line) for line in journal.read_text().splitlines() if line.strip()]
+        out = [r for r in rows if (r["cell"], r["seed"]) in keys and r.get("source") == stamp]
+        if len(out) < len(rows):
+            print(
+                f"journal: {len(rows) - len(out)} of {len(rows)} rows from other sources "
+                "or cells dropped",
+                file=sys.stderr,
+            )
+        journal.write_text("".join(json.dumps(r, default=float) + "\n" for r in out))
         done = {(r["cell"], r["seed"]) for r in out}
         tasks = [(c, s) for c, s in tasks if (c.name, s) not in done]
     with mp.get_context("spawn").Pool(jobs) as pool:
         for i, row in enumerate(pool.imap_unordered(one, tasks), 1):
+            row["source"] = stamp
             out.append(row)
             if journal is not None:
                 with journal.open("a") as fh:
