@@ -47,6 +47,7 @@ from rollpipe.models._coulomb_kernel import _kernel
 from rollpipe.models.coulomb_filter import (
     CHI2_1_99,
     CoulombFilterML,
+    _line_start,
     discretise,
     state_space,
     vibration_line,
@@ -207,10 +208,7 @@ class FuzzyFilterML:
         r2 = max(0.1 * float(np.var(e)), 1e-20)
         z = [0.0, 0.0, 0.0, math.log(a), math.log(max(float(np.std(e)), 1e-12))]
         z += [math.log(r1), math.log(r2)]
-        if line is not None:
-            w, zeta, rms = line
-            z += [math.log(w), math.log(zeta), math.log(rms), math.log(rms * math.sqrt(zeta * w))]
-        return np.array(z)
+        return np.array(z + _line_start(line))
 
     def summary(self) -> dict[str, Any]:
         if not hasattr(self, "dK_"):
