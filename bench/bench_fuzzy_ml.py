@@ -36,10 +36,9 @@ from tests.stages._chain_runs import after  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--repeats", type=int, default=3)
-    args = ap.parse_args()
+def record():
+    """The benchmark's run through ingest, friction and filter: (frame, meta, upstream
+    hand-offs, truth)."""
     data = yaml.safe_load((ROOT / "configs/synth/sample_runs.yaml").read_text())
     (raw,) = [r for r in data["runs"] if r["run_id"] == "ftr_stable_a6"]
     spec = {k: v for k, v in data.items() if k != "runs"}
@@ -50,18 +49,25 @@ def main() -> None:
     fi = filter_stage.run(
         fr.frame, meta, filter_stage.FilterConfig(), after(ingest=ing, friction=fr)
     )
-    up = after(ingest=ing, friction=fr, filter=fi)
-    bearing = up.get(BearingTorque)
+    return fi.frame, meta, after(ingest=ing, friction=fr, filter=fi), truth
+
+
+def least_squares(frame, meta, up):
+    """fuzzy_fit's least-squares model of the record (the structure search included)."""
     cfg = fuzzy_fit.FuzzyFitConfig(estimator="lstsq")
+    return fuzzy_fit.run(frame, meta, cfg, up).models["model"]
 
-    def ls():
-        return fuzzy_fit.run(fi.frame, meta, cfg, up)
 
-    t_ls, fz = median_time(ls, args.repeats)
-    model = fz.models["model"]
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    frame, meta, up, truth = record()
+    bearing = up.get(BearingTorque)
+    t_ls, model = median_time(lambda: least_squares(frame, meta, up), args.repeats)
 
     def ml():
-        return ml_correction(model, fi.frame, meta, bearing, 0.5, 1e-3)
+        return ml_correction(model, frame, meta, bearing, 0.5, 1e-3)
 
     start = time.perf_counter()
     ml()
@@ -69,12 +75,12 @@ def main() -> None:
     t_ml, (_, s) = median_time(ml, args.repeats)
 
     def linear():
-        return stationary_ml(fi.frame, meta, 5.0, bearing, 0.5, 10.0)
+        return stationary_ml(frame, meta, 5.0, bearing, 0.5, 10.0)
 
     t_lin, lin = median_time(linear, args.repeats)
     tt = truth["totals"]
     print(
-        f"{len(fi.frame)} samples; truth K {-tt['dcl_dphi_total_median']:.5f} D {tt['damping_total_median']:+.4f}"
+        f"{len(frame)} samples; truth K {-tt['dcl_dphi_total_median']:.5f} D {tt['damping_total_median']:+.4f}"
     )
     print(f"| fuzzy_fit, least squares (structure search included) | {t_ls:.2f} s | |")
     print(

@@ -60,6 +60,12 @@ from rollpipe.models.replay import TabulatedAero
 D_SCALE = 0.05
 #: forcing order 2 is kept only where its total stiffness is within this factor of order 1's
 ORDER2_MAX_K_RATIO = 2.0
+#: a balance sample whose standardised innovation exceeds this is a spike (module doc)
+SPIKE_Z = 5.0
+#: the encoder's and balance's log noise variances in ``z``, and how far (in log) below
+#: its start one may fall before the fit is restarted with it put back (:func:`_fit`)
+NOISE = (5, 6)
+TRAP = math.log(1e4)
 
 
 def gradient_tables(aero: TabulatedAero) -> tuple[NDArray, NDArray]:
@@ -135,7 +141,7 @@ class FuzzyFilterML:
         vib = line is not None
         kern = _kernel()
 
-        def objective(order: int):
+        def objective(order: int, y: NDArray = y):
             def run(z: NDArray) -> tuple[float, NDArray, NDArray]:
                 v = np.zeros((y.size, 2))
                 sv = np.ones((y.size, 3))
@@ -156,11 +162,14 @@ class FuzzyFilterML:
             return run
 
         z1 = self._start(resid, phi, dt, line)
-        fits = {1: scoring(objective(1), z1)}
+        fits = {1: _fit(objective(1), z1, z1)}
+        y, self.spikes_ = _despike_by_innovations(objective, fits[1][0], y, nskip)
+        if self.spikes_:
+            fits[1] = _fit(objective(1, y), fits[1][0], z1)
         self.order_lr_ = math.nan
         order = 1
         if 2 in orders:
-            fit2 = scoring(objective(2), _two_poles(fits[1][0]))
+            fit2 = _fit(objective(2, y), _two_poles(fits[1][0]), z1)
             self.order_lr_ = 2.0 * (fits[1][1] - fit2[1])
             k1 = self.table_stiffness_ + fits[1][0][0] * k_scale
             k2 = self.table_stiffness_ + fit2[0][0] * k_scale
@@ -176,7 +185,7 @@ class FuzzyFilterML:
         self.stiffness_ = self.table_stiffness_ + self.dK_
         self.damping_ = self.table_damping_ + self.dD_
         self.forcing_order_, self.z_, self.nll_, self.converged_ = order, z, nll, converged
-        _, v, sv = objective(order)(z)
+        _, v, sv = objective(order, y)(z)
         l00 = np.sqrt(sv[:, 0])
         l10 = sv[:, 1] / l00
         l11 = np.sqrt(np.maximum(sv[:, 2] - l10 * l10, 1e-300))
@@ -222,7 +231,52 @@ class FuzzyFilterML:
             "fuzzy_ml_forcing_order": self.forcing_order_,
             "fuzzy_ml_fit_p": self.whiteness_p_,
             "fuzzy_ml_converged": bool(self.converged_),
+            "fuzzy_ml_spikes": int(self.spikes_),
         }
+
+
+def _fit(objective, z0: NDArray, ref: NDArray):
+    """:func:`scoring` from ``z0``, restarted once where a noise variance ran away to zero.
+
+    A measurement noise whose variance falls far below its start (by more than
+    :data:`TRAP` in log) leaves the likelihood flat in it: the search cannot come back,
+    and the forcing takes the noise's part at a worse optimum (the 60 s stable run of
+    bench/bench_fuzzy_ml.py: balance noise to e^-56, D -0.19 against -0.25, innovations
+    not white; restarted, 4.7 nll better, D -0.247, white). The restart puts such a noise
+    back at its value in ``ref`` (the start), keeps the rest, and the better fit is kept.
+    """
+    fit = scoring(objective, z0)
+    low = [i for i in NOISE if fit[0][i] < ref[i] - TRAP]
+    if low:
+        z = fit[0].copy()
+        z[low] = ref[low]
+        alt = scoring(objective, z)
+        if alt[1] < fit[1]:
+            fit = alt
+    return fit
+
+
+def _despike_by_innovations(objective, z: NDArray, y: NDArray, nskip: int) -> tuple[NDArray, int]:
+    """The balance with its spikes replaced by the filter's one-step prediction.
+
+    A spike is the first sample of a run of balance innovations beyond :data:`SPIKE_Z`
+    standard deviations (a spike kicks the filter's vibration state, so the next samples
+    ring; they are consequences, not spikes). Replaced, the sample's innovation is zero:
+    the filter's update there carries no information, as for a missing sample. Repeated
+    until no sample exceeds the bound (at most five passes). ``(cleaned y, spikes)``.
+    """
+    y = y.copy()
+    count = 0
+    for _ in range(5):
+        _, v, sv = objective(1, y)(z)
+        big = np.abs(v[:, 1]) > SPIKE_Z * np.sqrt(np.maximum(sv[:, 2], 1e-300))
+        first = big & ~np.concatenate([[False], big[:-1]])
+        idx = np.flatnonzero(first)
+        if idx.size == 0:
+            break
+        y[nskip + idx] -= v[idx, 1]
+        count += int(idx.size)
+    return y, count
 
 
 def _interp(aero: TabulatedAero, tab: NDArray, pts: NDArray) -> NDArray:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from scipy.signal import savgol_filter
 
+from rollpipe.models import fuzzy_filter
 from rollpipe.models._coulomb_kernel import NO_AERO, _kernel
 from rollpipe.models.coulomb_filter import discretise, state_space
 from rollpipe.models.fuzzy import FuzzyModel
@@ -21,6 +22,8 @@ from rollpipe.models.fuzzy_correction import plus_affine
 from rollpipe.models.fuzzy_filter import FuzzyFilterML, gradient_tables
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.replay import TabulatedAero
+from rollpipe.stages._fuzzy_ml import ml_correction
+from rollpipe.stages.handoffs import BearingTorque
 from tools import validate_ml
 
 RIG = RigConstants(alpha=20939.47, beta=0.0025954)
@@ -117,3 +120,87 @@ def test_the_correction_recovers_k_and_d_from_a_least_squares_table(seed):
     assert abs(ml.stiffness_ - cell.stiffness) < 2.5 * ml.dK_se_
     assert abs(ml.damping_ - cell.damping) < 2.5 * ml.dD_se_
     assert ml.whiteness_p_ > 1e-3
+
+
+def test_spikes_are_found_by_their_innovations_and_replaced_by_the_prediction():
+    """A toy filter whose innovations are the record minus a known prediction: three
+    spikes (one followed by a ringing sample, a consequence, not a spike) are found and
+    the samples set to the prediction; a clean record is left alone."""
+    rng = np.random.default_rng(3)
+    n, nskip = 4000, 40
+    pred = np.sin(np.arange(n) / 30.0)
+    clean = pred + rng.standard_normal(n)
+    y = clean.copy()
+    at = [500, 1700, 3100]
+    y[at] += [-12.0, 9.0, 15.0]
+    y[at[0] + 1] += 7.0  # the filter's ringing after a spike, in this toy in the data
+
+    def objective(order, yy):
+        def run(z):
+            v = np.zeros((n, 2))
+            v[:, 1] = yy - pred
+            sv = np.ones((n, 3))
+            return 0.0, v[nskip:], sv[nskip:]
+
+        return run
+
+    out, count = fuzzy_filter._despike_by_innovations(objective, np.zeros(3), y, nskip)
+    # the ringing sample is found on the second pass, once the spike before it is gone
+    assert count == 4
+    np.testing.assert_allclose(out[at], pred[at])
+    untouched = np.setdiff1d(np.arange(n), at + [at[0] + 1])
+    np.testing.assert_array_equal(out[untouched], y[untouched])
+    same, none = fuzzy_filter._despike_by_innovations(objective, np.zeros(3), clean, nskip)
+    assert none == 0 and np.array_equal(same, clean)
+
+
+def test_a_noise_variance_run_to_zero_is_restarted_and_the_better_fit_kept(monkeypatch):
+    """_fit's restart rule on a scripted search: the first search ends with the balance's
+    log variance 40 below its start (a trap); the restart begins from that solution with
+    the balance noise put back at the start, and its better likelihood wins. A search that
+    ends near its start is not restarted."""
+    ref = np.array([0.0, 0.0, 0.0, 4.0, -8.0, -15.0, -17.0])
+    trapped = ref.copy()
+    trapped[1], trapped[6] = -4.9, -57.0
+    good = ref.copy()
+    good[1], good[6] = -6.1, -18.5
+    calls = []
+
+    def scripted(objective, z0):
+        calls.append(z0.copy())
+        if len(calls) == 1:
+            return trapped, -100.0, np.eye(7), True
+        return good, -104.7, np.eye(7), True
+
+    monkeypatch.setattr(fuzzy_filter, "scoring", scripted)
+    z, nll, _, _ = fuzzy_filter._fit(None, ref, ref)
+    assert len(calls) == 2
+    assert calls[1][6] == ref[6] and calls[1][1] == trapped[1]
+    assert nll == -104.7 and z[6] == -18.5
+    calls.clear()
+
+    def near(objective, z0):
+        calls.append(z0.copy())
+        return good, -1.0, np.eye(7), True
+
+    monkeypatch.setattr(fuzzy_filter, "scoring", near)
+    fuzzy_filter._fit(None, ref, ref)
+    assert len(calls) == 1
+
+
+@pytest.mark.slow
+def test_the_sixty_second_stable_run_of_the_benchmark_is_fitted_white_and_right():
+    """bench/bench_fuzzy_ml.py's record (the stable sample run at 60 s, released from
+    10 deg): before the restart rule and the innovation despiking the correction stopped
+    at a worse optimum (balance noise to zero, D -0.17 against -0.2455, whiteness p 3e-10).
+    Now it is white and within 2 SE of the truth in both K and D."""
+    from bench.bench_fuzzy_ml import least_squares, record  # the benchmark's own record
+
+    frame, meta, up, truth = record()
+    bearing = up.get(BearingTorque)
+    _, s = ml_correction(least_squares(frame, meta, up), frame, meta, bearing, 0.5, 1e-3)
+    tt = truth["totals"]
+    assert s["fuzzy_ml_status"] == "ok"
+    assert s["fuzzy_ml_spikes"] >= 1
+    assert abs(s["fuzzy_ml_damping"] - tt["damping_total_median"]) < 2 * s["fuzzy_ml_dD_se"]
+    assert abs(s["fuzzy_ml_stiffness"] - tt["stiffness_k_median"]) < 2 * s["fuzzy_ml_dK_se"]
