@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 OUT ?= out
 CONFIG ?= configs/example.yaml
 
-.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate report-check report-examples
+.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate validate-fuzzy report-check report-examples
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -139,6 +139,11 @@ $(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(CONFIG) $(RUN_LOG) | $(SERVER)
 # the recovery grid of the turbulence-driven damping (issue 11): docs/VALIDATION.md
 validate: $(STAMP)
 	$(BIN)/python tools/validate_ml.py --seeds 80 --first-seed 120 --jobs 2
+
+# issue 12's grid: the filter-error correction of the fuzzy model on mixed runs (about
+# 128 runs of 20-60 s, two fits each; resumable from its journal)
+validate-fuzzy: $(STAMP)
+	$(BIN)/python tools/validate_fuzzy_ml.py --seeds 16 --first-seed 0 --jobs 2
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

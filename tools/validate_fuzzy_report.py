@@ -1,0 +1,204 @@
+"""docs/VALIDATION.md's section of the nonlinear grid (tools/validate_fuzzy_ml.py).
+
+The section sits between two markers, so part 1's report (tools/validate_ml.py, which
+writes the file above it) and this one can be rewritten independently; its runs go to
+``validation_fuzzy_runs.csv`` and its figure to ``validation_fuzzy.png`` beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+BEGIN = "<!-- validate_fuzzy_ml: begin (written by tools/validate_fuzzy_ml.py) -->"
+END = "<!-- validate_fuzzy_ml: end -->"
+MIN_FITTED = 0.8
+REGRESSION_RATIO = 1.1
+
+
+def _ratio_median(x, truth) -> float:
+    x, truth = np.asarray(x, float), np.asarray(truth, float)
+    return float(np.median(x / truth)) if x.size else math.nan
+
+
+def _rms(x, truth) -> float:
+    x, truth = np.asarray(x, float), np.asarray(truth, float)
+    return float(np.sqrt(np.mean((x - truth) ** 2))) if x.size else math.nan
+
+
+def summary(rows: list[dict], cell) -> dict:
+    r = [x for x in rows if x["cell"] == cell.name]
+    ok = [x for x in r if x["status"] == "ok"]
+    out = {"cell": cell, "n": len(r), "n_ok": len(ok)}
+
+    def col(rs, k):
+        return np.array([x[k] for x in rs], dtype=float)
+
+    for q in ("K", "D"):
+        # rows without a target (a barrier never crossed) are left out of that quantity
+        r_all, ok_all = r, ok
+        r = [x for x in r_all if math.isfinite(float(x[f"{q}_true"]))]
+        ok = [x for x in ok_all if math.isfinite(float(x[f"{q}_true"]))]
+        out[f"n_{q}"] = len(r)
+        crb = col(r, f"{q}_crb")
+        crb = crb[np.isfinite(crb)]
+        out[f"crb_{q}"] = float(np.sqrt(np.mean(crb**2))) if crb.size else math.nan
+        out[f"ml_med_{q}"] = _ratio_median(col(ok, q), col(ok, f"{q}_true"))
+        out[f"ml_rms_{q}"] = _rms(col(ok, q), col(ok, f"{q}_true"))
+        out[f"ml_cov_{q}"] = (
+            float(np.mean(np.abs(col(ok, q) - col(ok, f"{q}_true")) <= 1.96 * col(ok, f"{q}_se")))
+            if ok
+            else math.nan
+        )
+        for est in ("auto", "ls", "oracle"):
+            rs = [x for x in r if math.isfinite(float(x.get(f"{q}_{est}", math.nan)))]
+            out[f"{est}_med_{q}"] = _ratio_median(col(rs, f"{q}_{est}"), col(rs, f"{q}_true"))
+            out[f"{est}_rms_{q}"] = _rms(col(rs, f"{q}_{est}"), col(rs, f"{q}_true"))
+        r, ok = r_all, ok_all
+    out["n_ml_chosen"] = sum(x["auto"] == "ml" for x in r)
+    out["D_ratio_ml"] = col(ok, "D") / col(ok, "D_true")
+    out["D_ratio_ls"] = col(r, "D_ls") / col(r, "D_true")
+    return out
+
+
+def passes(s: dict, est: str) -> bool:
+    """A grid cell's criteria (tools/validate_fuzzy_ml.py's docstring) for ``ml``/``auto``."""
+    if s["n"] == 0 or s["n_ok"] < MIN_FITTED * s["n"]:
+        return False
+    return all(
+        abs(s[f"{est}_med_{q}"] - 1) <= 0.10 and s[f"{est}_rms_{q}"] <= 1.3 * s[f"crb_{q}"]
+        for q in ("K", "D")
+    )
+
+
+def no_regression(s: dict) -> bool:
+    return all(s[f"auto_rms_{q}"] <= REGRESSION_RATIO * s[f"ls_rms_{q}"] for q in ("K", "D"))
+
+
+def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
+    sums = [summary(rows, c) for c in cells]
+    grid = [s for s in sums if s["cell"].grid]
+    reg = [s for s in sums if not s["cell"].grid]
+    lines = [
+        BEGIN,
+        "",
+        "## The nonlinear model by filter error on mixed runs (issue 12)",
+        "",
+        f"Written by `{cmd}` ({len(rows)} runs). The grid, the targets, the bound and the",
+        "criteria (decided before the runs) are in `tools/validate_fuzzy_ml.py`'s docstring.",
+        "ml: fuzzy_fit's least-squares model corrected by filter error (status ok only);",
+        "auto: ml where its correction exceeds 2 SE, least squares elsewhere; oracle: the",
+        "same correction on the true model's table (its SEs are the bound, CRB).",
+        "",
+        "| cell | runs (ok) | auto took ml | CRB(D) | ml med D/Dt | ml RMS/CRB D | ml cover D |"
+        " CRB(K) | ml med K/Kt | ml RMS/CRB K | ml cover K | auto med D/Dt | auto RMS/CRB D |"
+        " auto med K/Kt | auto RMS/CRB K | LS med D/Dt | LS med K/Kt | oracle med D/Dt |"
+        " ml passes | auto passes |",
+        "|---|" + "---|" * 19,
+    ]
+    for s in grid:
+        lines.append(
+            f"| {s['cell'].name} | {s['n']} ({s['n_ok']}) | {s['n_ml_chosen']} |"
+            f" {s['crb_D']:.4f} | {s['ml_med_D']:.3f} | {s['ml_rms_D'] / s['crb_D']:.2f} |"
+            f" {s['ml_cov_D']:.0%} | {s['crb_K']:.5f} | {s['ml_med_K']:.3f} |"
+            f" {s['ml_rms_K'] / s['crb_K']:.2f} | {s['ml_cov_K']:.0%} | {s['auto_med_D']:.3f} |"
+            f" {s['auto_rms_D'] / s['crb_D']:.2f} | {s['auto_med_K']:.3f} |"
+            f" {s['auto_rms_K'] / s['crb_K']:.2f} | {s['ls_med_D']:+.2f} | {s['ls_med_K']:.2f} |"
+            f" {s['oracle_med_D']:.3f} | {'yes' if passes(s, 'ml') else '**no**'} |"
+            f" {'yes' if passes(s, 'auto') else '**no**'} |"
+        )
+    names = {s["cell"].name for s in grid}
+    ok = [x for x in rows if x["cell"] in names and x["status"] == "ok"]
+    cov = {}
+    for q in ("K", "D"):
+        hit = [
+            abs(x[q] - x[f"{q}_true"]) <= 1.96 * x[f"{q}_se"]
+            for x in ok
+            if math.isfinite(float(x[f"{q}_true"]))
+        ]
+        cov[q] = float(np.mean(hit)) if hit else math.nan
+    sign = sum(np.sign(x["D"]) == np.sign(x["D_true"]) for x in ok)
+    excl = [x for x in ok if abs(x["D"]) > 1.96 * x["D_se"]]
+    sign_excl = sum(np.sign(x["D"]) == np.sign(x["D_true"]) for x in excl)
+    all_rows = [x for x in rows if x["cell"] in names]
+    ls_wrong = sum(np.sign(x["D_ls"]) != np.sign(x["D_true"]) for x in all_rows)
+    reasons: dict[str, int] = {}
+    for x in all_rows:
+        if x["status"] != "ok":
+            k = str(x["status"]).split(":")[0]
+            reasons[k] = reasons.get(k, 0) + 1
+    why = "; ".join(f"{n} x {k}" for k, n in sorted(reasons.items())) or "none"
+    lines += [
+        "",
+        f"Pooled over the grid cells: 95 % coverage D {cov['D']:.1%}, K {cov['K']:.1%} over "
+        f"{len(ok)} fitted runs (not fitted: {why}); the sign of D right on {sign}/{len(ok)} "
+        f"fitted runs and on {sign_excl}/{len(excl)} whose interval excludes 0; least "
+        f"squares' sign wrong on {ls_wrong}/{len(all_rows)}. Cells passing: ml "
+        f"{sum(passes(s, 'ml') for s in grid)}/{len(grid)}, auto "
+        f"{sum(passes(s, 'auto') for s in grid)}/{len(grid)}.",
+        "",
+        "No regression (limit cycle, free decay): RMS error of auto against least squares",
+        f"(criterion: at most {REGRESSION_RATIO} x).",
+        "",
+        "| cell | runs (ok) | auto took ml | RMS(D) LS | RMS(D) auto | RMS(K) LS | RMS(K) auto |"
+        " med D/Dt LS | med D/Dt auto | holds |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for s in reg:
+        lines.append(
+            f"| {s['cell'].name} | {s['n']} ({s['n_ok']}) | {s['n_ml_chosen']} |"
+            f" {s['ls_rms_D']:.4f} | {s['auto_rms_D']:.4f} | {s['ls_rms_K']:.5f} |"
+            f" {s['auto_rms_K']:.5f} | {s['ls_med_D']:.3f} | {s['auto_med_D']:.3f} |"
+            f" {'yes' if no_regression(s) else '**no**'} |"
+        )
+    lines += ["", f"![D / D_true by cell, nonlinear grid]({figure})", "", END]
+    return "\n".join(lines) + "\n"
+
+
+def write(rows: list[dict], cells, out: Path, cmd: str) -> str:
+    """Replace (or append) the section in ``out``; the CSV and the figure beside it."""
+    import pandas as pd
+
+    figure = out.with_name("validation_fuzzy.png")
+    text = section(rows, cells, cmd, figure.name)
+    old = out.read_text() if out.exists() else ""
+    if BEGIN in old and END in old:
+        new = old[: old.index(BEGIN)] + text + old[old.index(END) + len(END) + 1 :]
+    else:
+        new = old.rstrip("\n") + ("\n\n" if old else "") + text
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(new)
+    tmp.replace(out)
+    pd.DataFrame(rows).sort_values(["cell", "seed"]).to_csv(
+        out.with_name("validation_fuzzy_runs.csv"), index=False
+    )
+    _figure([summary(rows, c) for c in cells], figure)
+    return text
+
+
+def _figure(sums: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for i, s in enumerate(sums):
+        for ratio, dx, color in ((s["D_ratio_ml"], -0.12, "C0"), (s["D_ratio_ls"], 0.12, "0.6")):
+            shown = np.clip(ratio, -1.0, 3.0)
+            ax.plot(i + dx + np.linspace(-0.08, 0.08, shown.size), shown, "o", ms=3, color=color)
+        ax.plot([i - 0.25, i + 0.05], [s["ml_med_D"]] * 2, color="C3", lw=2)
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.axhline(0.0, color="k", lw=0.5, ls=":")
+    ax.axhspan(0.9, 1.1, color="C2", alpha=0.15)
+    ax.set_xticks(range(len(sums)), [s["cell"].name for s in sums], rotation=30, ha="right")
+    ax.set_ylabel("D / D_true (clipped to [-1, 3])")
+    ax.set_title(
+        "Filter-error correction (blue; red: median) and least squares (grey), per run",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
