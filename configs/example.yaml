@@ -187,7 +187,7 @@ stages:
     min_gain_pct: 5.0            # least held-out gain that accepts an extension
     n_se: 2.0                    #   and this many standard errors of it
     confounded_corr: 0.9         # estimate correlation above which two causes are confounded
-    iv_delay_s: 0.15             # turbulence_bias candidate: instrument delay of the IV refit
+    iv_delay_s: 0.15             # the estimators' check (evidence, not a cause): IV refit's instrument delay
 
   frequency_response:
     se: spectral                 # sine SEs: spectral sandwich (coloured noise), hac, ols

@@ -226,7 +226,7 @@ class ReplayLoop:
 
     @cached_property
     def iv_model(self) -> Any:
-        """The IV refit on every kept point (spectral check, turbulence_bias)."""
+        """The IV refit on every kept point (spectral check, the estimators' disagreement)."""
         return self.fold_models(-1)[1]
 
     def damping_median(self, model: Any) -> float:
@@ -345,7 +345,7 @@ def heldout_turbulence_gain(loop: ReplayLoop) -> tuple[dict[str, Any], HeldoutRe
         ext = loop.windows(loop.tabulate(iv), loop.base_rig, which)
         return loop.damping_median(iv), base, ext
 
-    return heldout_score(loop, "turbulence_bias", fold)
+    return heldout_score(loop, "iv_refit", fold)
 
 
 def spectral_check(

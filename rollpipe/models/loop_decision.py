@@ -28,14 +28,18 @@ class LoopDiagnosis:
 
     cause: str  #: a candidate's name, ``confounded`` or ``none``
     parameter: str | None  #: the named cause's parameter (e.g. ``friction_coulomb_m``)
-    value: float | None  #: its value (identity estimate; IV damping for turbulence_bias)
+    value: float | None  #: its value (the identity's estimate)
     stderr: float | None  #: its standard error
     gain_pct: float | None  #: held-out replay error cut by the accepted extension [%]
     scored: list[dict[str, Any]]  #: every candidate's held-out score, best first
     accepted: list[dict[str, Any]]  #: those that passed the gain and SE thresholds
     identity: IdentityFit | None  #: balance-vs-inertia identity (None: not computable)
     identity_error: str  #: why the identity could not be computed
-    least_squares_damping: float | None  #: turbulence_bias: the LS model's damping_total
+    #: the estimators' disagreement where least squares made the model: the IV refit's
+    #: held-out score with ``iv_damping`` and ``ls_damping`` (damping_total medians) and
+    #: ``passed`` (its gain passes the acceptance thresholds); evidence, never a cause
+    #: (issue 12: an estimator's property, not a physical one)
+    estimators: dict[str, Any] | None
     spectral: dict[str, Any]  #: the spectral check ({} where not applicable)
     rest_fraction: float  #: fraction of the run with the bearing at rest (|p| < 0.5 deg/s)
     window_error_deg: list[float]  #: baseline window replay RMS errors [deg]
@@ -51,8 +55,7 @@ class LoopDiagnosis:
     #: the accepted extension's held-out window replays (what its gain was computed
     #: on; each block's extension fitted without the block), NaN outside the windows
     phi_heldout_ext_rad: NDArray[np.float64] | None = field(default=None, repr=False)
-    #: ... the baseline's replays of the same windows (the scored baseline: for
-    #: turbulence_bias the least-squares model fitted without each block)
+    #: ... the baseline's replays of the same windows
     phi_heldout_base_rad: NDArray[np.float64] | None = field(default=None, repr=False)
 
 
@@ -72,7 +75,8 @@ def diagnose_run(
     model : FuzzyModel
         The fuzzy_fit model of ``cl_balance``.
     estimator : str
-        How ``model`` was fitted (``lstsq`` adds the turbulence-bias candidate).
+        How ``model`` was fitted (``lstsq``: the IV refit is scored too, for the evidence:
+        the estimators' disagreement is an estimator's property, not a physical cause).
     spectral_damping_total : float or None
         The spectrum's damping_total (classify, stationary stable runs).
     cfg : DiscrepancyConfig
@@ -104,35 +108,35 @@ def diagnose_run(
     ]
     # 3.-4. extend and score each candidate on held-out blocks
     results = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
-    if estimator == "lstsq":
-        results.append(replay_loop.heldout_turbulence_gain(loop))
     replays = {score["cause"]: replay for score, replay in results}
     scored = [score for score, _ in results]
     scored.sort(key=lambda s: s["gain_pct"], reverse=True)
-    accepted = [
-        s
-        for s in scored
-        if s["gain_pct"] > cfg.min_gain_pct and s["gain_pct"] > cfg.n_se * s["gain_se_pct"]
-    ]
-    cause, param, value, stderr, gain, ls_damping = "none", None, None, None, None, None
+
+    def passes(s: dict[str, Any]) -> bool:
+        return s["gain_pct"] > cfg.min_gain_pct and s["gain_pct"] > cfg.n_se * s["gain_se_pct"]
+
+    accepted = [s for s in scored if passes(s)]
+    estimators = None
+    if estimator == "lstsq":
+        score, _ = replay_loop.heldout_turbulence_gain(loop)
+        estimators = {
+            **score,
+            "passed": passes(score),
+            "iv_damping": loop.damping_median(loop.iv_model),
+            "ls_damping": loop.damping_median(model),
+        }
+    cause, param, value, stderr, gain = "none", None, None, None, None
     if accepted:
         best = accepted[0]
         cause = best["cause"]
         gain = best["gain_pct"]
-        if cause == "turbulence_bias":
-            param = "damping_total"
-            value, stderr = loop.damping_median(loop.iv_model), best["value_se"]
-            ls_damping = loop.damping_median(model)
-        else:
-            _, param, term = causes[cause]
-            value, stderr = fit.value[term], fit.se[term]
-            mine = [TERMS.index(k) for k in causes[cause][0]]
-            for other in accepted[1:]:
-                if other["cause"] not in causes:
-                    continue
-                theirs = [TERMS.index(k) for k in causes[other["cause"]][0]]
-                if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
-                    cause = "confounded"
+        _, param, term = causes[cause]
+        value, stderr = fit.value[term], fit.se[term]
+        mine = [TERMS.index(k) for k in causes[cause][0]]
+        for other in accepted[1:]:
+            theirs = [TERMS.index(k) for k in causes[other["cause"]][0]]
+            if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
+                cause = "confounded"
     check = replay_loop.spectral_check(loop, model, spectral_damping_total)
     d = LoopDiagnosis(
         cause=cause,
@@ -144,7 +148,7 @@ def diagnose_run(
         accepted=accepted,
         identity=fit,
         identity_error=why,
-        least_squares_damping=ls_damping,
+        estimators=estimators,
         spectral=check,
         rest_fraction=float(np.mean(np.abs(loop.p) < np.deg2rad(0.5))),
         window_error_deg=win_err,
@@ -158,10 +162,7 @@ def diagnose_run(
         window_error_col_deg=err,
     )
     if accepted:
-        if accepted[0]["cause"] == "turbulence_bias":
-            aero, rig = loop.tabulate(loop.iv_model), loop.base_rig
-        else:
-            aero, rig = loop.extension(accepted[0]["cause"], fit.value)
+        aero, rig = loop.extension(accepted[0]["cause"], fit.value)
         d.phi_extended_rad = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
         d.extended = second_half_summary(loop.t, np.rad2deg(d.phi_extended_rad))
         held = replays[accepted[0]["cause"]]

@@ -73,7 +73,10 @@ class DiscrepancyConfig:
         0.9, lo=0.0, hi=1.0, doc="estimate correlation above which two causes are confounded"
     )
     iv_delay_s: float = option(
-        0.15, lo=0.0, lo_open=True, doc="turbulence_bias: instrument delay of the IV refit [s]"
+        0.15,
+        lo=0.0,
+        lo_open=True,
+        doc="the estimators' check: instrument delay of the IV refit [s]",
     )
 
 
@@ -117,6 +120,7 @@ def run(
         "gain_pct": d.gain_pct,
         "cause_evidence": evidence_text(d, cfg),
         "candidates": d.scored,
+        "estimator_disagreement": d.estimators,
         "identity_value": fit.value if fit else None,
         "identity_se": fit.se if fit else None,
         "identity_t": fit.t_stat if fit else None,
@@ -150,11 +154,6 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
             f"{best['cause']}: {d.parameter} = {d.value:.4g} +- {d.stderr:.2g}; held-out replay "
             f"error {-d.gain_pct:+.1f} % (+- {best['gain_se_pct']:.1f}) over {d.n_windows} windows"
         )
-        if best["cause"] == "turbulence_bias":
-            evidence += (
-                f" (least squares gives {d.least_squares_damping:+.4f}: turbulence in the "
-                "balance drove the rate; instrumental variables refit, fuzzy_fit estimator iv)"
-            )
         if len(d.scored) > 1:
             evidence += "; also tried " + ", ".join(
                 f"{o['cause']} {-o['gain_pct']:+.1f} %" for o in d.scored if o is not best
@@ -172,6 +171,14 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
         evidence = "none: the rig candidates could not be tested"
     else:
         evidence = "none: no rig term significant on the balance-vs-inertia identity"
+    if d.estimators is not None and d.estimators["passed"]:
+        e = d.estimators
+        evidence += (
+            f"; the estimators disagree (not a cause): the instrumental-variables refit "
+            f"replays {e['gain_pct']:.1f} +- {e['gain_se_pct']:.1f} % better held out, damping "
+            f"{e['iv_damping']:+.4f} against least squares' {e['ls_damping']:+.4f} (turbulence "
+            "in the balance drove the rate: fuzzy_fit estimator ml or auto)"
+        )
     if d.spectral:
         evidence += "; " + d.spectral["text"]
     if fit is None and d.rest_fraction > 0.3:

@@ -143,32 +143,36 @@ def _sample_loop(run_id: str):
     return discrepancy.run(fitted, run.meta, discrepancy.DiscrepancyConfig(), up), truth
 
 
-def test_turbulence_bias_is_named_where_the_iv_refit_replays_better():
-    # six wing drops between banked wells, turbulence-driven in the wells: least squares
-    # gives destabilising damping (+0.044), the IV refit the truth's sign and size
+def test_the_estimators_disagreement_is_evidence_not_a_cause():
+    """Six wing drops between banked wells, turbulence-driven in the wells: least squares
+    gives destabilising damping (+0.044), the IV refit the truth's sign and size, and the
+    IV model replays the held-out windows much better. Until issue 12 this was named as
+    the cause ``turbulence_bias``; an estimator's bias is not a physical cause, so it is
+    reported in the evidence (and ``estimator_disagreement``), never in ``cause``."""
     result, truth = _sample_loop("ftr_wingdrops_a9p57")
     s = result.scalars
-    assert s["cause"] == "turbulence_bias", s["cause_evidence"]
+    e = s["estimator_disagreement"]
+    assert s["cause"] != "turbulence_bias" and all(
+        c["cause"] != "iv_refit" for c in s["candidates"]
+    )
+    assert e["passed"] and e["gain_pct"] > 30
     true_damping = truth["totals"]["damping_total_median"]
-    assert s["cause_parameter"] == "damping_total"
-    # within 2.5 of its standard errors (-0.081 +- 0.05 against -0.058 since ingest sizes
-    # its window from the swings; a fixed 15 % was tighter than the estimate's own SE)
-    assert s["cause_value"] < 0
-    assert abs(s["cause_value"] - true_damping) < 2.5 * s["cause_stderr"], s
-    assert s["gain_pct"] > 30
+    # within 2.5 of the refit's standard errors (-0.081 +- 0.05 against -0.058)
+    assert e["iv_damping"] < 0 < e["ls_damping"]
+    assert abs(e["iv_damping"] - true_damping) < 2.5 * e["value_se"], e
+    assert "the estimators disagree (not a cause)" in s["cause_evidence"]
 
 
 def test_the_iv_refit_of_the_single_drop_run():
     """Before ingest sized its window from the swings, the in-well rates of this run were
-    10-15x wrong, its instruments weak and the IV refit (+0.37) replayed worse: refused.
-    With the rates right the refit has the truth's sign (-0.011 against -0.027; least
-    squares +0.042) and replays better, so it is named. The refusal itself is tested on
-    constructed weak instruments in test_estimator."""
+    10-15x wrong, its instruments weak and the IV refit (+0.37) replayed worse. With the
+    rates right the refit has the truth's sign (-0.011 against -0.027; least squares
+    +0.042) and replays better: reported as the estimators' disagreement, not as a cause."""
     result, truth = _sample_loop("ftr_wingdrop_a7p85")
-    (tb,) = [c for c in result.scalars["candidates"] if c["cause"] == "turbulence_bias"]
-    assert tb["gain_pct"] > 0
-    assert result.scalars["cause"] == "turbulence_bias"
-    assert result.scalars["cause_value"] < 0 < truth["totals"]["damping_total_median"] + 0.05
+    e = result.scalars["estimator_disagreement"]
+    assert e["gain_pct"] > 0
+    assert result.scalars["cause"] in ("none", "bearing_friction", "inertia_error", "time_skew")
+    assert e["iv_damping"] < 0 < truth["totals"]["damping_total_median"] + 0.05
 
 
 def test_spectral_check_flags_the_biased_damping_of_a_turbulence_driven_run():
@@ -181,12 +185,11 @@ def test_spectral_check_flags_the_biased_damping_of_a_turbulence_driven_run():
     assert "spectral check" in result.scalars["cause_evidence"]
 
 
-@pytest.mark.parametrize("which", ["hid_friction", "ftr_wingdrops_a9p57"])
+@pytest.mark.parametrize("which", ["hid_friction", "hid_skew"])
 def test_the_heldout_replay_columns_are_what_the_gain_was_computed_on(which):
     """The report draws the accepted extension's held-out window replays: their SSE
-    against the measurement gives the gain (a rig cause: the baseline's windows; the
-    turbulence bias: the least-squares model fitted without each block)."""
-    result = _loop(which)[0] if which.startswith("hid") else _sample_loop(which)[0]
+    against the measurement gives the gain, and the baseline's are its windows."""
+    result = _loop(which)[0]
     f, s = result.frame, result.scalars
     phi = f["phi_rad"].to_numpy()
     base, ext = f["phi_heldout_base_rad"].to_numpy(), f["phi_heldout_ext_rad"].to_numpy()
@@ -194,5 +197,4 @@ def test_the_heldout_replay_columns_are_what_the_gain_was_computed_on(which):
     assert held.mean() > 0.8 and np.array_equal(held, np.isfinite(base))
     gain = 100 * (1 - np.sum((ext - phi)[held] ** 2) / np.sum((base - phi)[held] ** 2))
     assert gain == pytest.approx(s["gain_pct"], rel=1e-9, abs=1e-9)
-    if s["cause"] != "turbulence_bias":  # a rig cause keeps the baseline's windows
-        np.testing.assert_array_equal(base[held], f["phi_window_rad"].to_numpy()[held])
+    np.testing.assert_array_equal(base[held], f["phi_window_rad"].to_numpy()[held])
