@@ -34,8 +34,9 @@ SE(dD): the bound on K and D at any angle. Per cell the bound is the RMS of the 
 SEs over the seeds. The oracle's own estimates are shown too: where it passes and the
 least-squares table does not, the table's shape is what fails.
 
-Decided before any result on these seeds (session 9; seeds 0-15, simulator seeds 30000 +
-seed; 16 per cell). Per grid cell (release x 3, drop, drops, roll_off), for the
+Decided before any result on these seeds (session 9; seeds 100-115, simulator seeds
+30000 + seed; 16 per cell. Seeds 0-7 were looked at while the cells were built: the wing
+drop's turbulence from their event counts, and one smoke run of seed 0 in three cells). Per grid cell (release x 3, drop, drops, roll_off), for the
 correction (status ok) and for ``auto`` (ml where the correction exceeds 2 SE, else least
 squares): fitted on >= 80 % of the runs; |median(D/D_true) - 1| <= 0.10 and RMS(D
 error) <= 1.3 x the bound; the same for K. Pooled over the grid cells: 95 % interval
@@ -44,9 +45,17 @@ on every run whose interval excludes 0. No-regression cells: auto's RMS error in
 in D at most 1.1 x least squares' (the 10 % for seed noise between two estimators on the
 same runs). Least squares on the same runs is shown (on the driven cells it must fail).
 
+Expected before the run, from the smoke runs (seed 0): the barrier stiffness fails. The
+correction moves K by one constant; least squares' table (three alpha nodes on this run)
+reads the barrier as a chord of the double well, and one drop spends ~0.06 s within
+1.5 deg of it: the correction gave -0.0073 against -0.0113 (least squares -0.0082, the
+oracle -0.0107), while the oracle's shift-only bound, 0.00027, assumes the shape known.
+A local correction (hat functions in phi; tried, not kept) gave honest, wide SEs where
+the run has few samples, but still missed the barrier (+0.028 +- 0.015).
+
 Usage::
 
-    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 0] [--jobs 2]
+    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 100] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -339,7 +348,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--first-seed", type=int, default=0)
+    ap.add_argument("--first-seed", type=int, default=100)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cells", default="", help="comma-separated cell names (default: all)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
