@@ -61,9 +61,7 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import math
-import multiprocessing as mp
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -81,6 +79,7 @@ from rollpipe.sim.presets import SAMPLE_EFFECTS, ftr_spec  # noqa: E402
 from rollpipe.sim.spec import parse_spec  # noqa: E402
 from rollpipe.stages._stationary_ml import stationary_ml  # noqa: E402
 from rollpipe.stages.handoffs import BearingTorque  # noqa: E402
+from tools import _grid  # noqa: E402
 
 SAMPLE_MU, SAMPLE_VISC = 0.004, 0.02
 BEARINGS = {"none": (0.0, 0.0), "sample": (SAMPLE_MU, SAMPLE_VISC), "2.5x": (0.01, SAMPLE_VISC)}
@@ -326,12 +325,7 @@ SOURCES = (
 
 def source_hash() -> str:
     """A hash of :data:`SOURCES`: journal rows are reused only under the same code."""
-    import hashlib
-
-    h = hashlib.sha256()
-    for rel in SOURCES:
-        h.update((ROOT / rel).read_bytes())
-    return h.hexdigest()[:16]
+    return _grid.source_hash(ROOT, SOURCES)
 
 
 def run_grid(
@@ -342,38 +336,11 @@ def run_grid(
     first_seed: int = 0,
     journal: Path | None = None,
 ) -> list[dict]:
-    """Every (cell, seed) run; with a ``journal`` (JSON lines), each row is appended as it
-    comes (to look at a grid under way, or to resume it in a later session from a
-    committed journal) and rows already there are not run again, if they were made by
-    the same estimator and simulator (:func:`source_hash`; other rows are dropped)."""
+    """Every (cell, seed) run (:func:`tools._grid.run_grid`: journalled, resumable)."""
     tasks = [(c, s) for c in cells for s in range(first_seed, first_seed + seeds)]
-    out = []
-    stamp = source_hash()
-    if journal is not None and journal.exists():
-        keys = {(c.name, s) for c, s in tasks}
-        rows = [json.loads(line) for line in journal.read_text().splitlines() if line.strip()]
-        out = [r for r in rows if (r["cell"], r["seed"]) in keys and r.get("source") == stamp]
-        if len(out) < len(rows):
-            print(
-                f"journal: {len(rows) - len(out)} of {len(rows)} rows from other sources "
-                "or cells dropped",
-                file=sys.stderr,
-            )
-        journal.write_text("".join(json.dumps(r, default=float) + "\n" for r in out))
-        done = {(r["cell"], r["seed"]) for r in out}
-        tasks = [(c, s) for c, s in tasks if (c.name, s) not in done]
-    with mp.get_context("spawn").Pool(jobs) as pool:
-        for i, row in enumerate(pool.imap_unordered(one, tasks), 1):
-            row["source"] = stamp
-            out.append(row)
-            if journal is not None:
-                with journal.open("a") as fh:
-                    fh.write(json.dumps(row, default=float) + "\n")
-            if progress:
-                print(f"\r{i}/{len(tasks)} runs", end="", file=sys.stderr, flush=True)
-    if progress:
-        print(file=sys.stderr)
-    return out
+    return _grid.run_grid(
+        one, tasks, lambda t: (t[0].name, t[1]), source_hash(), jobs, journal, progress
+    )
 
 
 def cell_summary(rows: list[dict], cell: Cell) -> dict:
@@ -492,7 +459,18 @@ def write_report(
         "",
     ]
     text = "\n".join(lines) + "\n"
-    out.write_text(text)
+    # the nonlinear grid's section (tools/validate_fuzzy_report.py) is kept below
+    from tools.validate_fuzzy_report import BEGIN, END
+
+    old = out.read_text() if out.exists() else ""
+    kept = (
+        old[old.index(BEGIN) : old.index(END) + len(END)] + "\n"
+        if BEGIN in old and END in old
+        else ""
+    )
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(text + ("\n" + kept if kept else ""))
+    tmp.replace(out)
     import pandas as pd
 
     pd.DataFrame([{k: v for k, v in x.items() if k != "meta"} for x in rows]).sort_values(
