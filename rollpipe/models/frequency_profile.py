@@ -12,7 +12,11 @@ of the log roll frequency ``z[0]`` (the rest refitted) at the optimum's frequenc
   one outside it): two islands, two stiffnesses the record cannot tell apart, and the run
   is ``not_identifiable``;
 - the set one interval with a ladder point inside it (a broad likelihood): the run is
-  fitted, and the breadth goes into the interval. K's 95 % profile-likelihood interval is
+  fitted, and the breadth goes into the interval. Where a side's last point is still
+  within the bound, that side is walked further (:data:`EXTEND_SCALES`, down to x0.25 and
+  up to x4 in frequency, i.e. K x1/16 to x16) until a point falls outside: a set cut off by
+  the ladder hid the truth (session 9's grid, D -0.5: four fits at K ~4x the truth with
+  the set reaching x0.5, the ladder's end, and the truth at x0.47). K's 95 % profile-likelihood interval is
   read off the ladder (the signed root
   of the likelihood ratio interpolated linearly in the log frequency, the bound where it
   crosses 1.96; where the ladder ends inside the bound, its end); its half-width over 1.96
@@ -45,6 +49,8 @@ CHI2_1_95 = 3.841
 #: the roll frequency's profile points, as multiples of the optimum's (halved and doubled
 #: alone could not tell a second island from breadth)
 PROFILE_SCALES = (0.5, 0.6, 0.75, 1.33, 1.67, 2.0)
+#: further points, walked only where a side's last point is still within the bound
+EXTEND_SCALES = (0.4, 0.33, 0.25, 2.5, 3.0, 4.0)
 #: a normal's two-sided 95 % point
 Z_95 = 1.959964
 
@@ -83,6 +89,14 @@ def profile_frequency(run, fit: tuple, rounds: int = 3) -> Profile:
                 (math.log(s) for s in PROFILE_SCALES if math.log(s) * side > 0), key=abs
             )
             _sweep(run, z, pts, [(0.0, z)] + [(o, None) for o in offsets])
+            further = sorted(
+                (math.log(s) for s in EXTEND_SCALES if math.log(s) * side > 0), key=abs
+            )
+            for o in further:
+                last = max((k for k in pts if k * side > 0), key=abs)
+                if 2.0 * (pts[last][0] - f0) >= CHI2_1_95:
+                    break
+                _sweep(run, z, pts, [(last, pts[last][1]), (o, None)])
         # an island: the points between it and the optimum swept again inward from it (the
         # nuisance parameters have optima of their own: a barrier can be a profile point
         # stuck in a worse one); kept where better

@@ -91,3 +91,28 @@ def test_profile_frequency_on_a_bimodal_likelihood():
         if not expect_island:
             assert prof.interval[1] == pytest.approx(Z_95 * se, rel=0.1)
     assert CHI2_1_95 == pytest.approx(Z_95**2, rel=1e-3)
+
+
+def test_a_set_cut_off_by_the_ladder_is_walked_further_until_a_point_is_outside():
+    """An exactly quadratic profile so broad (SE 0.6 in log frequency) that every ladder
+    point (x0.5-x2) is within the bound: each side is extended until a point is outside,
+    and the interval is then the Wald interval, not the ladder's ends. A narrow one
+    (SE 0.1) is not extended."""
+    from rollpipe.models.frequency_profile import EXTEND_SCALES
+
+    def make(se):
+        def run(z):
+            v = np.array([z[0] / se, z[1] - 0.3 * z[0]])
+            return 0.5 * float(v @ v), v[None, :], np.array([[1.0, 0.0, 1.0]])
+
+        return run
+
+    for se, extended in ((0.6, True), (0.1, False)):
+        run = make(se)
+        prof = profile_frequency(run, scoring(run, np.array([0.0, 0.0])))
+        offsets = {round(p[0], 9) for p in prof.points}
+        far = {round(math.log(s), 9) for s in EXTEND_SCALES}
+        assert bool(offsets & far) is extended
+        assert prof.island is None
+        assert prof.interval[0] == pytest.approx(-Z_95 * se, rel=1e-6)
+        assert prof.interval[1] == pytest.approx(Z_95 * se, rel=1e-6)
