@@ -221,6 +221,12 @@ def run(
                 "friction_filter_cutoff_hz": cutoff,
             }
         )
+    if est is None:
+        # the time at rest is still known, and the filter-error fits downstream gate on it
+        # (a bearing stuck most of the run: not_identifiable)
+        scalars["friction_stick_fraction"] = float(
+            np.mean(np.abs(p) < np.deg2rad(cfg.stick_rate_deg_s))
+        )
     if method == "paper":
         coulomb_m = float(meta["bearing_mu"]) * float(meta["bearing_radius_m"])
         torque = equivalent_harmonic_friction(

@@ -109,3 +109,26 @@ def test_paper_method_without_bearing_data_is_an_error(wing_rock_runs):
     ing, meta, _ = wing_rock_runs[0]
     with pytest.raises(ValueError, match="key 'bearing_mu'"):
         estimate(ing, meta, method="paper")
+
+
+def test_the_time_at_rest_is_reported_where_the_inertial_estimate_cannot_be_made():
+    """issue 12's free-decay grid cell: released from 20 deg at a tenth of the sample
+    turbulence, the model decays and then rests on the sample bearing ~88 % of the run.
+    The inertial estimate has no moving samples and is not computed (the paper's method,
+    which the bearing data allow, goes on), but the time at rest still is: the
+    filter-error fits downstream gate on it (not_identifiable)."""
+    from tools.validate_fuzzy_ml import CELLS, spec_of
+
+    (cell,) = [c for c in CELLS if c.name == "free decay"]
+    (run,) = parse_spec(spec_of(cell, 100), "test")
+    frame, meta, truth = simulate_run(run)
+    ing = ingest.run(frame, meta, ingest.IngestConfig())
+    res = estimate(ing, meta)
+    assert res.scalars["friction_method"] == "paper"
+    assert any("inertial estimate not computed" in n for n in res.notes)
+    stick = res.scalars["friction_stick_fraction"]
+    assert stick > 0.8
+    # exactly stuck samples are below any rate threshold; the threshold (1 deg/s on the
+    # differentiated rate) also counts the slow creep, so the count can only be higher
+    # (0.98 against the simulator's exact 0.88 here)
+    assert stick >= truth["friction"]["stuck_fraction"] - 0.01
