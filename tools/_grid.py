@@ -1,8 +1,6 @@
 """Running a validation grid over a process pool, journalled and resumable.
 
-Shared by the recovery grids (tools/validate_fuzzy_ml.py; tools/validate_ml.py keeps its
-own copy until its committed grid is finished, its rows being stamped with a hash of its
-sources, that file included).
+Shared by the recovery grids (tools/validate_ml.py, tools/validate_fuzzy_ml.py).
 """
 
 from __future__ import annotations
@@ -70,6 +68,17 @@ def run_grid(
         if progress:
             print(file=sys.stderr)
     return out
+
+
+def not_fitted(rows: list[dict], reason: Callable[[str], str]) -> str:
+    """The rows whose ``status`` is not ``ok``, counted by ``reason(status)``: ``"n x
+    reason; ..."`` (sorted by reason), or ``"none"``."""
+    counts: dict[str, int] = {}
+    for x in rows:
+        if x["status"] != "ok":
+            key = reason(str(x["status"]))
+            counts[key] = counts.get(key, 0) + 1
+    return "; ".join(f"{n} x {k}" for k, n in sorted(counts.items())) or "none"
 
 
 def _call(call: tuple[Callable[[Any], dict], Any]) -> tuple[Any, dict]:

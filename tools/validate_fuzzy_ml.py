@@ -76,7 +76,7 @@ if str(ROOT) not in sys.path:
 
 import yaml  # noqa: E402
 
-from rollpipe.models.fuzzy_filter import FuzzyFilterML, gradient_tables  # noqa: E402
+from rollpipe.models.fuzzy_filter import FuzzyFilterML, _interp, gradient_tables  # noqa: E402
 from rollpipe.models.linear_ml import RigConstants  # noqa: E402
 from rollpipe.models.replay import TabulatedAero  # noqa: E402
 from rollpipe.sim import parse_spec, simulate_run  # noqa: E402
@@ -84,7 +84,7 @@ from rollpipe.sim.aero import model_from_spec  # noqa: E402
 from rollpipe.sim.truth import path_totals  # noqa: E402
 from rollpipe.stages import filter as filter_stage  # noqa: E402
 from rollpipe.stages import friction, fuzzy_fit, ingest  # noqa: E402
-from rollpipe.stages._fuzzy_ml import ml_correction, significant  # noqa: E402
+from rollpipe.stages._fuzzy_ml import bearing_rates, ml_correction, significant  # noqa: E402
 from rollpipe.stages._stationary_ml import despike  # noqa: E402
 from rollpipe.stages.handoffs import BearingTorque  # noqa: E402
 from tools import _grid  # noqa: E402
@@ -179,16 +179,11 @@ def true_table(run, frame, meta) -> TabulatedAero:
     return TabulatedAero.from_model(predict, names, frame, dict(meta))
 
 
-def derivatives_at(aero: TabulatedAero, phi_rad: np.ndarray, beta: float) -> tuple:
-    """(K, D) of a table at roll angles ``phi_rad``, p = 0 (bilinear in its gradients)."""
-    from scipy.interpolate import RegularGridInterpolator
-
+def derivatives(aero: TabulatedAero, phi_rad, p_rad_s, beta: float) -> tuple:
+    """(K, D) of a table at the points ``(phi, p)`` (bilinear in its gradients)."""
     d_phi, d_p = gradient_tables(aero)
-    pts = np.column_stack([phi_rad, np.zeros_like(phi_rad)])
-    grid = (aero.phi_grid, aero.p_grid)
-    k = -RegularGridInterpolator(grid, d_phi)(pts)
-    d = RegularGridInterpolator(grid, d_p)(pts) / beta
-    return k, d
+    pts = np.column_stack([phi_rad, p_rad_s])
+    return -_interp(aero, d_phi, pts), _interp(aero, d_p, pts) / beta
 
 
 def targets(cell: Cell, run, truth, frame) -> dict:
@@ -231,16 +226,10 @@ def read(aero: TabulatedAero, tg: dict, frame, rig: RigConstants, dK=0.0, dD=0.0
     """(K, D) of a table plus a correction at the cell's targets."""
     if tg["K_at"] is None:
         phi = frame["phi_rad"].to_numpy(dtype=float)
-        from rollpipe.models.fuzzy_filter import _interp
-
-        pts = np.column_stack([phi, frame["p_rad_s"].to_numpy(dtype=float)])
-        d_phi, d_p = gradient_tables(aero)
-        k = float(np.median(-_interp(aero, d_phi, pts)))
-        d = float(np.median(_interp(aero, d_p, pts) / rig.beta))
-        return k + dK, d + dD
-    k, _ = derivatives_at(aero, np.array([tg["K_at"]]), rig.beta)
-    _, d = derivatives_at(aero, np.array([tg["D_at"]]), rig.beta)
-    return float(k[0]) + dK, float(d[0]) + dD
+        k, d = derivatives(aero, phi, frame["p_rad_s"].to_numpy(dtype=float), rig.beta)
+        return float(np.median(k)) + dK, float(np.median(d)) + dD
+    k, d = derivatives(aero, [tg["K_at"], tg["D_at"]], [0.0, 0.0], rig.beta)
+    return float(k[0]) + dK, float(d[1]) + dD
 
 
 def one(task: tuple[Cell, int]) -> dict:
@@ -298,10 +287,7 @@ def _oracle(run, frame, meta, bearing, rig, tg) -> dict:
         table = true_table(run, frame, meta)
     except ValueError:
         return {"K_crb": math.nan, "D_crb": math.nan}
-    ixx = float(meta["ixx_kgm2"])
-    load = float(np.nanmedian(np.abs(frame["radial_load_n"].to_numpy(dtype=float))))
-    fc = bearing.coulomb_torque_nm(load) / ixx if bearing else 0.0
-    cv = max(bearing.viscous_nms or 0.0, 0.0) / ixx if bearing else 0.0
+    fc, cv = bearing_rates(frame, meta, bearing)
     col = {c: frame[c].to_numpy(dtype=float) for c in ("time_s", "phi_rad", "p_rad_s")}
     fit = FuzzyFilterML().fit(
         col["time_s"],

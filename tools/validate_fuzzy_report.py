@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tools import _grid
+
 BEGIN = "<!-- validate_fuzzy_ml: begin (written by tools/validate_fuzzy_ml.py) -->"
 END = "<!-- validate_fuzzy_ml: end -->"
 MIN_FITTED = 0.8
@@ -124,12 +126,7 @@ def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
     sign_excl = sum(np.sign(x["D"]) == np.sign(x["D_true"]) for x in excl)
     all_rows = [x for x in rows if x["cell"] in names]
     ls_wrong = sum(np.sign(x["D_ls"]) != np.sign(x["D_true"]) for x in all_rows)
-    reasons: dict[str, int] = {}
-    for x in all_rows:
-        if x["status"] != "ok":
-            k = str(x["status"]).split(":")[0]
-            reasons[k] = reasons.get(k, 0) + 1
-    why = "; ".join(f"{n} x {k}" for k, n in sorted(reasons.items())) or "none"
+    why = _grid.not_fitted(all_rows, lambda s: s.split(":")[0])
     lines += [
         "",
         f"Pooled over the grid cells: 95 % coverage D {cov['D']:.1%}, K {cov['K']:.1%} over "

@@ -439,12 +439,7 @@ def write_report(
     sign_all = sum(x["D"] < 0 for x in ok)
     ls_wrong = sum(x["D_ls"] >= 0 for x in grid_rows)
     n_pass = sum(all(passes(s)) for s in sums)
-    reasons: dict[str, int] = {}
-    for x in grid_rows:
-        if x["status"] != "ok":
-            key = str(x["status"]).split(" (")[0].split(" K ")[0]
-            reasons[key] = reasons.get(key, 0) + 1
-    why = "; ".join(f"{n} x {k}" for k, n in sorted(reasons.items())) or "none"
+    why = _grid.not_fitted(grid_rows, lambda s: s.split(" (")[0].split(" K ")[0])
     lines += [
         "",
         f"Pooled: 95 % coverage D {cov:.1%}, K {cov_k:.1%} over {len(ok)} fitted runs "
@@ -469,7 +464,7 @@ def write_report(
         else ""
     )
     tmp = out.with_suffix(".tmp")
-    tmp.write_text(text + ("\n" + kept if kept else ""))
+    tmp.write_text(text.rstrip("\n") + "\n\n" + kept if kept else text)
     tmp.replace(out)
     import pandas as pd
 

@@ -387,8 +387,8 @@ class CoulombFilterML:
         cov = jac @ cov_z @ jac.T
         self.stiffness_, self.damping_ = float(K), float(D)
         # the breadth the profile found (frequency_profile): K's profile interval, and D's
-        # lower bound from the in-bound ladder points
-        # lower bound; only where a ladder point is within the bound (a broad likelihood):
+        # lower bound from the in-bound ladder points; only where a ladder point is within
+        # the bound (a broad likelihood):
         # elsewhere the interpolation reaches far out of the quadratic region and widened
         # K's SE ~40 % beyond what the errors were (K coverage 98.4 %, session 8)
         in_bound = inside(prof.points)

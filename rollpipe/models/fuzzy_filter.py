@@ -185,7 +185,6 @@ class FuzzyFilterML:
         self.stiffness_ = self.table_stiffness_ + self.dK_
         self.damping_ = self.table_damping_ + self.dD_
         self.forcing_order_, self.z_, self.nll_, self.converged_ = order, z, nll, converged
-        self.balance_, self.scales_, self.vib_ = y, scales, vib  # the balance despiked
         _, v, sv = objective(order, y)(z)
         l00 = np.sqrt(sv[:, 0])
         l10 = sv[:, 1] / l00

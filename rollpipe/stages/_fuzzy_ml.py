@@ -63,13 +63,7 @@ def ml_correction(
         }
     names = list(model.feature_names_)
     aero = TabulatedAero.from_model(lambda f: model.predict(f[names]), names, frame, dict(meta))
-    ixx = float(meta["ixx_kgm2"])
-    load = None
-    if "radial_load_n" in frame.columns:
-        n = frame["radial_load_n"].to_numpy(dtype=float)
-        load = float(np.nanmedian(np.abs(n))) if np.isfinite(n).any() else None
-    fc = bearing.coulomb_torque_nm(load) / ixx if bearing else 0.0
-    cv = max(bearing.viscous_nms or 0.0, 0.0) / ixx if bearing else 0.0
+    fc, cv = bearing_rates(frame, meta, bearing)
     col = {c: frame[c].to_numpy(dtype=float) for c in COLUMNS}
     try:
         ml = FuzzyFilterML().fit(
@@ -101,6 +95,22 @@ def ml_correction(
         }
     corrected = plus_affine(model, {"phi_rad": -ml.dK_, "p_hat": ml.dD_}, ml.c0_)
     return corrected, {**out, "fuzzy_ml_status": "ok"}
+
+
+def bearing_rates(
+    frame: pd.DataFrame, meta: Mapping[str, Any], bearing: BearingTorque | None
+) -> tuple[float, float]:
+    """The bearing in the filter's equation of motion: (Coulomb ``f_c`` [rad/s^2] at the
+    run's median radial load, viscous ``c_v`` [1/s]), both per the inertia; (0, 0) with
+    no bearing."""
+    if bearing is None:
+        return 0.0, 0.0
+    ixx = float(meta["ixx_kgm2"])
+    load = None
+    if "radial_load_n" in frame.columns:
+        n = frame["radial_load_n"].to_numpy(dtype=float)
+        load = float(np.nanmedian(np.abs(n))) if np.isfinite(n).any() else None
+    return bearing.coulomb_torque_nm(load) / ixx, max(bearing.viscous_nms or 0.0, 0.0) / ixx
 
 
 def significant(scalars: Mapping[str, Any], n_se: float) -> bool:
