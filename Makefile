@@ -138,7 +138,7 @@ $(OUT)/verdict_rows/%.json: $(RUNS)/%.mat $(CONFIG) $(RUN_LOG) | $(SERVER)
 
 # the recovery grid of the turbulence-driven damping (issue 11): docs/VALIDATION.md
 validate: $(STAMP)
-	$(BIN)/python tools/validate_ml.py --seeds 80 --first-seed 120 --jobs 2
+	$(BIN)/python tools/validate_ml.py --seeds 80 --first-seed 200 --jobs 2
 
 # issue 12's grid: the filter-error correction of the fuzzy model on mixed runs (about
 # 128 runs of 20-60 s, two fits each; resumable from its journal)

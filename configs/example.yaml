@@ -172,6 +172,7 @@ stages:
     ml_max_stuck: 0.5
     ml_min_duration_s: 10.0      # shortest stationary stretch [s]
     ml_misfit_p: 0.001           # innovations whiteness p below this: estimates withheld
+    ml_max_stiffness_se: 0.3     # stiffness SE (log scale) above this: not_identifiable
 
   discrepancy:
     # The loop (DOMAIN.md): replay the fuzzy model of cl_balance in an ideal rig over

@@ -30,8 +30,8 @@ fails with probability ~0.4 %, one at 1.1 with ~4 %. (Session 5's 20 seeds had b
 D -0.05 cells at 1.44-1.50; 60 further seeds of the no-bearing one gave 1.05 and 1.01
 per 30, i.e. seeds 0-19 are a tail draw shared by the cells through common seeds.)
 
-Which seeds: 120-199 (``--seeds 80 --first-seed 120``) from session 9 on, decided in
-session 8 before any result on them. Seeds 0-39 were the grid of sessions 5-6, 40-79
+Which seeds: 200-279 (``--seeds 80 --first-seed 200``) from session 10 on (below); 120-199
+in session 9, decided in session 8 before any result on them. Seeds 0-39 were the grid of sessions 5-6, 40-79
 that of session 7 and 80-119 that of session 8, and the estimator's later rules were
 built looking at their failures (session 7, from 0-39: order 2 on every record, seeds 2,
 5, ... of the two-real-pole cell; the finer profile ladder, D -0.5 seeds 14, 24, 29, 32,
@@ -42,6 +42,22 @@ From 80-119: the profile's width used only where a ladder point is within the bo
 pooled K coverage having come out at 98.4 %). A grid on the seeds an estimator was tuned
 on flatters it; each switch was decided, and committed, before the estimator's results
 on the new seeds were seen.
+
+Session 10 (decided and committed before any result on seeds 200-279): ``--first-seed
+200``. Changed since the grid on 120-199, each from a failure seen there: (1) the profile
+ladder walked further where a side's last point is within the bound (EXTEND_SCALES); (2)
+the vibration line's running median padded with edge values (seed 181 misfit in 9 cells:
+the 15 Hz edge beat the 45 Hz line); (3) ``damping_ml_total`` the filter's own equivalent
+linear damping (it was Whittle's start), which also sets the bearing's share in D's SE;
+(4) a new ``not_identifiable``: K's standard error on the log scale above 0.30 (the 95 %
+profile set spanning more than a factor ~3.2 in K). (4) is the answer to the D -0.5 cell's
+failure: four of its fits sat at 3.8-4.5x K and 2x D, preferred by their own records (at
+90 s one still by a likelihood ratio of 13), and without a bearing at D -0.7 the same seeds
+do it too: a roll mode with zeta near 1 trades places with the forcing's pole, and a local
+bound cannot describe any estimator there. The cell's Cramer-Rao bound on K is itself 27 %
+of K, so a large share of its runs is expected to be withheld; the share withheld per cell
+is reported beside the criteria, which are taken over the fitted runs as before. Not
+changed: every criterion, the cells, 80 seeds, the misfit bound.
 
 Why 80 seeds: the cells share the seeds (common random numbers, so that cells are
 compared on the same turbulence), so one seed set shifts every cell's median together:
@@ -54,7 +70,7 @@ shared shift.
 
 Usage::
 
-    python tools/validate_ml.py [--seeds 80] [--first-seed 120] [--jobs 2] [--out docs/VALIDATION.md]
+    python tools/validate_ml.py [--seeds 80] [--first-seed 200] [--jobs 2] [--out docs/VALIDATION.md]
 """
 
 from __future__ import annotations
@@ -62,6 +78,7 @@ from __future__ import annotations
 import argparse
 import copy
 import math
+import re
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -439,7 +456,7 @@ def write_report(
     sign_all = sum(x["D"] < 0 for x in ok)
     ls_wrong = sum(x["D_ls"] >= 0 for x in grid_rows)
     n_pass = sum(all(passes(s)) for s in sums)
-    why = _grid.not_fitted(grid_rows, lambda s: s.split(" (")[0].split(" K ")[0])
+    why = _grid.not_fitted(grid_rows, lambda s: re.split(r" \(| K | within", s)[0])
     lines += [
         "",
         f"Pooled: 95 % coverage D {cov:.1%}, K {cov_k:.1%} over {len(ok)} fitted runs "
@@ -511,7 +528,7 @@ def _figure(sums: list[dict], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=80)
-    ap.add_argument("--first-seed", type=int, default=120, help="seeds first-seed.. (docstring)")
+    ap.add_argument("--first-seed", type=int, default=200, help="seeds first-seed.. (docstring)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)

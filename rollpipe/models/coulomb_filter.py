@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import linalg, signal, stats
+from scipy import linalg, ndimage, signal, stats
 
 from rollpipe.errors import NotFittedError
 from rollpipe.models._coulomb_kernel import NO_AERO, SQRT_2_PI, _kernel
@@ -76,7 +76,12 @@ def vibration_line(dt_s: float, cl: NDArray, above_hz: float) -> tuple[float, fl
     if sel.sum() < 10:
         return None
     fz, pz = f[sel], pxx[sel]
-    i = int(np.argmax(pz / signal.medfilt(pz, 2 * (int(10.0 / (f[1] - f[0])) // 2) + 1)))
+    # the running median padded with the edge values (signal.medfilt pads with zeros, so
+    # the band's first bins stood above their "floor": on seed 181 of session 9's grid the
+    # 15 Hz edge beat the 45 Hz line, which then failed the 4x test and went unmodelled,
+    # and an order-2 forcing took the line: a misfit in 9 cells)
+    size = 2 * (int(10.0 / (f[1] - f[0])) // 2) + 1
+    i = int(np.argmax(pz / ndimage.median_filter(pz, size=size, mode="nearest")))
     # the floor: the median within 10 Hz of the peak (the turbulence's skirt may slope)
     local = np.abs(fz - fz[i]) <= 10.0
     floor = float(np.median(pz[local]))
@@ -399,6 +404,34 @@ class CoulombFilterML:
         self.stiffness_se_ = float(max(k_fisher, k_wide))
         self.damping_se_ = float(max(math.sqrt(max(cov[1, 1], 0.0)), breadth_se(d_in, D)))
         self.profile_widened_ = bool(k_wide > k_fisher)
+        # K's standard error on the log scale (the identifiability gate of _stationary_ml):
+        # the 95 % profile set's width in log K over 2 x 1.96 where a ladder point is in the
+        # bound (the set of a heavily damped mode is skewed: x0.24-x1.2 of the optimum's K
+        # on session 9's D -0.5 failures, a linear SE of 24 % but a factor of 5), else
+        # Cramer-Rao's relative SE; and the interval itself, in K
+        log_wide = (hi - lo) / Z_95 if in_bound else 0.0
+        self.stiffness_log_se_ = float(max(k_fisher / K, log_wide))
+        self.stiffness_interval_ = (
+            (float(K * math.exp(2.0 * lo)), float(K * math.exp(2.0 * hi)))
+            if log_wide > k_fisher / K
+            else (
+                float(K * math.exp(-Z_95 * k_fisher / K)),
+                float(K * math.exp(Z_95 * k_fisher / K)),
+            )
+        )
+        self.damping_ratio_ = float(math.exp(z[1]))
+        # the rig's equivalent linear damping: the aerodynamic D, the viscous share and
+        # Booton's share of the Coulomb bearing at the record's rate spread (a 0.1 s
+        # Savitzky-Golay rate). Until session 10 this was Whittle's start, whose damping
+        # had run away (-18435) or sat above D on 121 of session 9's 1116 fitted runs
+        win = max(5, int(round(0.1 / dt)) | 1)
+        rate = signal.savgol_filter(phi, win, 2, deriv=1, delta=dt) if phi.size > win else phi
+        self.rate_rms_ = float(np.std(rate))
+        ab = rig.alpha * rig.beta
+        self.coulomb_share_per_rad_s2_ = (
+            -math.sqrt(2.0 / math.pi) / (self.rate_rms_ * ab) if self.rate_rms_ > 0 else 0.0
+        )
+        self.damping_total_ = float(D + (-cv / ab) + fc * self.coulomb_share_per_rad_s2_)
         self.z_, self.nll_, self.converged_ = z, f0, converged
         nf = 1 if order == 1 else 2
         self.vibration_ = (
@@ -489,6 +522,6 @@ class CoulombFilterML:
             "stiffness_ml_se": self.stiffness_se_,
             "forcing_order": self.forcing_order_,
             "ml_fit_p": self.whiteness_p_,
-            "damping_ml_total": self.aux_.damping_,
+            "damping_ml_total": self.damping_total_,
             "ml_method": "filter",
         }

@@ -17,7 +17,9 @@ Scalars (docs/OUTPUT_FORMAT.md, classify):
 - ``forcing_order`` (1 or 2, by likelihood ratio), ``ml_fit_p`` (goodness of fit: the
   periodograms against their law for Whittle, the innovations' whiteness for the filter;
   small means the model misses something, said in the evidence);
-- ``damping_ml_total``: the linear likelihood's damping, the bearing's share included;
+- ``damping_ml_total``: the rig's equivalent linear damping: ``damping_ml`` plus the
+  viscous share and Booton's share of the Coulomb bearing at the record's rate spread
+  (until session 10, Whittle's starting fit, which could run away);
 - ``ml_method`` (``filter``), ``ml_stuck_fraction`` (the friction stage's),
   ``ml_from_s``, ``ml_duration_s``, ``ml_bearing_nm`` (the Coulomb torque used; NaN: no
   friction stage), ``ml_binding_gap`` (NaN: kept for the indirect inference of 0.4.0),
@@ -47,6 +49,14 @@ from rollpipe.stages.handoffs import BearingTorque
 #: before the session-8 grid: on seeds 40-79 only the runaway fit and one of a forcing
 #: outside the model were below it, of 506 fitted)
 MISFIT_P = 1e-3
+#: K's standard error on the log scale above which the roll mode is ``not_identifiable``
+#: (the 30 % of issue 13's gate; decided in session 10 before the grid on seeds 200-279).
+#: Cramer-Rao describes an estimator only where the likelihood is quadratic over its
+#: confidence set; a heavily damped roll mode (zeta near 1: nearly two real poles) can trade
+#: places with the forcing's pole, and its likelihood is then flat over a factor 4 in K:
+#: session 9's D -0.5 cell had four fits at 3.8-4.5x K (with D 2x) preferred by their
+#: records, and the same without a bearing at D -0.7, so it is the mode, not the bearing
+MAX_STIFFNESS_LOG_SE = 0.30
 RIG_KEYS = ("ixx_kgm2", "qbar_pa", "area_m2", "span_m", "velocity_mps")
 NAN_SCALARS = {
     "damping_ml": math.nan,
@@ -80,6 +90,7 @@ def stationary_ml(
     max_stuck: float,
     min_duration_s: float,
     misfit_p: float = MISFIT_P,
+    max_stiffness_se: float = MAX_STIFFNESS_LOG_SE,
 ) -> dict[str, Any]:
     """The ``*_ml`` scalars of one stationary stable run (module doc)."""
     out: dict[str, Any] = dict(NAN_SCALARS)
@@ -145,19 +156,35 @@ def stationary_ml(
     # two stiffnesses the record cannot tell apart (CoulombFilterML.exchanged_)
     if ml.exchanged_ is not None:
         return _withheld(out, f"not_identifiable: {ml.ambiguity_}")
+    # a likelihood too broad in K for a standard error to mean anything (MAX_STIFFNESS_LOG_SE)
+    if ml.stiffness_log_se_ > max_stiffness_se:
+        lo, hi = ml.stiffness_interval_
+        return _withheld(
+            out,
+            f"not_identifiable: the stiffness is known only within a factor {hi / lo:.1f} "
+            f"(95 % set K {lo:.4g} to {hi:.4g}, log SE {ml.stiffness_log_se_:.2f} > "
+            f"{max_stiffness_se:g}): a heavily damped roll mode (zeta {ml.damping_ratio_:.2f}) "
+            "and the forcing's pole are not told apart",
+        )
     out["ml_stuck_fraction"] = float(stick) if stick is not None else math.nan
     out["ml_bearing_nm"] = f_nm if bearing is not None else math.nan
     if f_nm > 0 and bearing is not None:
         # the Coulomb torque's own uncertainty, through the bearing's share of the total
         f_se = bearing.coulomb_torque_se_nm(load)
-        share = (out["damping_ml_total"] - ml.damping_) / f_nm
+        share = ml.coulomb_share_per_rad_s2_ / ixx
         out["damping_ml_se"] = math.hypot(ml.damping_se_, share * f_se)
     return {**out, "ml_status": "ok"}
 
 
 def _withheld(out: dict[str, Any], status: str) -> dict[str, Any]:
     """The fit's diagnostics with its estimates left out, and the status saying why."""
-    estimates = ("damping_ml", "damping_ml_se", "stiffness_ml", "stiffness_ml_se")
+    estimates = (
+        "damping_ml",
+        "damping_ml_se",
+        "stiffness_ml",
+        "stiffness_ml_se",
+        "damping_ml_total",
+    )
     return {**out, **dict.fromkeys(estimates, math.nan), "ml_status": status}
 
 

@@ -139,6 +139,9 @@ class ClassifyConfig:
     ml_misfit_p: float = option(
         1e-3, lo=0.0, hi=1.0, doc="innovations whiteness p below this: estimates withheld"
     )
+    ml_max_stiffness_se: float = option(
+        0.30, lo=0.0, doc="stiffness SE (log scale) above this: not_identifiable, withheld"
+    )
 
 
 def _column(frame: pd.DataFrame, name: str) -> np.ndarray | None:
@@ -186,6 +189,7 @@ def run(
             cfg.ml_max_stuck,
             cfg.ml_min_duration_s,
             cfg.ml_misfit_p,
+            cfg.ml_max_stiffness_se,
         )
     out = frame.copy()
     out["wing_drop_event"] = d.event

@@ -134,19 +134,35 @@ def test_damping_with_the_sample_bearing(centre_runs):
 
 
 @pytest.mark.slow
-def test_a_broad_likelihood_is_fitted_with_its_breadth_in_the_interval():
+def test_a_likelihood_broad_over_a_factor_of_four_is_not_identifiable():
     """The grid's D -0.5 cell, seed 10: the first optimum sits at K 0.061 (truth 0.0125).
-    The roll frequency's profile finds a better optimum near the truth; its 95 % set is one
-    wide interval (a heavily damped mode: the likelihood is broad, not two-peaked), so the
-    run is fitted and K's SE is the profile interval's, wider than Cramer-Rao's, covering
-    the truth. (Session 7 refused this run: any ladder point within the bound counted as a
-    second optimum, which refused 27 of the cell's 40 runs.)"""
+    The roll frequency's profile finds one wide 95 % set (a heavily damped mode, zeta ~1:
+    the likelihood is broad, not two-peaked), walked past the ladder's end until a point
+    falls outside. The set spans more than a factor of 4 in K (log SE > 0.30), so the run
+    says not_identifiable with the set, which holds the truth, instead of a K whose
+    standard error means nothing. (Sessions 8-9 fitted such runs with the set's width in
+    the SE; four of them sat at 4x K with D 2x, preferred by their records, and the same
+    happens without a bearing at D -0.7: a property of the mode, not of the estimator.)"""
     cell = next(c for c in validate_ml.CELLS if c.name == "D -0.5")
     row = validate_ml.one((cell, 10))
-    assert row["status"] == "ok", row["status"]
-    assert abs(row["K"] - cell.stiffness) < 1.96 * row["K_se"]
-    assert abs(row["D"] - cell.damping) < 1.96 * row["D_se"]
-    assert row["K"] < 2.5 * cell.stiffness  # not the first optimum's 4.9x
+    status = row["status"]
+    assert status.startswith("not_identifiable: the stiffness is known only"), status
+    lo, hi = (float(x) for x in status.split("95 % set K ")[1].split(",")[0].split(" to "))
+    assert hi / lo > 4.0 and lo < cell.stiffness < hi
+    assert math.isnan(row["K"]) and math.isnan(row["D"])
+
+
+def test_the_vibration_line_is_found_beside_a_steep_skirt():
+    """Seed 181 of session 9's grid (centre cell): with the record's dt one ulp off 5 ms
+    the running median's window is 39 bins, and zero padding (signal.medfilt) let the
+    band's 15 Hz edge beat the 45 Hz line, which then failed the 4x test and went
+    unmodelled: an order-2 forcing took it and the fit misfit in 9 cells. The median is now
+    padded with the edge values; the line is found and the run is white."""
+    frame, _, _ = validate_ml.simulate(validate_ml.CENTRE, 181)
+    dt = float(np.median(np.diff(frame.time_s.to_numpy())))
+    assert dt != 0.005  # the float the grid's records carry
+    line = vibration_line(dt, frame.cl_balance.to_numpy(), 15.0)
+    assert line is not None and abs(line[0] / (2 * math.pi) - 45.0) < 1.0
 
 
 def test_two_islands_in_the_profile_are_not_identifiable():

@@ -70,6 +70,19 @@ def test_a_misfit_withholds_the_estimates_and_keeps_the_diagnostics(monkeypatch)
     assert "maximum likelihood misfit" in s["verdict_evidence"]
 
 
+def test_a_stiffness_known_only_broadly_is_not_identifiable():
+    """The stiffness gate (``ml_max_stiffness_se``) reaches the estimator through the
+    config: at a bound of 0.05 the stable sample run's K (log SE ~0.07) is withheld as
+    not_identifiable, with its 95 % set in the status bracketing the fitted K, while the
+    filter's diagnostics stay; at the default 0.30 the same run is fitted (the first test)."""
+    s, _ = _chain("ftr_stable_a6", classify.ClassifyConfig(ml_max_stiffness_se=0.05))
+    assert s["ml_status"].startswith("not_identifiable: the stiffness is known only"), s
+    assert "log SE" in s["ml_status"] and "> 0.05" in s["ml_status"]
+    assert math.isnan(s["stiffness_ml"]) and math.isnan(s["damping_ml"])
+    assert math.isnan(s["damping_ml_total"])
+    assert s["forcing_order"] in (1, 2) and s["ml_fit_p"] > 1e-3
+
+
 def test_a_stuck_bearing_is_not_identifiable():
     """ftr_friction_a6: stick-slip, the friction stage finds the rig stuck ~68 % of the
     time; the motion then says little about the aerodynamics."""
