@@ -314,6 +314,7 @@ SOURCES = (
     "rollpipe/models/fuzzy_filter.py",
     "rollpipe/models/_coulomb_kernel.py",
     "rollpipe/models/coulomb_filter.py",
+    "rollpipe/models/balance_line.py",
     "rollpipe/models/innovation_scoring.py",
     "rollpipe/models/fuzzy.py",
     "rollpipe/models/replay.py",

@@ -329,6 +329,7 @@ def one(args: tuple[Cell, int]) -> dict:
 #: the files whose code makes a grid row (the estimator, its stage and the simulator)
 SOURCES = (
     "rollpipe/models/coulomb_filter.py",
+    "rollpipe/models/balance_line.py",
     "rollpipe/models/frequency_profile.py",
     "rollpipe/models/innovation_scoring.py",
     "rollpipe/models/_coulomb_kernel.py",

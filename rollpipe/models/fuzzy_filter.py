@@ -44,13 +44,13 @@ from scipy import linalg, stats
 
 from rollpipe.errors import NotFittedError
 from rollpipe.models._coulomb_kernel import _kernel
+from rollpipe.models.balance_line import vibration_line
 from rollpipe.models.coulomb_filter import (
     CHI2_1_99,
     CoulombFilterML,
     _line_start,
     discretise,
     state_space,
-    vibration_line,
 )
 from rollpipe.models.innovation_scoring import scoring
 from rollpipe.models.linear_ml import RigConstants

@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from rollpipe.errors import NotFittedError
+from rollpipe.models.balance_line import vibration_line
 from rollpipe.models.coulomb_filter import (
     CoulombFilterML,
     _exchange,
     discretise,
     state_space,
-    vibration_line,
 )
 from rollpipe.models.linear_ml import RigConstants
 from tools import validate_ml
