@@ -63,7 +63,7 @@ def diagnose_run(
     loop: replay_loop.ReplayLoop,
     model: Any,
     estimator: str,
-    spectral_damping_total: float | None,
+    reference: replay_loop.DampingReference | None,
     cfg: Any,
 ) -> LoopDiagnosis:
     """Show, name, extend and score (docs/LOOP.md) on one prepared loop.
@@ -77,8 +77,9 @@ def diagnose_run(
     estimator : str
         How ``model`` was fitted (``lstsq``: the IV refit is scored too, for the evidence:
         the estimators' disagreement is an estimator's property, not a physical cause).
-    spectral_damping_total : float or None
-        The spectrum's damping_total (classify, stationary stable runs).
+    reference : DampingReference or None
+        Classify's damping of a stationary stable run (its maximum likelihood's, and the
+        spectrum's), for the damping check.
     cfg : DiscrepancyConfig
         ``t_min``, ``min_gain_pct``, ``n_se``, ``confounded_corr``.
     """
@@ -137,7 +138,7 @@ def diagnose_run(
             theirs = [TERMS.index(k) for k in causes[other["cause"]][0]]
             if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
                 cause = "confounded"
-    check = replay_loop.spectral_check(loop, model, spectral_damping_total)
+    check = replay_loop.spectral_check(loop, model, reference)
     d = LoopDiagnosis(
         cause=cause,
         parameter=param,

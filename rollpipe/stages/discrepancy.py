@@ -104,9 +104,14 @@ def run(
     nodes = fz.nodes
     loop = replay_loop.ReplayLoop(frame, meta, cfg, model, kept, nodes, f_dom)
     verdict = upstream.get(ClassifyOutcome)
-    d = diagnose_run(
-        loop, model, fz.estimator, verdict.spectral_damping_total if verdict else None, cfg
+    ref = (
+        replay_loop.DampingReference(
+            verdict.spectral_damping_total, verdict.damping_ml, verdict.damping_ml_se
+        )
+        if verdict
+        else None
     )
+    d = diagnose_run(loop, model, fz.estimator, ref, cfg)
     out = frame.copy()
     out["phi_replay_rad"] = d.phi_replay_rad
     out["phi_window_rad"] = d.phi_window_rad

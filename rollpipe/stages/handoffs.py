@@ -11,6 +11,7 @@ to the type they fill.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -212,13 +213,20 @@ class ClassifyOutcome:
     verdict: str
     spectral_damping_total: float | None  #: damping_total of the resonance fit [-]
     spectral_stiffness_k: float | None  #: stiffness K of the resonance fit [-]
+    #: the stationary maximum likelihood's aerodynamic damping_total and its SE [-] (None
+    #: where ml_status is not ok)
+    damping_ml: float | None = None
+    damping_ml_se: float | None = None
 
     @classmethod
     def from_outputs(cls, scalars: Mapping[str, Any], models: Mapping[str, Any]) -> ClassifyOutcome:
+        ok = scalars.get("ml_status") == "ok"
         return cls(
             verdict=str(scalars["verdict"]),
             spectral_damping_total=scalars.get("spectral_damping_total"),
             spectral_stiffness_k=scalars.get("spectral_stiffness_k"),
+            damping_ml=_finite(scalars.get("damping_ml")) if ok else None,
+            damping_ml_se=_finite(scalars.get("damping_ml_se")) if ok else None,
         )
 
 
@@ -241,3 +249,12 @@ class SeriesFit:
     fr: FrequencyResponse  #: the series' frequency response, all members
     qs: Any = None  #: the fitted derivative model (QuasiSteadyModel), if fitted
     atf: Any = None  #: the fitted transfer function (TransferFunctionModel), if fitted
+
+
+def _finite(x: Any) -> float | None:
+    """``x`` as a float, or None where it is missing or not finite."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None

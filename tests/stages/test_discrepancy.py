@@ -14,6 +14,7 @@ import yaml
 
 from rollpipe.errors import RunDataError
 from rollpipe.io.runfile import read_run
+from rollpipe.models.loop import DampingReference, spectral_check
 from rollpipe.models.replay import TabulatedAero, replay_run
 from rollpipe.physics.identity import identity_regression
 from rollpipe.physics.rig import rig_from_metadata
@@ -137,7 +138,8 @@ def test_discrepancy_needs_the_fuzzy_model_of_the_balance():
 def _sample_loop(run_id: str):
     run = read_run(ROOT / "sample_runs" / f"{run_id}.csv")
     fitted, results = through_fuzzy_fit(run.frame, run.meta)
-    cl = classify.run(fitted, run.meta, classify.ClassifyConfig(), Upstream())
+    # classify with its upstream (the friction stage's bearing), as in `rollpipe run`
+    cl = classify.run(fitted, run.meta, classify.ClassifyConfig(), after(**results))
     up = after(**results, classify=cl)
     truth = yaml.safe_load((ROOT / "sample_runs" / f"{run_id}.truth.yaml").read_text())
     return discrepancy.run(fitted, run.meta, discrepancy.DiscrepancyConfig(), up), truth
@@ -175,14 +177,51 @@ def test_the_iv_refit_of_the_single_drop_run():
     assert e["iv_damping"] < 0 < truth["totals"]["damping_total_median"] + 0.05
 
 
-def test_spectral_check_flags_the_biased_damping_of_a_turbulence_driven_run():
-    # the replay cannot arbitrate here (it favours the under-damped model); the spectrum can
+def test_the_damping_check_flags_the_biased_damping_of_a_turbulence_driven_run():
+    """The replay cannot arbitrate here (it favours the under-damped model); classify's
+    stationary maximum likelihood (the friction stage's bearing out) can: least squares'
+    +0.047 disagrees with it, and the likelihood's damping holds the truth within 2.5 of
+    its SEs. The white-forcing spectrum (bearing in, biased low) stays beside it."""
     result, truth = _sample_loop("ftr_stable_a6")
     check = result.scalars["spectral_check"]
     true = truth["totals"]["damping_total_median"]
-    assert check["agree"] is False and check["model"] > 0 > check["spectrum"]
-    assert check["iv"] < 0 and abs(check["spectrum"] / true - 1) < 0.15
-    assert "spectral check" in result.scalars["cause_evidence"]
+    assert check["reference"] == "maximum likelihood"
+    assert check["agree"] is False and check["model"] > 0 > check["ml"]
+    assert abs(check["ml"] - true) < 2.5 * check["ml_se"], check
+    assert check["iv"] < 0 and check["spectrum"] < 0
+    assert "likelihood check" in result.scalars["cause_evidence"]
+
+
+class _StubLoop:
+    """What spectral_check reads of a loop: the damping of a model, and the IV model."""
+
+    iv_model = "iv"
+
+    def __init__(self, model_damping: float):
+        self._d = {"ls": model_damping, "iv": -0.2}
+
+    def damping_median(self, model) -> float:
+        return self._d[model]
+
+
+@pytest.mark.parametrize(
+    ("model_d", "ref", "agree", "which"),
+    [
+        (-0.24, DampingReference(-0.30, -0.25, 0.03), True, "maximum likelihood"),
+        (-0.34, DampingReference(-0.30, -0.25, 0.03), False, "maximum likelihood"),
+        (+0.05, DampingReference(-0.30, -0.25, 0.03), False, "maximum likelihood"),
+        # no likelihood (status not ok): the spectrum's sign-and-factor-2 rule
+        (-0.20, DampingReference(-0.30, None, None), True, "spectrum"),
+        (-0.10, DampingReference(-0.30, None, None), False, "spectrum"),
+        (-0.20, DampingReference(-0.30, float("nan"), 0.03), True, "spectrum"),
+    ],
+)
+def test_the_damping_check_takes_the_likelihood_where_there_is_one(model_d, ref, agree, which):
+    check = spectral_check(_StubLoop(model_d), "ls", ref)
+    assert check["reference"] == which and check["agree"] is agree
+    assert ("disagrees" in check["text"]) is (not agree)
+    assert spectral_check(_StubLoop(model_d), "ls", None) == {}
+    assert spectral_check(_StubLoop(model_d), "ls", DampingReference()) == {}
 
 
 @pytest.mark.parametrize("which", ["hid_friction", "hid_skew"])
