@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 from scipy import linalg, stats
 
 from rollpipe.errors import NotFittedError
+from rollpipe.models import local_correction
 from rollpipe.models._coulomb_kernel import _kernel
 from rollpipe.models.balance_line import vibration_line
 from rollpipe.models.coulomb_filter import (
@@ -106,7 +107,10 @@ class FuzzyFilterML:
         coulomb_rad_s2: float = 0.0,
         viscous_1_s: float = 0.0,
         orders: tuple[int, ...] = (1, 2),
+        knots: NDArray | None = None,
     ) -> FuzzyFilterML:
+        """Fit the correction (``knots`` None: one ``dK``, ``dD``, ``c0``; else the local
+        correction of :mod:`rollpipe.models.local_correction` at those roll angles [rad])."""
         t = np.asarray(time_s, dtype=float)
         phi = np.ascontiguousarray(phi_rad, dtype=float)
         y = np.ascontiguousarray(cl, dtype=float)
@@ -136,7 +140,16 @@ class FuzzyFilterML:
         k_scale = max(abs(self.table_stiffness_), 1e-3)
         resid = y - t_rec
         c_scale = max(float(np.std(resid)), 1e-9)
-        scales = np.array([k_scale, D_SCALE, c_scale])
+        local = knots is not None
+        self.knots_ = np.asarray(knots, dtype=float) if local else None
+        nk = len(knots) if local else 0
+        na = 3 * nk if local else 3
+        self.n_aero_ = na
+        scales = (
+            np.repeat([c_scale, k_scale, D_SCALE], nk)
+            if local
+            else np.array([k_scale, D_SCALE, c_scale])
+        )
         line = vibration_line(dt, resid, 15.0)
         vib = line is not None
         kern = _kernel()
@@ -145,43 +158,68 @@ class FuzzyFilterML:
             def run(z: NDArray) -> tuple[float, NDArray, NDArray]:
                 v = np.zeros((y.size, 2))
                 sv = np.ones((y.size, 3))
-                if not np.all(np.abs(z[3:]) < 60) or not np.all(np.abs(z[:3]) < 1e3):
+                if not np.all(np.abs(z[na:]) < 60) or not np.all(np.abs(z[:na]) < 1e3):
                     return 1e300, v, sv
-                A, Qc, H, r = self._system(z, scales, order, vib, rig, cv)
+                A, Qc, H, r = self._system(z, scales, order, vib, rig, cv, na)
                 Phi, Q = discretise(A, Qc, h)
                 x0 = np.zeros(A.shape[0])
                 x0[0], x0[1] = phi[0], p_meas[0]
                 P0 = _initial_covariance(A, Qc, r[0], float(np.var(np.diff(p_meas))))
-                dK, dD, c0 = z[:3] * scales
+                if local:
+                    dv, dphi, dp = local_correction.tables(
+                        self.knots_, z[:na] * scales, aero.phi_grid, aero.p_grid, rig.beta
+                    )
+                    ta, tb, tc, c0 = tab + dv, t_phi + dphi, t_p + dp, 0.0
+                else:
+                    ta, tb, tc, c0 = tab, t_phi, t_p, z[2] * scales[2]
                 value = kern(
                     phi, y, Phi, Q, H, r[0], r[1], x0, P0, nsub, h, 1, fc, nskip, v, sv,
-                    tab, t_phi, t_p, grid, rig.alpha, c0,
+                    ta, tb, tc, grid, rig.alpha, c0,
                 )  # fmt: skip
                 return (value if math.isfinite(value) else 1e300), v[nskip:], sv[nskip:]
 
             return run
 
-        z1 = self._start(resid, phi, dt, line)
-        fits = {1: _fit(objective(1), z1, z1)}
+        z1 = self._start(resid, phi, dt, line, na)
+        fits = {1: _fit(objective(1), z1, z1, _noise(na, 1))}
         y, self.spikes_ = _despike_by_innovations(objective, fits[1][0], y, nskip)
         if self.spikes_:
-            fits[1] = _fit(objective(1, y), fits[1][0], z1)
+            fits[1] = _fit(objective(1, y), fits[1][0], z1, _noise(na, 1))
         self.order_lr_ = math.nan
         order = 1
+        # the stiffness correction the order test compares (local: the knots' mean)
+        k_of = (
+            (lambda z: float(np.mean(z[nk : 2 * nk])) * k_scale)
+            if local
+            else (lambda z: float(z[0]) * k_scale)
+        )
         if 2 in orders:
-            fit2 = _fit(objective(2, y), _two_poles(fits[1][0]), z1)
+            z2 = _two_poles(fits[1][0], na)
+            fit2 = _fit(objective(2, y), z2, _two_poles(z1, na), _noise(na, 2))
             self.order_lr_ = 2.0 * (fits[1][1] - fit2[1])
-            k1 = self.table_stiffness_ + fits[1][0][0] * k_scale
-            k2 = self.table_stiffness_ + fit2[0][0] * k_scale
+            k1 = self.table_stiffness_ + k_of(fits[1][0])
+            k2 = self.table_stiffness_ + k_of(fit2[0])
             ratio = k2 / k1 if k1 > 0 and k2 > 0 else math.inf
             if self.order_lr_ > CHI2_1_99 and 1 / ORDER2_MAX_K_RATIO < ratio < ORDER2_MAX_K_RATIO:
                 fits[2] = fit2
                 order = 2
         z, nll, info, converged = fits[order]
         cov = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
-        se = np.sqrt(np.maximum(np.diag(cov)[:3], 0.0)) * scales
-        self.dK_, self.dD_, self.c0_ = (float(v) for v in z[:3] * scales)
-        self.dK_se_, self.dD_se_, self.c0_se_ = (float(v) for v in se)
+        # the correction's parameters and their covariance (Cramer-Rao), in natural units
+        self.theta_ = z[:na] * scales
+        self.theta_cov_ = cov[:na, :na] * np.outer(scales, scales)
+        if local:
+            # the summary's dK, dD: the correction at the record's median roll angle
+            gk, gd = local_correction.at(self.knots_, float(np.median(phi)))
+            self.dK_, self.dD_ = float(gk @ self.theta_), float(gd @ self.theta_)
+            self.dK_se_, self.dD_se_ = (
+                float(math.sqrt(max(g @ self.theta_cov_ @ g, 0.0))) for g in (gk, gd)
+            )
+            self.c0_, self.c0_se_ = math.nan, math.nan
+        else:
+            se = np.sqrt(np.maximum(np.diag(cov)[:3], 0.0)) * scales
+            self.dK_, self.dD_, self.c0_ = (float(v) for v in self.theta_)
+            self.dK_se_, self.dD_se_, self.c0_se_ = (float(v) for v in se)
         self.stiffness_ = self.table_stiffness_ + self.dK_
         self.damping_ = self.table_damping_ + self.dD_
         self.forcing_order_, self.z_, self.nll_, self.converged_ = order, z, nll, converged
@@ -195,19 +233,34 @@ class FuzzyFilterML:
         self.innovations_ = inn
         return self
 
+    def correction_at(self, phi_rad: float) -> tuple[float, float, float, float]:
+        """``(dK, dK_se, dD, dD_se)`` of the correction at a roll angle [rad] (the uniform
+        correction's own values where it has no knots)."""
+        if self.knots_ is None:
+            return self.dK_, self.dK_se_, self.dD_, self.dD_se_
+        gk, gd = local_correction.at(self.knots_, float(phi_rad))
+        C = self.theta_cov_
+        return (
+            float(gk @ self.theta_),
+            float(math.sqrt(max(gk @ C @ gk, 0.0))),
+            float(gd @ self.theta_),
+            float(math.sqrt(max(gd @ C @ gd, 0.0))),
+        )
+
     @staticmethod
-    def _system(z, scales, order, vib, rig, cv):
-        """The linear part: the linear filter's forcing, noises and line (``z[3:]``) with
-        the correction's ``dK``, ``dD`` in place of its roll mode."""
-        dK, dD, _ = z[:3] * scales
-        A, Qc, H, r, *_ = state_space(np.concatenate([[0.0, 0.0], z[3:]]), order, vib, rig, cv)
+    def _system(z, scales, order, vib, rig, cv, na=3):
+        """The linear part: the linear filter's forcing, noises and line (``z[na:]``) with
+        the uniform correction's ``dK``, ``dD`` in place of its roll mode (none where the
+        correction is local: it is in the table)."""
+        dK, dD = (z[0] * scales[0], z[1] * scales[1]) if na == 3 else (0.0, 0.0)
+        A, Qc, H, r, *_ = state_space(np.concatenate([[0.0, 0.0], z[na:]]), order, vib, rig, cv)
         A[1, 0] = -rig.alpha * dK
         A[1, 1] = rig.alpha * dD * rig.beta - cv
         H[1, 0], H[1, 1] = -dK, dD * rig.beta
         return A, Qc, H, r
 
     @staticmethod
-    def _start(resid: NDArray, phi: NDArray, dt: float, line) -> NDArray:
+    def _start(resid: NDArray, phi: NDArray, dt: float, line, na: int = 3) -> NDArray:
         """No correction; the forcing an AR(1) of the equation error's residual; the
         encoder's noise from the second difference; the balance's a tenth of the residual."""
         e = resid - resid.mean()
@@ -215,7 +268,7 @@ class FuzzyFilterML:
         a = -math.log(rho) / dt
         r1 = max(float(np.var(np.diff(phi, 2))) / 6.0, 1e-20)
         r2 = max(0.1 * float(np.var(e)), 1e-20)
-        z = [0.0, 0.0, 0.0, math.log(a), math.log(max(float(np.std(e)), 1e-12))]
+        z = [0.0] * na + [math.log(a), math.log(max(float(np.std(e)), 1e-12))]
         z += [math.log(r1), math.log(r2)]
         return np.array(z + _line_start(line))
 
@@ -235,7 +288,13 @@ class FuzzyFilterML:
         }
 
 
-def _fit(objective, z0: NDArray, ref: NDArray):
+def _noise(na: int, order: int) -> tuple[int, int]:
+    """Where the encoder's and balance's log noise variances sit in ``z``: after the
+    correction's ``na`` parameters and the forcing's (order + 1)."""
+    return (na + order + 1, na + order + 2)
+
+
+def _fit(objective, z0: NDArray, ref: NDArray, noise: tuple[int, int] = NOISE):
     """:func:`scoring` from ``z0``, restarted once where a noise variance ran away to zero.
 
     A measurement noise whose variance falls far below its start (by more than
@@ -246,7 +305,7 @@ def _fit(objective, z0: NDArray, ref: NDArray):
     back at its value in ``ref`` (the start), keeps the rest, and the better fit is kept.
     """
     fit = scoring(objective, z0)
-    low = [i for i in NOISE if fit[0][i] < ref[i] - TRAP]
+    low = [i for i in noise if fit[0][i] < ref[i] - TRAP]
     if low:
         z = fit[0].copy()
         z[low] = ref[low]
@@ -289,11 +348,13 @@ def _interp(aero: TabulatedAero, tab: NDArray, pts: NDArray) -> NDArray:
     return f(np.clip(pts, lo, hi))
 
 
-def _two_poles(z1: NDArray) -> NDArray:
+def _two_poles(z1: NDArray, na: int = 3) -> NDArray:
     """Order 2 from order 1: the forcing's pole ``a`` and a second at ``10 a``."""
-    a = math.exp(z1[3])
+    a = math.exp(z1[na])
     zeta = 11.0 / (2.0 * math.sqrt(10.0))
-    return np.concatenate([z1[:3], [math.log(a * math.sqrt(10.0)), math.log(zeta - 1.0)], z1[4:]])
+    return np.concatenate(
+        [z1[:na], [math.log(a * math.sqrt(10.0)), math.log(zeta - 1.0)], z1[na + 1 :]]
+    )
 
 
 def _initial_covariance(A: NDArray, Qc: NDArray, r1: float, var_dp: float) -> NDArray:

@@ -1,0 +1,112 @@
+"""The local correction's basis (rollpipe.models.local_correction) and its nesting of the
+uniform correction in the filter-error fit (rollpipe.models.fuzzy_filter)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.signal import savgol_filter
+
+from rollpipe.models import local_correction as lc
+from rollpipe.models.fuzzy_filter import FuzzyFilterML
+from rollpipe.models.linear_ml import RigConstants
+from rollpipe.models.replay import TabulatedAero
+from tools import validate_ml
+
+KNOTS = np.radians([-4.0, 2.0, 9.0, 15.0])
+RNG = np.random.default_rng(3)
+THETA = RNG.normal(size=12) * np.repeat([1e-3, 5e-3, 0.05], 4)
+BETA = 0.0026
+
+
+def test_at_a_knot_the_parameters_are_the_correction():
+    """m = c_j, the stiffness correction -m' = dK_j and dD = dD_j at knot j: the targets
+    placed at knots are parameters, their SEs the Fisher information's."""
+    c, dk, dd = lc.unpack(THETA, 4)
+    B, Bd, L, _ = lc.basis(KNOTS, KNOTS)
+    cs = np.concatenate([c, -dk])
+    np.testing.assert_allclose(B @ cs, c, atol=1e-15)
+    np.testing.assert_allclose(-(Bd @ cs), dk, atol=1e-15)
+    np.testing.assert_allclose(L @ dd, dd, atol=1e-15)
+    for j, x in enumerate(KNOTS):
+        gk, gd = lc.at(KNOTS, x)
+        assert gk @ THETA == pytest.approx(dk[j], abs=1e-15)
+        assert gd @ THETA == pytest.approx(dd[j], abs=1e-15)
+
+
+def test_the_moment_is_smooth_and_its_derivative_is_the_basis_derivative():
+    """m and m' continuous across the knots (cubic Hermite), and B' the derivative of B
+    everywhere, beyond the end knots too (central differences)."""
+    phi = np.linspace(-0.15, 0.35, 2001)
+    c, dk, dd = lc.unpack(THETA, 4)
+    cs = np.concatenate([c, -dk])
+    B, Bd, L, Ld = lc.basis(KNOTS, phi)
+    m, dm, d = B @ cs, Bd @ cs, L @ dd
+    h = phi[1] - phi[0]
+    # away from the knots, where m'' and dD' jump and a central difference straddles them
+    away = np.min(np.abs(phi[:, None] - KNOTS[None, :]), axis=1) > 2 * h
+    away[[0, -1]] = False
+    np.testing.assert_allclose(np.gradient(m, h)[away], dm[away], rtol=0, atol=2e-6)  # h^2 m'''/6
+    np.testing.assert_allclose(np.gradient(d, h)[away], (Ld @ dd)[away], rtol=1e-6, atol=1e-9)
+    # m and m' continuous at the knots: just left and just right agree
+    eps = 1e-9
+    Bl, Bdl, _, _ = lc.basis(KNOTS, KNOTS - eps)
+    Br, Bdr, _, _ = lc.basis(KNOTS, KNOTS + eps)
+    np.testing.assert_allclose(Bl @ cs, Br @ cs, atol=1e-10)
+    np.testing.assert_allclose(Bdl @ cs, Bdr @ cs, atol=1e-7)
+
+
+def test_one_knot_is_the_uniform_correction():
+    """c0 - dK (phi - x) + dD beta p on the whole grid: the local model nests the uniform."""
+    x = np.array([0.05])
+    theta = np.array([2e-4, 3e-3, -0.07])
+    pg, qg = np.linspace(-0.2, 0.3, 51), np.linspace(-1.0, 1.0, 21)
+    v, dphi, dp = lc.tables(x, theta, pg, qg, BETA)
+    P, Q = np.meshgrid(pg, qg, indexing="ij")
+    np.testing.assert_allclose(v, 2e-4 - 3e-3 * (P - 0.05) - 0.07 * BETA * Q, atol=1e-15)
+    np.testing.assert_allclose(dphi, -3e-3, atol=1e-15)
+    np.testing.assert_allclose(dp, -0.07 * BETA, atol=1e-15)
+
+
+def test_knots_at_the_equilibria_and_the_data_ends():
+    """A double well (wells at +-0.2, barrier at 0) with data over -0.25..0.25: knots at
+    the three zeros and the ends; an end within 1.5 deg of an equilibrium is dropped."""
+    g = np.linspace(-0.5, 0.5, 1001)
+    moment = g * (g - 0.2) * (g + 0.2)
+    knots = lc.equilibrium_knots(g, moment, np.linspace(-0.25, 0.25, 5001))
+    np.testing.assert_allclose(knots, [-0.2475, -0.2, 0.0, 0.2, 0.2475], atol=1e-3)
+    knots = lc.equilibrium_knots(g, moment, np.linspace(-0.21, 0.21, 5001))
+    np.testing.assert_allclose(knots, [-0.2, 0.0, 0.2], atol=1e-3)
+    # no equilibrium in the data: the two ends
+    assert lc.equilibrium_knots(g, g + 1.0, np.linspace(0.0, 0.1, 101)).size == 2
+
+
+def test_the_filter_with_one_knot_is_the_uniform_fit():
+    """The same record and table: the local correction with one knot (at the record's
+    median angle) reaches the uniform correction's likelihood and K, D (order 1)."""
+    frame, meta, bearing = validate_ml.simulate(validate_ml.CENTRE, 0)
+    t = frame.time_s.to_numpy()[:4000]
+    phi = frame.phi_rad.to_numpy()[:4000]
+    cl = frame.cl_balance.to_numpy()[:4000]
+    dt = float(t[1] - t[0])
+    p = savgol_filter(phi, int(round(0.1 / dt)) | 1, 2, deriv=1, delta=dt)
+    rig = RigConstants.from_meta(meta)
+    pg = np.linspace(phi.min() * 1.5, phi.max() * 1.5, 121)
+    qg = np.linspace(-abs(p).max() * 1.5, abs(p).max() * 1.5, 61)
+    P, Q = np.meshgrid(pg, qg, indexing="ij")
+    aero = TabulatedAero(pg, qg, -0.009 * P + 0.25 * rig.beta * Q)  # least squares' look
+    ixx = float(meta["ixx_kgm2"])
+    fc = bearing.coulomb_torque_nm(float(np.median(frame.radial_load_n))) / ixx
+    args = (t, phi, cl, p, aero, rig, fc, bearing.viscous_nms / ixx)
+    # at a 0.5 ms split step: the uniform correction sits in the exact linear part, the
+    # local one in the table's kick, whose error is O(h) (at the default 2.5 ms the two
+    # differ by 1.6 nll and 0.27 SE in D on this record; at 0.5 ms by 0.07 and 0.04)
+    uni = FuzzyFilterML(step_s=5e-4).fit(*args, orders=(1,))
+    loc = FuzzyFilterML(step_s=5e-4).fit(*args, orders=(1,), knots=np.array([np.median(phi)]))
+    assert loc.nll_ == pytest.approx(uni.nll_, abs=0.2)
+    assert loc.stiffness_ == pytest.approx(uni.stiffness_, rel=0.01)
+    assert loc.damping_ == pytest.approx(uni.damping_, abs=0.1 * uni.dD_se_)
+    assert loc.dD_se_ == pytest.approx(uni.dD_se_, rel=0.05)
+    assert math.isfinite(loc.correction_at(0.01)[1])
