@@ -117,3 +117,38 @@ def test_one_grid_run_of_the_short_release_cell():
     assert row["status"] == "ok"
     assert abs(row["D"] - row["D_true"]) < 3 * row["D_se"]
     assert abs(row["D_oracle"] - row["D_true"]) < 3 * row["D_crb"]
+
+
+def _local(rows, bias: float, rng, se_k=0.002, se_d=0.02):
+    """The local estimator's columns on ``rows``: errors drawn at the local bound."""
+    for r in rows:
+        r.update(
+            loc_status="ok",
+            loc_K=r["K_true"] + se_k * rng.standard_normal(),
+            loc_D=r["D_true"] * (1 + bias) + se_d * rng.standard_normal(),
+            loc_K_se=se_k,
+            loc_D_se=se_d,
+            loc_oracle_K=r["K_true"],
+            loc_oracle_D=r["D_true"],
+            loc_oracle_K_se=se_k,
+            loc_oracle_D_se=se_d,
+        )
+    return rows
+
+
+def test_the_local_correction_is_scored_against_its_own_bound():
+    """Errors at the local bound pass against it (and fail against a bound 4x tighter,
+    the uniform oracle's kind); a biased local estimate fails; the table is written."""
+    rng = np.random.default_rng(4)
+    cell = CELLS[0]
+    rows = _local(_rows(cell, 40, 0.0, rng), 0.0, rng)
+    s = validate_fuzzy_report.local_summary(rows, cell)
+    assert validate_fuzzy_report.passes_local(s)
+    assert s["cov_D"] > 0.85 and abs(s["rel_K"] - 0.002 / 0.0125) < 1e-9
+    tight = [{**r, "loc_oracle_K_se": 0.0005} for r in rows]
+    assert not validate_fuzzy_report.passes_local(validate_fuzzy_report.local_summary(tight, cell))
+    biased = _local(_rows(cell, 40, 0.0, rng), -0.3, rng)
+    assert not validate_fuzzy_report.passes_local(validate_fuzzy_report.local_summary(biased, cell))
+    text = "\n".join(validate_fuzzy_report.local_lines(rows, [cell]))
+    assert "Local correction" in text and f"| {cell.name} | 40 (40) |" in text
+    assert validate_fuzzy_report.local_lines(_rows(cell, 5, 0.0, rng), [cell]) == []

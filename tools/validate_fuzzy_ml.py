@@ -53,9 +53,25 @@ oracle -0.0107), while the oracle's shift-only bound, 0.00027, assumes the shape
 A local correction (hat functions in phi; tried, not kept) gave honest, wide SEs where
 the run has few samples, but still missed the barrier (+0.028 +- 0.015).
 
+Session 10 (decided and committed before any result on seeds 116-131; ``--first-seed
+116``): each row also carries the **local correction** (:mod:`rollpipe.models.local_correction`:
+knots at least squares' equilibria within the data and at its ends; a Hermite moment with
+a stiffness ``dK_j`` and a damping ``dD_j`` per knot) fitted on least squares' table, and
+the same knots on the true table (the local oracle). Its bound is the local oracle's SE:
+the Cramer-Rao bound where the shape near each equilibrium is free, which is the problem
+a test team has (the uniform oracle's bound assumes the shape known). The local
+correction is scored by the same criteria against that bound (``passes_local``). Seen on
+development seed 0 before this was decided: roll-off, local K 1.00 and D 1.13 of the truth
+(+-1 SE) against uniform 0.94 (11 SE off) and 0.92, the local oracle 1.00, 1.13; wing
+drops, barrier K -0.0024 +- 0.0012 (truth -0.0013) and in-well D -0.0757 +- 0.019 (truth
+-0.0592) against the local oracle's -0.0024 and -0.0745. Where the bound is large against
+the target (the barrier's K: bound ~0.9 of |K|) the median-ratio criterion is out of reach
+on 16 seeds for any estimator (the median's sampling error ~1.25 x 0.9 / 4 = 0.28); the
+table shows bound/truth beside it, and only RMS/CRB and coverage speak there.
+
 Usage::
 
-    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 100] [--jobs 2]
+    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 116] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -76,6 +92,7 @@ if str(ROOT) not in sys.path:
 
 import yaml  # noqa: E402
 
+from rollpipe.models import local_correction  # noqa: E402
 from rollpipe.models.fuzzy_filter import FuzzyFilterML, _interp, gradient_tables  # noqa: E402
 from rollpipe.models.linear_ml import RigConstants  # noqa: E402
 from rollpipe.models.replay import TabulatedAero  # noqa: E402
@@ -278,7 +295,73 @@ def one(task: tuple[Cell, int]) -> dict:
     row["K_auto"] = row["K"] if use_ml else k_ls
     row["D_auto"] = row["D"] if use_ml else d_ls
     row.update(_oracle(run, frame, meta, bearing, rig, tg))
+    row.update(_local(run, frame, meta, bearing, rig, tg, ls_table, row.get("stick")))
     return row
+
+
+def local_knots(table: TabulatedAero, phi_rad) -> np.ndarray:
+    """The local correction's knots: the table's equilibria (p = 0) within the data, and
+    the data's ends (:func:`rollpipe.models.local_correction.equilibrium_knots`)."""
+    g = table.phi_grid
+    m0 = _interp(table, table.table, np.column_stack([g, np.zeros(g.size)]))
+    return local_correction.equilibrium_knots(g, m0, phi_rad)
+
+
+def read_local(table: TabulatedAero, tg: dict, frame, rig: RigConstants, fit) -> tuple:
+    """(K, K_se, D, D_se) of a table plus a fitted local correction at the cell's targets
+    (medians along the path: the correction at every point, its SE at the median angle)."""
+    if tg["K_at"] is None:
+        phi = frame["phi_rad"].to_numpy(dtype=float)
+        p = frame["p_rad_s"].to_numpy(dtype=float)
+        k, d = derivatives(table, phi, p, rig.beta)
+        _, Bd, L, _ = local_correction.basis(fit.knots_, phi)
+        c, dk, dd = local_correction.unpack(fit.theta_, len(fit.knots_))
+        k = k - Bd @ np.concatenate([c, -dk])
+        d = d + L @ dd
+        _, kse, _, dse = fit.correction_at(float(np.median(phi)))
+        return float(np.median(k)), kse, float(np.median(d)), dse
+    dk, kse, _, _ = fit.correction_at(tg["K_at"])
+    _, _, dd, dse = fit.correction_at(tg["D_at"])
+    k, d = read(table, tg, frame, rig, dk, dd)
+    return k, kse, d, dse
+
+
+def _local(run, frame, meta, bearing, rig, tg, ls_table, stick) -> dict:
+    """The local correction on least squares' table, and on the true table with the same
+    knots (its SEs: the bound where the shape near each equilibrium is free)."""
+    if stick is not None and math.isfinite(stick) and stick > 0.5:
+        return {"loc_status": "not_identifiable: stuck"}
+    fc, cv = bearing_rates(frame, meta, bearing)
+    col = {c: frame[c].to_numpy(dtype=float) for c in ("time_s", "phi_rad", "p_rad_s")}
+    y = despike(frame["cl_balance"].to_numpy(dtype=float))
+    knots = local_knots(ls_table, col["phi_rad"])
+    out: dict = {"knots_deg": [round(math.degrees(x), 2) for x in knots]}
+    args = (col["time_s"], col["phi_rad"], y, col["p_rad_s"])
+    for name, table in (("loc", ls_table), ("loc_oracle", None)):
+        if table is None:
+            try:
+                table = true_table(run, frame, meta)
+            except ValueError:
+                continue
+        try:
+            fit = FuzzyFilterML().fit(*args, table, rig, fc, cv, knots=knots)
+        except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+            out[f"{name}_status"] = f"not computed: {exc}"
+            continue
+        k, kse, d, dse = read_local(table, tg, frame, rig, fit)
+        ok = fit.converged_ and fit.whiteness_p_ >= 1e-3
+        out.update(
+            {
+                f"{name}_K": k,
+                f"{name}_K_se": kse,
+                f"{name}_D": d,
+                f"{name}_D_se": dse,
+                f"{name}_nll": fit.nll_,
+                f"{name}_p": fit.whiteness_p_,
+                f"{name}_status": "ok" if ok else "misfit or not converged",
+            }
+        )
+    return out
 
 
 def _oracle(run, frame, meta, bearing, rig, tg) -> dict:
@@ -312,6 +395,7 @@ def _oracle(run, frame, meta, bearing, rig, tg) -> dict:
 #: the files whose code makes a row (journal rows are reused only under the same code)
 SOURCES = (
     "rollpipe/models/fuzzy_filter.py",
+    "rollpipe/models/local_correction.py",
     "rollpipe/models/_coulomb_kernel.py",
     "rollpipe/models/coulomb_filter.py",
     "rollpipe/models/balance_line.py",
@@ -335,7 +419,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--first-seed", type=int, default=100)
+    ap.add_argument("--first-seed", type=int, default=116)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cells", default="", help="comma-separated cell names (default: all)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")

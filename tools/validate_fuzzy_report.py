@@ -65,6 +65,72 @@ def summary(rows: list[dict], cell) -> dict:
     return out
 
 
+def local_summary(rows: list[dict], cell) -> dict:
+    """The local correction (``loc_*``) against the local oracle's bound (``loc_oracle_*``
+    SEs: the shape near each equilibrium free)."""
+    r = [x for x in rows if x["cell"] == cell.name]
+    ok = [x for x in r if x.get("loc_status") == "ok"]
+    out = {"cell": cell, "n": len(r), "n_ok": len(ok)}
+    for q in ("K", "D"):
+        rs = [x for x in ok if math.isfinite(float(x[f"{q}_true"]))]
+        est = np.array([x[f"loc_{q}"] for x in rs], dtype=float)
+        se = np.array([x[f"loc_{q}_se"] for x in rs], dtype=float)
+        tru = np.array([x[f"{q}_true"] for x in rs], dtype=float)
+        scored = [x for x in r if math.isfinite(float(x[f"{q}_true"]))]
+        bound = np.array([x.get(f"loc_oracle_{q}_se", math.nan) for x in scored], dtype=float)
+        rel = bound / np.abs(np.array([x[f"{q}_true"] for x in scored], dtype=float))
+        keep = np.isfinite(bound)
+        out[f"crb_{q}"] = float(np.sqrt(np.mean(bound[keep] ** 2))) if keep.any() else math.nan
+        # the bound relative to the truth: above ~0.3 a median ratio within 10 % is out of
+        # reach on 16 seeds whatever the estimator (its sampling error ~1.25 x this / 4)
+        out[f"rel_{q}"] = float(np.median(rel[keep])) if keep.any() else math.nan
+        out[f"med_{q}"] = _ratio_median(est, tru)
+        out[f"rms_{q}"] = _rms(est, tru)
+        out[f"cov_{q}"] = float(np.mean(np.abs(est - tru) <= 1.96 * se)) if rs else math.nan
+        orc = [x for x in scored if math.isfinite(float(x.get(f"loc_oracle_{q}", math.nan)))]
+        out[f"oracle_med_{q}"] = _ratio_median(
+            [x[f"loc_oracle_{q}"] for x in orc], [x[f"{q}_true"] for x in orc]
+        )
+    return out
+
+
+def passes_local(s: dict) -> bool:
+    """The grid's criteria for the local correction, against the local bound."""
+    if s["n"] == 0 or s["n_ok"] < MIN_FITTED * s["n"]:
+        return False
+    return all(
+        abs(s[f"med_{q}"] - 1) <= 0.10 and s[f"rms_{q}"] <= 1.3 * s[f"crb_{q}"] for q in ("K", "D")
+    )
+
+
+def local_lines(rows: list[dict], cells) -> list[str]:
+    """The local correction's table (empty where no row has one)."""
+    sums = [local_summary(rows, c) for c in cells if c.grid]
+    if not any(s["n_ok"] for s in sums):
+        return []
+    lines = [
+        "",
+        "Local correction (knots at least squares' equilibria within the data and at its",
+        "ends; `rollpipe/models/local_correction.py`) against the local oracle's bound (the",
+        "same knots on the true table: the bound where the shape near each equilibrium is",
+        "free). bound/truth: the bound relative to the target's size.",
+        "",
+        "| cell | runs (ok) | CRB(D) | bound/truth D | med D/Dt | RMS/CRB D | cover D | CRB(K) |"
+        " bound/truth K | med K/Kt | RMS/CRB K | cover K | oracle med D/Dt | oracle med K/Kt |"
+        " passes |",
+        "|---|" + "---|" * 14,
+    ]
+    for s in sums:
+        lines.append(
+            f"| {s['cell'].name} | {s['n']} ({s['n_ok']}) | {s['crb_D']:.4f} | {s['rel_D']:.2f} |"
+            f" {s['med_D']:.3f} | {s['rms_D'] / s['crb_D']:.2f} | {s['cov_D']:.0%} |"
+            f" {s['crb_K']:.5f} | {s['rel_K']:.2f} | {s['med_K']:.3f} |"
+            f" {s['rms_K'] / s['crb_K']:.2f} | {s['cov_K']:.0%} | {s['oracle_med_D']:.3f} |"
+            f" {s['oracle_med_K']:.3f} | {'yes' if passes_local(s) else '**no**'} |"
+        )
+    return lines
+
+
 def passes(s: dict, est: str) -> bool:
     """A grid cell's criteria (tools/validate_fuzzy_ml.py's docstring) for ``ml``/``auto``."""
     if s["n"] == 0 or s["n_ok"] < MIN_FITTED * s["n"]:
@@ -150,6 +216,7 @@ def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
             f" {s['auto_rms_K']:.5f} | {s['ls_med_D']:.3f} | {s['auto_med_D']:.3f} |"
             f" {'yes' if no_regression(s) else '**no**'} |"
         )
+    lines += local_lines(rows, cells)
     lines += ["", f"![D / D_true by cell, nonlinear grid]({figure})", "", END]
     return "\n".join(lines) + "\n"
 
