@@ -117,6 +117,10 @@ def test_one_grid_run_of_the_short_release_cell():
     assert row["status"] == "ok"
     assert abs(row["D"] - row["D_true"]) < 3 * row["D_se"]
     assert abs(row["D_oracle"] - row["D_true"]) < 3 * row["D_crb"]
+    # the local correction and its oracle on the same run (knots: the ends and the well)
+    assert row["loc_status"] == "ok" and len(row["knots_deg"]) >= 2
+    assert abs(row["loc_D"] - row["D_true"]) < 3 * row["loc_D_se"]
+    assert row["loc_oracle_D_se"] >= 0.9 * row["D_crb"]  # a freer shape cannot bound tighter
 
 
 def _local(rows, bias: float, rng, se_k=0.002, se_d=0.02):
