@@ -129,6 +129,7 @@ stages:
     auto_n_se: 2.0               # auto: ml where dK or dD exceeds this many SE
     ml_max_stuck: 0.5            # ml: bearing stuck more than this: not_identifiable
     ml_misfit_p: 0.001           # ml: innovations whiteness p below this: not used
+    ml_correction: uniform       # ml: one dK, dD (uniform) or one per knot at the equilibria (local)
 
   derivatives:
     # Central differences of the fitted model at every kept point: the paper's partials

@@ -16,6 +16,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from rollpipe.models.fuzzy import FuzzyModel
+from rollpipe.models.local_correction import LocalCorrection
 
 
 def plus_affine(
@@ -40,4 +41,50 @@ def plus_affine(
     coef[:, 0] += shift / out.y_scale_
     out.coef_ = coef
     out.cv_pred_ = None  # held-out predictions of the model before the correction
+    return out
+
+
+class LocallyCorrectedFuzzy(FuzzyModel):
+    """A fuzzy model plus a local correction in ``(phi_rad, p_hat)``
+    (:class:`rollpipe.models.local_correction.LocalCorrection`): ``predict`` and
+    ``gradient`` include it, so derivatives, classify and the loop read it as any model.
+    Made by :func:`plus_local`, never fitted itself."""
+
+    local_correction_: LocalCorrection
+
+    def _carriers(self) -> tuple[int, int]:
+        names = list(self.feature_names_)
+        return names.index("phi_rad"), names.index("p_hat")
+
+    def predict(self, X):
+        arr = self._prepare(X, "predict")
+        i, j = self._carriers()
+        return self._predict_active(arr[:, self.active_]) + self.local_correction_.value(
+            arr[:, i], arr[:, j]
+        )
+
+    def gradient(self, X, method: str = "analytic", rel_step: float = 0.05):
+        out = super().gradient(X, method, rel_step)
+        arr = self._prepare(X, "gradient")
+        i, j = self._carriers()
+        g_phi, g_p = self.local_correction_.gradient(arr[:, i], arr[:, j])
+        out[:, i] += g_phi
+        out[:, j] += g_p
+        return out
+
+
+def plus_local(model: FuzzyModel, correction: LocalCorrection) -> LocallyCorrectedFuzzy:
+    """A copy of ``model`` whose output adds ``correction(phi_rad, p_hat)``; both inputs
+    must be model inputs."""
+    names = list(model.feature_names_)
+    missing = [k for k in ("phi_rad", "p_hat") if k not in names]
+    if missing:
+        raise ValueError(
+            f"plus_local: input '{missing[0]}' is not an input of the model "
+            f"(inputs: {', '.join(names)})"
+        )
+    out = copy.deepcopy(model)
+    out.__class__ = LocallyCorrectedFuzzy
+    out.local_correction_ = correction
+    out.cv_pred_ = None
     return out

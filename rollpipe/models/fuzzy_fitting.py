@@ -19,7 +19,8 @@ import pandas as pd
 from rollpipe.errors import ConfigError, RunDataError
 from rollpipe.models.blocks import block_labels
 from rollpipe.models.fuzzy import FuzzyModel
-from rollpipe.models.fuzzy_correction import plus_affine
+from rollpipe.models.fuzzy_correction import plus_affine, plus_local
+from rollpipe.models.local_correction import LocalCorrection
 from rollpipe.physics.stats import r2_score
 
 
@@ -102,7 +103,9 @@ def rebuild_model(
     model = fit_fixed(x, y_all[kept], names, dict(nodes))
     if estimator == "iv":
         model = iv_refit(model, frame, names, y_all, kept, float(iv_delay_s))
-    if estimator == "ml" and correction is not None:
+    if estimator == "ml" and isinstance(correction, LocalCorrection):
+        model = plus_local(model, correction)
+    elif estimator == "ml" and correction is not None:
         dK, dD, c0 = correction
         model = plus_affine(model, {"phi_rad": -dK, "p_hat": dD}, c0)
     return model

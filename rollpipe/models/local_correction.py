@@ -137,3 +137,37 @@ def at(knots: NDArray, phi: float) -> tuple[NDArray, NDArray]:
     gd = np.zeros(3 * nk)
     gd[2 * nk :] = L[0]
     return gk, gd
+
+
+class LocalCorrection:
+    """A fitted local correction: knots [rad] and parameters ``[c, dK, dD]`` per knot, as a
+    function of the roll angle [rad] and the reduced rate ``p_hat`` (= beta p)."""
+
+    def __init__(self, knots, theta) -> None:
+        self.knots = np.asarray(knots, dtype=float)
+        self.theta = np.asarray(theta, dtype=float)
+        if self.theta.size != 3 * self.knots.size or self.knots.size == 0:
+            raise ValueError(
+                f"LocalCorrection: expected 3 parameters per knot ({self.knots.size} knots), "
+                f"found {self.theta.size}"
+            )
+
+    def _parts(self, phi):
+        c, dk, dd = unpack(self.theta, self.knots.size)
+        B, Bd, L, Ld = basis(self.knots, phi)
+        cs = np.concatenate([c, -dk])
+        return B @ cs, Bd @ cs, L @ dd, Ld @ dd
+
+    def value(self, phi, p_hat) -> NDArray:
+        """The correction's moment [cl] at ``(phi, p_hat)``."""
+        m, _, d, _ = self._parts(phi)
+        return m + d * np.asarray(p_hat, dtype=float)
+
+    def gradient(self, phi, p_hat) -> tuple[NDArray, NDArray]:
+        """``(d/dphi, d/dp_hat)`` of :meth:`value`."""
+        _, dm, d, dd = self._parts(phi)
+        return dm + dd * np.asarray(p_hat, dtype=float), d
+
+    def as_lists(self) -> tuple[list[float], list[float]]:
+        """(knots, theta) as plain lists (the artifact's scalars)."""
+        return [float(x) for x in self.knots], [float(v) for v in self.theta]

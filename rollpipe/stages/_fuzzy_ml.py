@@ -20,10 +20,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rollpipe.models import local_correction
 from rollpipe.models.fuzzy import FuzzyModel
-from rollpipe.models.fuzzy_correction import plus_affine
-from rollpipe.models.fuzzy_filter import FuzzyFilterML
+from rollpipe.models.fuzzy_correction import plus_affine, plus_local
+from rollpipe.models.fuzzy_filter import FuzzyFilterML, _interp
 from rollpipe.models.linear_ml import RigConstants
+from rollpipe.models.local_correction import LocalCorrection
 from rollpipe.models.replay import TabulatedAero
 from rollpipe.stages._stationary_ml import despike
 from rollpipe.stages.handoffs import BearingTorque
@@ -41,8 +43,11 @@ def ml_correction(
     bearing: BearingTorque | None,
     max_stuck: float,
     misfit_p: float,
+    correction: str = "uniform",
 ) -> tuple[FuzzyModel | None, dict[str, Any]]:
-    """(the corrected model or None, the ``fuzzy_ml_*`` scalars) of one run."""
+    """(the corrected model or None, the ``fuzzy_ml_*`` scalars) of one run;
+    ``correction`` ``uniform`` (one dK, dD, c0) or ``local`` (per knot at the model's
+    equilibria within the data and its ends, :mod:`rollpipe.models.local_correction`)."""
     missing = [k for k in META_KEYS if meta.get(k) is None]
     if missing:
         return None, {"fuzzy_ml_status": f"not computed: metadata key '{missing[0]}' missing"}
@@ -65,6 +70,11 @@ def ml_correction(
     aero = TabulatedAero.from_model(lambda f: model.predict(f[names]), names, frame, dict(meta))
     fc, cv = bearing_rates(frame, meta, bearing)
     col = {c: frame[c].to_numpy(dtype=float) for c in COLUMNS}
+    knots = None
+    if correction == "local":
+        g = aero.phi_grid
+        m0 = _interp(aero, aero.table, np.column_stack([g, np.zeros(g.size)]))
+        knots = local_correction.equilibrium_knots(g, m0, col["phi_rad"])
     try:
         ml = FuzzyFilterML().fit(
             col["time_s"],
@@ -75,6 +85,7 @@ def ml_correction(
             RigConstants.from_meta(dict(meta)),
             fc,
             cv,
+            knots=knots,
         )
     except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
         return None, {"fuzzy_ml_status": f"not computed: {exc}"}
@@ -82,7 +93,16 @@ def ml_correction(
         **ml.summary(),
         "fuzzy_ml_stiffness": ml.stiffness_,
         "fuzzy_ml_damping": ml.damping_,
+        "fuzzy_ml_correction": correction,
     }
+    if knots is not None:
+        out["fuzzy_ml_knots_rad"] = [float(x) for x in knots]
+        out["fuzzy_ml_theta"] = [float(v) for v in ml.theta_]
+        out["fuzzy_ml_local"] = [
+            dict(zip(("dK", "dK_se", "dD", "dD_se"), ml.correction_at(x), strict=True))
+            | {"phi_deg": math.degrees(x)}
+            for x in knots
+        ]
     if not ml.converged_:
         return None, {**out, "fuzzy_ml_status": "not computed: the likelihood did not converge"}
     if not (math.isfinite(ml.dD_se_) and ml.dD_se_ > 0):
@@ -93,7 +113,10 @@ def ml_correction(
             "fuzzy_ml_status": f"misfit: the filter's innovations are not white (Ljung-Box "
             f"p {ml.whiteness_p_:.2g} < {misfit_p:g})",
         }
-    corrected = plus_affine(model, {"phi_rad": -ml.dK_, "p_hat": ml.dD_}, ml.c0_)
+    if knots is not None:
+        corrected = plus_local(model, LocalCorrection(knots, ml.theta_))
+    else:
+        corrected = plus_affine(model, {"phi_rad": -ml.dK_, "p_hat": ml.dD_}, ml.c0_)
     return corrected, {**out, "fuzzy_ml_status": "ok"}
 
 

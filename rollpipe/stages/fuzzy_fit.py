@@ -118,6 +118,13 @@ class FuzzyFitConfig:
     ml_misfit_p: float = option(
         1e-3, lo=0.0, hi=1.0, doc="ml: innovations whiteness p below this: not used (misfit)"
     )
+    ml_correction: str = option(
+        # uniform until issue 12's grid on fresh seeds scores the local one
+        "uniform",
+        choices=("uniform", "local"),
+        doc="ml: one stiffness and damping correction, or one per knot (the model's "
+        "equilibria within the data and its ends)",
+    )
 
 
 def run(
@@ -156,7 +163,7 @@ def run(
     if cfg.estimator in ("ml", "auto") and cfg.target == "cl_balance":
         bearing = upstream.get(BearingTorque) if upstream is not None else None
         corrected, extra = ml_correction(
-            model, frame, meta, bearing, cfg.ml_max_stuck, cfg.ml_misfit_p
+            model, frame, meta, bearing, cfg.ml_max_stuck, cfg.ml_misfit_p, cfg.ml_correction
         )
         if corrected is not None and (cfg.estimator == "ml" or significant(extra, cfg.auto_n_se)):
             # the fit scores of the model now in use (the held-out ones stay the

@@ -22,6 +22,7 @@ import pandas as pd
 from rollpipe.errors import RunDataError
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.models.fuzzy_fitting import kept_mask, rebuild_model
+from rollpipe.models.local_correction import LocalCorrection
 from rollpipe.physics.oscillation import FrequencyResponse
 from rollpipe.stages._series import fr_from_dict
 
@@ -115,8 +116,9 @@ class FittedFuzzy:
     used_filter: bool  #: fitted on the filter's kept points
     iv_delay_s: float | None  #: instrument delay of the IV refit [s]
     model: FuzzyModel | None = field(default=None, compare=False)  #: None if not saved
-    #: ml: the filter-error correction (dK, dD, c0) on top of the least-squares model
-    correction: tuple[float, float, float] | None = None
+    #: ml: the filter-error correction on top of the least-squares model: (dK, dD, c0),
+    #: or a LocalCorrection (fuzzy_fit.ml_correction local)
+    correction: tuple[float, float, float] | LocalCorrection | None = None
 
     @classmethod
     def from_outputs(cls, scalars: Mapping[str, Any], models: Mapping[str, Any]) -> FittedFuzzy:
@@ -131,11 +133,7 @@ class FittedFuzzy:
             used_filter=bool(scalars.get("fuzzy_used_filter", True)),
             iv_delay_s=float(delay) if delay is not None else None,
             model=model if isinstance(model, FuzzyModel) else None,
-            correction=(
-                tuple(float(scalars[f"fuzzy_ml_{k}"]) for k in ("dK", "dD", "c0"))
-                if scalars.get("fuzzy_estimator") == "ml"
-                else None
-            ),
+            correction=_correction(scalars),
         )
 
     def kept(self, frame: pd.DataFrame) -> np.ndarray:
@@ -258,3 +256,12 @@ def _finite(x: Any) -> float | None:
     except (TypeError, ValueError):
         return None
     return v if math.isfinite(v) else None
+
+
+def _correction(scalars: Mapping[str, Any]) -> tuple[float, float, float] | LocalCorrection | None:
+    """fuzzy_fit's filter-error correction from its scalars (None: not the ml estimator)."""
+    if scalars.get("fuzzy_estimator") != "ml":
+        return None
+    if scalars.get("fuzzy_ml_correction") == "local":
+        return LocalCorrection(scalars["fuzzy_ml_knots_rad"], scalars["fuzzy_ml_theta"])
+    return tuple(float(scalars[f"fuzzy_ml_{k}"]) for k in ("dK", "dD", "c0"))

@@ -110,3 +110,50 @@ def test_the_filter_with_one_knot_is_the_uniform_fit():
     assert loc.damping_ == pytest.approx(uni.damping_, abs=0.1 * uni.dD_se_)
     assert loc.dD_se_ == pytest.approx(uni.dD_se_, rel=0.05)
     assert math.isfinite(loc.correction_at(0.01)[1])
+
+
+def test_plus_local_adds_the_correction_to_the_output_and_its_gradient():
+    """The corrected fuzzy model is the model plus correction(phi_rad, p_hat) everywhere,
+    outside the knots too, with the correction's gradient in those two columns only; a
+    model without the carriers is refused by name; the artifact's scalars rebuild it."""
+    from rollpipe.models.fuzzy import FuzzyModel
+    from rollpipe.models.fuzzy_correction import plus_local
+    from rollpipe.stages.handoffs import _correction
+
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(2000, 3)) * [0.2, 0.01, 1.0]
+    y = np.sin(5 * X[:, 0]) + 3.0 * X[:, 1] + 0.1 * X[:, 2]
+    names = ["phi_rad", "p_hat", "beta_rad"]
+    m = FuzzyModel(nodes={"phi_rad": 4}).fit(X, y, names)
+    corr = lc.LocalCorrection(KNOTS, THETA)
+    m2 = plus_local(m, corr)
+    Xt = rng.normal(size=(500, 3)) * [0.4, 0.02, 2.0]
+    expect = m.predict(Xt) + corr.value(Xt[:, 0], Xt[:, 1])
+    np.testing.assert_allclose(m2.predict(Xt), expect, atol=1e-12)
+    g_phi, g_p = corr.gradient(Xt[:, 0], Xt[:, 1])
+    diff = m2.gradient(Xt) - m.gradient(Xt)
+    np.testing.assert_allclose(diff[:, 0], g_phi, atol=1e-12)
+    np.testing.assert_allclose(diff[:, 1], g_p, atol=1e-12)
+    np.testing.assert_allclose(diff[:, 2], 0.0, atol=1e-12)
+    # the gradient is the output's derivative (central differences in phi and p_hat)
+    h = 1e-6
+    for col in (0, 1):
+        e = np.zeros(3)
+        e[col] = h
+        num = (corr.value(*(Xt + e)[:, :2].T) - corr.value(*(Xt - e)[:, :2].T)) / (2 * h)
+        np.testing.assert_allclose(num, (g_phi, g_p)[col], rtol=1e-5, atol=1e-8)
+    other = FuzzyModel(nodes={"a": 3}).fit(X, y, ["a", "p_hat", "c"])
+    with pytest.raises(ValueError, match="input 'phi_rad' is not an input"):
+        plus_local(other, corr)
+    knots, theta = corr.as_lists()
+    back = _correction(
+        {
+            "fuzzy_estimator": "ml",
+            "fuzzy_ml_correction": "local",
+            "fuzzy_ml_knots_rad": knots,
+            "fuzzy_ml_theta": theta,
+        }
+    )
+    np.testing.assert_allclose(plus_local(m, back).predict(Xt), m2.predict(Xt), atol=0)
+    with pytest.raises(ValueError, match="3 parameters per knot"):
+        lc.LocalCorrection(KNOTS, THETA[:-1])

@@ -101,3 +101,29 @@ def test_ml_corrects_the_damping_of_the_turbulence_driven_run_and_rebuilds_it():
     rebuilt = FittedFuzzy.from_outputs(fz.scalars, {}).model_for(fz.frame)
     x = fz.frame[model.feature_names_]
     np.testing.assert_allclose(rebuilt.predict(x), model.predict(x), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_the_local_correction_through_the_stage_on_the_single_drop_run():
+    """``ml_correction: local`` on the single-drop sample run: knots at least squares'
+    equilibria (the level well, the barrier near 11.5 deg, the banked well near 25 deg)
+    and the data's ends; the derivatives stage reads the corrected model (its in-well
+    damping negative where least squares' is positive, docs/IDENTIFICATION.md), and the
+    model rebuilt from the scalars is the corrected one."""
+    run = read_run(SAMPLES / "ftr_wingdrop_a7p85.csv")
+    frame, res = through_filter(run.frame, run.meta)
+    cfg = fuzzy_fit.FuzzyFitConfig(estimator="ml", ml_correction="local")
+    fz = fuzzy_fit.run(frame, run.meta, cfg, after(**res))
+    s = fz.scalars
+    assert s["fuzzy_estimator"] == "ml", s["fuzzy_ml_status"]
+    assert s["fuzzy_ml_correction"] == "local"
+    knots = np.degrees(s["fuzzy_ml_knots_rad"])
+    assert len(knots) == len(s["fuzzy_ml_local"]) >= 3
+    assert np.min(np.abs(knots - 11.5)) < 3.0, knots  # a knot at the barrier
+    assert all(k["dD_se"] > 0 for k in s["fuzzy_ml_local"])
+    d = derivatives.run(fz.frame, run.meta, FAST, after(fuzzy_fit=fz))
+    assert d.scalars["damping_total_median"] < 0
+    model = fz.models["model"]
+    rebuilt = FittedFuzzy.from_outputs(s, {}).model_for(fz.frame)
+    x = fz.frame[model.feature_names_]
+    np.testing.assert_allclose(rebuilt.predict(x), model.predict(x), rtol=1e-9, atol=1e-12)
