@@ -143,29 +143,9 @@ def stationary_ml(
             "its optimum (no standard errors)",
         }
     out.update(ml.summary())
-    if not ml.converged_:
-        return _withheld(out, "not computed: the filter's likelihood did not converge")
-    # a misfit is said, not hidden: innovations this far from white mean the model misses
-    # what drives the record (a runaway order-2 optimum, K 8.2x, had p 0 and status ok)
-    if ml.whiteness_p_ < misfit_p:
-        return _withheld(
-            out,
-            f"misfit: the filter's innovations are not white (Ljung-Box p "
-            f"{ml.whiteness_p_:.2g} < {misfit_p:g}): the linear rig model misses something",
-        )
-    # two stiffnesses the record cannot tell apart (CoulombFilterML.exchanged_)
-    if ml.exchanged_ is not None:
-        return _withheld(out, f"not_identifiable: {ml.ambiguity_}")
-    # a likelihood too broad in K for a standard error to mean anything (MAX_STIFFNESS_LOG_SE)
-    if ml.stiffness_log_se_ > max_stiffness_se:
-        lo, hi = ml.stiffness_interval_
-        return _withheld(
-            out,
-            f"not_identifiable: the stiffness is known only within a factor {hi / lo:.1f} "
-            f"(95 % set K {lo:.4g} to {hi:.4g}, log SE {ml.stiffness_log_se_:.2f} > "
-            f"{max_stiffness_se:g}): a heavily damped roll mode (zeta {ml.damping_ratio_:.2f}) "
-            "and the forcing's pole are not told apart",
-        )
+    status = gate(ml, misfit_p, max_stiffness_se)
+    if status != "ok":
+        return _withheld(out, status)
     out["ml_stuck_fraction"] = float(stick) if stick is not None else math.nan
     out["ml_bearing_nm"] = f_nm if bearing is not None else math.nan
     if f_nm > 0 and bearing is not None:
@@ -174,6 +154,33 @@ def stationary_ml(
         share = ml.coulomb_share_per_rad_s2_ / ixx
         out["damping_ml_se"] = math.hypot(ml.damping_se_, share * f_se)
     return {**out, "ml_status": "ok"}
+
+
+def gate(ml: CoulombFilterML, misfit_p: float, max_stiffness_se: float) -> str:
+    """``ok``, or why the filter's estimates are withheld (in this order: not converged; a
+    misfit; two islands; a stiffness too broad)."""
+    if not ml.converged_:
+        return "not computed: the filter's likelihood did not converge"
+    # a misfit is said, not hidden: innovations this far from white mean the model misses
+    # what drives the record (a runaway order-2 optimum, K 8.2x, had p 0 and status ok)
+    if ml.whiteness_p_ < misfit_p:
+        return (
+            f"misfit: the filter's innovations are not white (Ljung-Box p "
+            f"{ml.whiteness_p_:.2g} < {misfit_p:g}): the linear rig model misses something"
+        )
+    # two stiffnesses the record cannot tell apart (CoulombFilterML.exchanged_)
+    if ml.exchanged_ is not None:
+        return f"not_identifiable: {ml.ambiguity_}"
+    # a likelihood too broad in K for a standard error to mean anything (MAX_STIFFNESS_LOG_SE)
+    if ml.stiffness_log_se_ > max_stiffness_se:
+        lo, hi = ml.stiffness_interval_
+        return (
+            f"not_identifiable: the stiffness is known only within a factor {hi / lo:.1f} "
+            f"(95 % set K {lo:.4g} to {hi:.4g}, log SE {ml.stiffness_log_se_:.2f} > "
+            f"{max_stiffness_se:g}): a heavily damped roll mode (zeta {ml.damping_ratio_:.2f}) "
+            "and the forcing's pole are not told apart"
+        )
+    return "ok"
 
 
 def _withheld(out: dict[str, Any], status: str) -> dict[str, Any]:

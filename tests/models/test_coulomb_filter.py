@@ -1,6 +1,6 @@
 """The filter-error method with a Coulomb bearing (rollpipe.models.coulomb_filter).
 
-Known truth from two simulators: a fine-step Euler rig written here (the filter's own
+Known truth from two simulators: a fine-step Euler rig (tools/exact_model.py: the filter's own
 model: white encoder and balance noise, a first-order forcing, Coulomb stick-slip at
 0.25 ms) and rollpipe's simulator (RK4 rig, static friction 1.2x, the sample effects with
 the balance's 45 Hz structural line), so agreement is not the estimator reproducing
@@ -25,37 +25,10 @@ from rollpipe.models.coulomb_filter import (
 )
 from rollpipe.models.linear_ml import RigConstants
 from tools import validate_ml
+from tools.exact_model import euler_record
 
 RIG = RigConstants(alpha=20939.47, beta=0.0025954)
 K, D, A, SIG_W = 0.01254, -0.25, 2 * math.pi * 8, 3e-4
-
-
-def euler_record(seed: int, fc: float, seconds: float = 45.0, dt: float = 0.005):
-    """(t, phi, cl) of the linear rig with a Coulomb bearing ``fc`` [rad/s^2]."""
-    rng = np.random.default_rng(100 + seed)
-    h = 2.5e-4
-    n, dec = int(seconds / h), int(round(dt / h))
-    xi = rng.standard_normal(n) * math.sqrt(2 * A * SIG_W**2 * h)
-    phi = p = w = 0.0
-    out = np.empty((n // dec, 3))
-    for i in range(n // dec * dec):
-        aero = RIG.alpha * (-K * phi + D * RIG.beta * p + w)
-        if p == 0.0 and abs(aero) <= fc:
-            acc = 0.0
-        else:
-            acc = aero - fc * (math.copysign(1.0, p) if p != 0 else math.copysign(1.0, aero))
-        pn = p + h * acc
-        if fc > 0 and pn * p < 0 and abs(aero) <= fc:
-            pn = 0.0
-        phi += h * p
-        p = pn
-        w += -A * w * h + xi[i]
-        if i % dec == 0:
-            out[i // dec] = (phi, p, w)
-    phi_t, p_t, w_t = out.T
-    y1 = phi_t + rng.standard_normal(phi_t.size) * math.radians(0.03)
-    y2 = -K * phi_t + D * RIG.beta * p_t + w_t + rng.standard_normal(phi_t.size) * 1e-4
-    return np.arange(phi_t.size) * dt, y1, y2
 
 
 def test_discretisation_is_exact():
@@ -84,7 +57,7 @@ def test_recovers_its_own_model(fc):
     is chi-square(12)/12: above 2.25 with probability 0.8 %). The innovations white."""
     ratios, rel_se, z = [], [], []
     for seed in range(6):
-        t, y1, y2 = euler_record(seed, fc)
+        t, y1, y2 = euler_record(seed, fc, K, D, a=A, sig_w=SIG_W, rig=RIG)
         m = CoulombFilterML().fit(t, y1, y2, RIG, fc)
         assert m.converged_ and m.forcing_order_ == 1
         ratios.append((m.damping_ / D, m.stiffness_ / K))
