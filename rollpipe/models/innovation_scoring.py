@@ -79,11 +79,6 @@ def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-3, fixed: tu
     return z, f, info, converged
 
 
-def _sym(s: NDArray) -> NDArray:
-    """(n, 3) as (S00, S01, S11) -> (n, 2, 2) symmetric matrices."""
-    return np.stack([np.stack([s[:, 0], s[:, 1]], 1), np.stack([s[:, 1], s[:, 2]], 1)], 1)
-
-
 def information(
     run, z: NDArray, v: NDArray, sv: NDArray, free: NDArray | None = None, step: float = 1e-5
 ):
@@ -91,28 +86,38 @@ def information(
 
     g_i = sum_k dv_i' S^-1 v + tr(S^-1 dS_i) / 2 - v' S^-1 dS_i S^-1 v / 2
     F_ij = sum_k dv_i' S^-1 dv_j + tr(S^-1 dS_i S^-1 dS_j) / 2
-    """
+
+    On the 2 x 2 matrices' components, the sums over samples as two matrix products
+    (session 11: the stacked (n, 2, 2) products and einsums took a third of a fit)."""
+    if free is None:
+        free = np.arange(z.size)
     det = sv[:, 0] * sv[:, 2] - sv[:, 1] ** 2
-    s_inv = _sym(np.stack([sv[:, 2] / det, -sv[:, 1] / det, sv[:, 0] / det], axis=1))
-    dv, ds = [], []
-    for i in free:
+    i00, i01, i11 = sv[:, 2] / det, -sv[:, 1] / det, sv[:, 0] / det
+    w0 = i00 * v[:, 0] + i01 * v[:, 1]  # S^-1 v
+    w1 = i01 * v[:, 0] + i11 * v[:, 1]
+    p, n = free.size, v.shape[0]
+    dv = np.empty((p, 2, n))  # the innovations' sensitivities
+    su = np.empty((p, 2, n))  # S^-1 dv
+    m1 = np.empty((p, 4, n))  # S^-1 dS as (a, b, c, d) = [[a, b], [c, d]]
+    grad = np.empty(p)
+    for k, i in enumerate(free):
         zi = z.copy()
         hi = step * max(1.0, abs(z[i]))
         zi[i] += hi
         _, vi, si = run(zi)
-        dv.append((vi - v) / hi)
-        ds.append(_sym((si - sv) / hi))
-    w = np.einsum("nab,nb->na", s_inv, v)  # S^-1 v
-    u = [np.einsum("nab,nb->na", s_inv, d) for d in dv]  # S^-1 dv
-    m = [s_inv @ d for d in ds]  # S^-1 dS
-    p = free.size
-    grad = np.empty(p)
-    info = np.empty((p, p))
-    for i in range(p):
-        wsw = np.einsum("na,nab,nb->n", w, ds[i], w)
-        tr = np.trace(m[i], axis1=1, axis2=2)
-        grad[i] = float(np.sum(np.sum(dv[i] * w, axis=1) + 0.5 * tr - 0.5 * wsw))
-        for j in range(i, p):
-            val = np.sum(dv[i] * u[j]) + 0.5 * np.sum(np.einsum("nab,nba->n", m[i], m[j]))
-            info[i, j] = info[j, i] = float(val)
-    return grad, info
+        d0, d1 = (vi[:, 0] - v[:, 0]) / hi, (vi[:, 1] - v[:, 1]) / hi
+        e00, e01, e11 = ((si[:, j] - sv[:, j]) / hi for j in range(3))
+        dv[k, 0], dv[k, 1] = d0, d1
+        su[k, 0], su[k, 1] = i00 * d0 + i01 * d1, i01 * d0 + i11 * d1
+        m1[k] = (
+            i00 * e00 + i01 * e01,
+            i00 * e01 + i01 * e11,
+            i01 * e00 + i11 * e01,
+            i01 * e01 + i11 * e11,
+        )
+        wsw = e00 * w0 * w0 + 2.0 * e01 * w0 * w1 + e11 * w1 * w1
+        grad[k] = float(np.sum(d0 * w0 + d1 * w1 + 0.5 * (m1[k, 0] + m1[k, 3]) - 0.5 * wsw))
+    # tr(M_i M_j) = a_i a_j + b_i c_j + c_i b_j + d_i d_j
+    m2 = m1[:, [0, 2, 1, 3]]
+    info = dv.reshape(p, -1) @ su.reshape(p, -1).T + 0.5 * (m1.reshape(p, -1) @ m2.reshape(p, -1).T)
+    return grad, 0.5 * (info + info.T)
