@@ -88,7 +88,7 @@ def profile_frequency(run, fit: tuple, rounds: int = 3) -> Profile:
             offsets = sorted(
                 (math.log(s) for s in PROFILE_SCALES if math.log(s) * side > 0), key=abs
             )
-            _sweep(run, z, pts, [(0.0, z)] + [(o, None) for o in offsets])
+            _sweep(run, z, pts, [(0.0, z)] + [(o, None) for o in offsets], f0)
             further = sorted(
                 (math.log(s) for s in EXTEND_SCALES if math.log(s) * side > 0), key=abs
             )
@@ -96,7 +96,7 @@ def profile_frequency(run, fit: tuple, rounds: int = 3) -> Profile:
                 last = max((k for k in pts if k * side > 0), key=abs)
                 if 2.0 * (pts[last][0] - f0) >= CHI2_1_95:
                     break
-                _sweep(run, z, pts, [(last, pts[last][1]), (o, None)])
+                _sweep(run, z, pts, [(last, pts[last][1]), (o, None)], f0)
         # an island: the points between it and the optimum swept again inward from it (the
         # nuisance parameters have optima of their own: a barrier can be a profile point
         # stuck in a worse one); kept where better
@@ -116,16 +116,22 @@ def profile_frequency(run, fit: tuple, rounds: int = 3) -> Profile:
     return out
 
 
-def _sweep(run, z: NDArray, pts: dict, path: list) -> None:
+def _sweep(run, z: NDArray, pts: dict, path: list, f0: float | None = None) -> None:
     """Profile points along ``path`` [(offset, start or None)], each started from the one
     before (``z[1]`` moved to keep the damper); a point already in ``pts`` is replaced only
-    by a better one."""
+    by a better one. With the optimum's nll ``f0``, a point beyond one already outside the
+    bound is read only until its likelihood ratio is surely above twice the bound's (7.7):
+    its place outside does not need it to 0.001 in nll, and the interval's end is
+    interpolated towards the first point outside, which is read in full (session 11: the
+    centre's six points took 449 of a 60 s fit's 605 filter passes)."""
     (s_prev, prev) = path[0]
     for s_k, _ in path[1:]:
         z0 = prev.copy()
         z0[0] = z[0] + s_k
         z0[1] -= s_k - s_prev
-        zp, fp, _, _ = scoring(run, z0, iterations=30, fixed=(0,))
+        outside = f0 is not None and s_prev in pts and 2.0 * (pts[s_prev][0] - f0) >= CHI2_1_95
+        stop = f0 + CHI2_1_95 if outside else None
+        zp, fp, _, _ = scoring(run, z0, iterations=30, fixed=(0,), stop_above=stop)
         if s_k not in pts or fp < pts[s_k][0]:
             pts[s_k] = (fp, zp)
         s_prev, prev = s_k, pts[s_k][1]

@@ -14,7 +14,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 
-def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-3, fixed: tuple = ()):
+def scoring(
+    run,
+    z0: NDArray,
+    iterations: int = 30,
+    tol: float = 1e-3,
+    fixed: tuple = (),
+    stop_above: float | None = None,
+):
     """Fisher scoring on the innovations likelihood (Maine & Iliff's filter-error
     Gauss-Newton with the covariance terms): per iteration one filter pass per
     parameter for forward-difference sensitivities of the innovations ``v`` and their
@@ -26,6 +33,10 @@ def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-3, fixed: tu
     near-Newton step gained less than ``tol``: a likelihood ratio is read to ~0.01 (a stop
     on the relative change of a nll of ~1e5 left profile points 0.1-1 nll short, and a
     broad likelihood looked like several optima).
+    ``stop_above`` (a profile point's use): stop, converged, once the nll is surely above
+    it, ``nll - 3 x decrement > stop_above`` (Gauss-Newton's tail here shrinks the
+    decrement by ~0.3-0.7 per iteration, so what is left to gain is a few decrements):
+    a point far outside a confidence bound need not be read to 0.001.
     Returns (z, nll, information of the free ones, converged)."""
     z = np.asarray(z0, dtype=float).copy()
     free = np.array([i for i in range(z.size) if i not in fixed])
@@ -37,7 +48,7 @@ def scoring(run, z0: NDArray, iterations: int = 30, tol: float = 1e-3, fixed: tu
         if not (np.all(np.isfinite(grad)) and np.all(np.isfinite(info))):
             break  # a sensitivity left the model's domain: not converged here
         decrement = 0.5 * float(grad @ np.linalg.pinv(info, hermitian=True) @ grad)
-        if decrement < tol:
+        if decrement < tol or (stop_above is not None and f - 3.0 * decrement > stop_above):
             converged = True
             break
         step = None
