@@ -18,9 +18,14 @@ _stationary_ml.gate`). Reported per cell: fitted / withheld, medians, RMS over t
 Cramer-Rao bound of the true model (:func:`tools.validate_ml.cramer_rao`), coverage, and
 the fits with K outside x0.5-x2 of the truth ("far").
 
+``--simulator``: the same table from rollpipe's simulator (tools/validate_ml.py's D -0.5
+cell, as classify runs it) on development seeds 120-199, with the stiffness gate off in the
+fit and applied after it, so that the far fits it withholds are seen too.
+
 Usage::
 
     python tools/exact_model.py [--seeds 80] [--jobs 2] [--journal docs/exact_model_runs.jsonl]
+    python tools/exact_model.py --simulator [--journal docs/exact_model_sim_runs.jsonl]
 """
 
 from __future__ import annotations
@@ -40,8 +45,13 @@ sys.path.insert(0, str(ROOT))
 
 from rollpipe.models.coulomb_filter import CoulombFilterML  # noqa: E402
 from rollpipe.models.linear_ml import RigConstants  # noqa: E402
-from rollpipe.stages._stationary_ml import MAX_STIFFNESS_LOG_SE, MISFIT_P, gate  # noqa: E402
-from tools.validate_ml import CENTRE, cramer_rao  # noqa: E402
+from rollpipe.stages._stationary_ml import (  # noqa: E402
+    MAX_STIFFNESS_LOG_SE,
+    MISFIT_P,
+    gate,
+    stationary_ml,  # noqa: E402
+)
+from tools.validate_ml import CELLS, CENTRE, cramer_rao, simulate  # noqa: E402
 
 #: the grid's rig (docs/SIMULATOR.md's sample model on the sample rig)
 META = {
@@ -134,9 +144,48 @@ def one(task: tuple[str, float, float, int]) -> dict:
     }
 
 
+def one_simulated(seed: int) -> dict:
+    """A D -0.5 grid run of rollpipe's simulator, the stiffness gate applied after the fit."""
+    cell = next(c for c in CELLS if c.name == "D -0.5")
+    frame, meta, bearing = simulate(cell, seed)
+    ml = stationary_ml(
+        frame, meta, float(frame.time_s.iloc[0]), bearing, 0.5, 10.0, max_stiffness_se=math.inf
+    )
+    log_se = float(ml["ml_stiffness_log_se"])
+    status = ml["ml_status"]
+    if status == "ok" and log_se > MAX_STIFFNESS_LOG_SE:
+        status = f"not_identifiable: the stiffness's log SE {log_se:.3f} > {MAX_STIFFNESS_LOG_SE}"
+    K, D = ml["stiffness_ml"], ml["damping_ml"]
+    return {
+        "cell": "simulator",
+        "seed": seed,
+        "status": status,
+        "K_ratio": K / cell.stiffness,
+        "D_ratio": D / cell.damping,
+        "K_se": ml["stiffness_ml_se"],
+        "D_se": ml["damping_ml_se"],
+        "K": K,
+        "D": D,
+        "log_se": log_se,
+        "set_lo": math.nan,
+        "set_hi": math.nan,
+        "order": ml["forcing_order"],
+        "zeta": math.nan,
+        "n": len(frame),
+        "coulomb_nm": bearing.coulomb_torque_nm(float(np.median(frame.radial_load_n))),
+    }
+
+
+def _far(x: dict) -> bool:
+    """K fitted outside x0.5-x2 of the truth (a far optimum)."""
+    return math.isfinite(x["K_ratio"]) and not 0.5 <= x["K_ratio"] <= 2.0
+
+
 def summary(rows: list[dict], name: str, fc: float, cv: float) -> str:
     r = [x for x in rows if x["cell"] == name]
     ok = [x for x in r if x["status"] == "ok"]
+    if name == "simulator":  # the grid's bound: the bearing's torque at its median load
+        fc = float(np.median([x["coulomb_nm"] for x in r])) / META["ixx_kgm2"]
     crb_k, crb_d = cramer_rao(
         CELL, META, r[0]["n"], 0.005, fc * META["ixx_kgm2"], cv * META["ixx_kgm2"]
     )
@@ -145,16 +194,18 @@ def summary(rows: list[dict], name: str, fc: float, cv: float) -> str:
     Kse = np.array([x["K_se"] for x in ok])
     Dse = np.array([x["D_se"] for x in ok])
     kt, dt_ = CELL.stiffness, CELL.damping
-    far_all = [x for x in r if not 0.5 <= x["K_ratio"] <= 2.0]
-    far_ok = [x for x in ok if not 0.5 <= x["K_ratio"] <= 2.0]
-    in_set = [x for x in r if x["set_lo"] <= kt <= x["set_hi"]]
+    far_all = [x for x in r if _far(x)]
+    far_ok = [x for x in ok if _far(x)]
+    with_set = [x for x in r if math.isfinite(x["set_lo"])]
+    in_set = sum(x["set_lo"] <= kt <= x["set_hi"] for x in with_set)
     return (
         f"| {name} | {len(r)} | {len(ok)} | {np.median(D / dt_):.3f} | "
         f"{math.sqrt(np.mean((D - dt_) ** 2)) / crb_d:.2f} | "
         f"{np.mean(np.abs(D - dt_) <= 1.96 * Dse):.0%} | {np.median(K / kt):.3f} | "
         f"{math.sqrt(np.mean((K - kt) ** 2)) / crb_k:.2f} | "
         f"{np.mean(np.abs(K - kt) <= 1.96 * Kse):.0%} | {crb_k / kt:.0%} | "
-        f"{len(far_all)} ({len(far_ok)}) | {len(in_set)}/{len(r)} |"
+        f"{len(far_all)} ({len(far_ok)}) | "
+        + (f"{in_set}/{len(with_set)} |" if with_set else "- |")
     )
 
 
@@ -162,17 +213,32 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--seeds", type=int, default=80)
     p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--journal", type=Path, default=ROOT / "docs" / "exact_model_runs.jsonl")
+    p.add_argument("--journal", type=Path, default=None)
+    p.add_argument("--simulator", action="store_true", help="rollpipe's simulator, seeds 120-199")
     args = p.parse_args(argv)
+    stem = "exact_model_sim_runs" if args.simulator else "exact_model_runs"
+    args.journal = args.journal or ROOT / "docs" / f"{stem}.jsonl"
     done = []
     if args.journal.exists():
         done = [json.loads(x) for x in args.journal.read_text().splitlines() if x.strip()]
     have = {(x["cell"], x["seed"]) for x in done}
-    tasks = [
-        (n, fc, cv, s) for n, fc, cv in BEARINGS for s in range(args.seeds) if (n, s) not in have
-    ]
+    if args.simulator:
+        cells = (("simulator", SAMPLE_FC, SAMPLE_CV),)
+        fn, tasks = (
+            one_simulated,
+            [s for s in range(120, 120 + args.seeds) if ("simulator", s) not in have],
+        )
+    else:
+        cells = BEARINGS
+        fn = one
+        tasks = [
+            (n, fc, cv, s)
+            for n, fc, cv in BEARINGS
+            for s in range(args.seeds)
+            if (n, s) not in have
+        ]
     with mp.get_context("spawn").Pool(args.jobs) as pool, args.journal.open("a") as fh:
-        for i, row in enumerate(pool.imap_unordered(one, tasks), 1):
+        for i, row in enumerate(pool.imap_unordered(fn, tasks), 1):
             done.append(row)
             fh.write(json.dumps(row) + "\n")
             fh.flush()
@@ -183,13 +249,13 @@ def main(argv: list[str] | None = None) -> int:
         " K cov | CRB K/Kt | far K (fitted) | truth in K set |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for n, fc, cv in BEARINGS:
+    for n, fc, cv in cells:
         print(summary(done, n, fc, cv))
-    far = [x for x in done if not 0.5 <= x["K_ratio"] <= 2.0]
+    far = [x for x in done if _far(x)]
     for x in sorted(far, key=lambda x: (x["cell"], x["seed"])):
         print(
             f"far: {x['cell']} seed {x['seed']}: K x{x['K_ratio']:.2f}, D x{x['D_ratio']:.2f}, "
-            f"log SE {x['log_se']:.3f}, zeta {x['zeta']:.2f}, status {x['status'][:60]}"
+            f"log SE {x['log_se']:.3f}, status {x['status'][:60]}"
         )
     return 0
 

@@ -49,6 +49,10 @@ from scipy.signal.windows import tukey
 
 from rollpipe.errors import NotFittedError
 
+#: the simplex's iterations and tolerances before quasi-Newton finishes (session 11: 1500
+#: and 1e-6 took 2000-2300 evaluations per start, 70 % of a fit, and left two of seven
+#: starts in worse optima that quasi-Newton then kept; 300 and 1e-4 hand every start on)
+SIMPLEX_MAXITER, SIMPLEX_TOL = 300, 1e-4
 #: parameter names by forcing order (log-parameters are positive quantities)
 PARAMS = {
     1: ("K", "D", "log_a", "log_s", "log_n1", "log_n2"),
@@ -330,14 +334,13 @@ class LinearRollML:
             )
             z0[-3] = self._level(order, natural(z0), sp, rig)
             # simplex first (robust far from the optimum: quasi-Newton alone stopped at a
-            # singular point on the stable sample run), then quasi-Newton; the simplex's
-            # tolerances 1e-6 (1e-9 before: 40 % slower, no estimate changed beyond the
-            # 5th digit on 8 seeds)
+            # singular point on the stable sample run), then quasi-Newton
+            # (SIMPLEX_MAXITER)
             res = optimize.minimize(
                 lambda z: fun(natural(z)),
                 z0,
                 method="Nelder-Mead",
-                options={"maxiter": 1500, "xatol": 1e-6, "fatol": 1e-6},
+                options={"maxiter": SIMPLEX_MAXITER, "xatol": SIMPLEX_TOL, "fatol": SIMPLEX_TOL},
             )
             res = optimize.minimize(lambda z: fun(natural(z)), res.x, method="BFGS")
             if best is None or res.fun < best.fun:

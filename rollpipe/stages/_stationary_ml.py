@@ -69,6 +69,7 @@ NAN_SCALARS = {
     "ml_method": None,
     "ml_stuck_fraction": math.nan,
     "ml_binding_gap": math.nan,
+    "ml_stiffness_log_se": math.nan,
 }
 
 
@@ -143,6 +144,8 @@ def stationary_ml(
             "its optimum (no standard errors)",
         }
     out.update(ml.summary())
+    # the identifiability gate's statistic, kept where the estimates are withheld
+    out["ml_stiffness_log_se"] = float(ml.stiffness_log_se_)
     status = gate(ml, misfit_p, max_stiffness_se)
     if status != "ok":
         return _withheld(out, status)
