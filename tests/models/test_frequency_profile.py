@@ -116,3 +116,30 @@ def test_a_set_cut_off_by_the_ladder_is_walked_further_until_a_point_is_outside(
         assert prof.island is None
         assert prof.interval[0] == pytest.approx(-Z_95 * se, rel=1e-6)
         assert prof.interval[1] == pytest.approx(Z_95 * se, rel=1e-6)
+
+
+def test_scoring_stops_where_the_nll_is_surely_above_stop_above():
+    """A likelihood Gauss-Newton needs several steps on (the innovation nonlinear in
+    z[0]) whose minimum, 4.5, lies above ``stop_above``, 3.5 (a profile point outside the
+    bound): the search ends early, converged, with the nll above the bound and not below
+    the minimum; without it, the minimum to tol."""
+
+    def run(z):
+        v = np.array([math.sinh(2.0 * (z[0] - 1.0)), 3.0 + 0.1 * z[1]])
+        return 0.5 * float(v @ v), v[None, :], np.array([[1.0, 0.0, 1.0]])
+
+    passes = []
+
+    def counted(z):
+        passes.append(1)
+        return run(z)
+
+    full = scoring(counted, np.array([3.0, 0.0]), fixed=(1,))
+    n_full = len(passes)
+    passes.clear()
+    bound = full[1] - 1.0
+    early = scoring(counted, np.array([3.0, 0.0]), fixed=(1,), stop_above=bound)
+    assert full[3] and early[3]
+    assert full[1] == pytest.approx(4.5, abs=1e-3)  # 0.5 * 3^2 at z[0] = 1
+    assert early[1] > bound and early[1] >= full[1] - 1e-3
+    assert len(passes) < n_full
