@@ -31,9 +31,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import multiprocessing as mp
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -49,9 +47,14 @@ from rollpipe.stages._stationary_ml import (  # noqa: E402
     MAX_STIFFNESS_LOG_SE,
     MISFIT_P,
     gate,
-    stationary_ml,  # noqa: E402
+    stationary_ml,
 )
+from tools import _grid, validate_ml  # noqa: E402
 from tools.validate_ml import CELLS, CENTRE, cramer_rao, simulate  # noqa: E402
+
+#: the files whose code makes a row: the grid's, and this one (journal rows are reused
+#: only under the same code, :func:`tools._grid.run_grid`)
+SOURCES = (*validate_ml.SOURCES, "tools/exact_model.py")
 
 #: the grid's rig (docs/SIMULATOR.md's sample model on the sample rig)
 META = {
@@ -176,6 +179,14 @@ def one_simulated(seed: int) -> dict:
     }
 
 
+def _exact_key(task: tuple[str, float, float, int]) -> tuple[str, int]:
+    return task[0], task[3]
+
+
+def _simulated_key(seed: int) -> tuple[str, int]:
+    return "simulator", seed
+
+
 def _far(x: dict) -> bool:
     """K fitted outside x0.5-x2 of the truth (a far optimum)."""
     return math.isfinite(x["K_ratio"]) and not 0.5 <= x["K_ratio"] <= 2.0
@@ -218,32 +229,15 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     stem = "exact_model_sim_runs" if args.simulator else "exact_model_runs"
     args.journal = args.journal or ROOT / "docs" / f"{stem}.jsonl"
-    done = []
-    if args.journal.exists():
-        done = [json.loads(x) for x in args.journal.read_text().splitlines() if x.strip()]
-    have = {(x["cell"], x["seed"]) for x in done}
     if args.simulator:
         cells = (("simulator", SAMPLE_FC, SAMPLE_CV),)
-        fn, tasks = (
-            one_simulated,
-            [s for s in range(120, 120 + args.seeds) if ("simulator", s) not in have],
-        )
+        fn, tasks = one_simulated, list(range(120, 120 + args.seeds))
+        key = _simulated_key
     else:
-        cells = BEARINGS
-        fn = one
-        tasks = [
-            (n, fc, cv, s)
-            for n, fc, cv in BEARINGS
-            for s in range(args.seeds)
-            if (n, s) not in have
-        ]
-    with mp.get_context("spawn").Pool(args.jobs) as pool, args.journal.open("a") as fh:
-        for i, row in enumerate(pool.imap_unordered(fn, tasks), 1):
-            done.append(row)
-            fh.write(json.dumps(row) + "\n")
-            fh.flush()
-            print(f"\r{i}/{len(tasks)}", end="", file=sys.stderr)
-    print(file=sys.stderr)
+        cells, fn, key = BEARINGS, one, _exact_key
+        tasks = [(n, fc, cv, s) for n, fc, cv in BEARINGS for s in range(args.seeds)]
+    stamp = _grid.source_hash(ROOT, SOURCES)
+    done = _grid.run_grid(fn, tasks, key, stamp, args.jobs, args.journal)
     print(
         "| cell | runs | fitted | median D/Dt | D RMS/CRB | D cov | median K/Kt | K RMS/CRB |"
         " K cov | CRB K/Kt | far K (fitted) | truth in K set |"
