@@ -4,8 +4,9 @@ The stable sample run's specification (configs/synth/sample_runs.yaml, ftr_stabl
 released from 10 deg, then turbulence-driven; the sample bearing and effects) simulated
 for 60 s at 200 Hz (12,001 samples), through ingest, friction and filter; then in the
 same process: fuzzy_fit by least squares (the structure search included), the
-filter-error correction of that model (:func:`rollpipe.stages._fuzzy_ml.ml_correction`:
-tabulating the model, the extended Kalman filter's scoring over forcing orders 1 and 2),
+filter-error correction of that model (:func:`rollpipe.stages._fuzzy_ml.ml_correction`,
+uniform and local: tabulating the model, the extended Kalman filter's scoring over
+forcing orders 1 and 2),
 and part 1's linear filter-error fit on the stationary stretch (classify's estimator).
 One warm-up call first (numba compiles the kernel once per machine, cached on disk).
 Median of ``--repeats``.
@@ -66,13 +67,15 @@ def main() -> None:
     bearing = up.get(BearingTorque)
     t_ls, model = median_time(lambda: least_squares(frame, meta, up), args.repeats)
 
-    def ml():
-        return ml_correction(model, frame, meta, bearing, 0.5, 1e-3)
+    def ml(correction: str = "uniform"):
+        return ml_correction(model, frame, meta, bearing, 0.5, 1e-3, correction)
 
     start = time.perf_counter()
     ml()
     first = time.perf_counter() - start
     t_ml, (_, s) = median_time(ml, args.repeats)
+    # fuzzy_fit's default since session 12: one correction per knot
+    t_loc, (_, sl) = median_time(lambda: ml("local"), args.repeats)
 
     def linear():
         return stationary_ml(frame, meta, 5.0, bearing, 0.5, 10.0)
@@ -87,6 +90,11 @@ def main() -> None:
         f"| the filter-error correction (fuzzy_filter) | {t_ml:.2f} s (first call {first:.2f} s) |"
         f" K {s['fuzzy_ml_stiffness']:.5f}, D {s['fuzzy_ml_damping']:+.4f} +- {s['fuzzy_ml_dD_se']:.4f}"
         f" ({s['fuzzy_ml_status']}) |"
+    )
+    print(
+        f"| the local correction (fuzzy_fit's default; {len(sl['fuzzy_ml_knots_rad'])} knots) |"
+        f" {t_loc:.2f} s | K {sl['fuzzy_ml_stiffness']:.5f}, D {sl['fuzzy_ml_damping']:+.4f}"
+        f" +- {sl['fuzzy_ml_dD_se']:.4f} ({sl['fuzzy_ml_status']}) |"
     )
     print(
         f"| part 1's linear filter-error fit (stationary stretch from 5 s) | {t_lin:.2f} s |"

@@ -118,18 +118,19 @@ stages:
     min_gain: 0.01               # the search stops below this relative held-out gain
     ridge: 1.0e-6
     use_filter: true             # fit on the filter's kept points
-    estimator: lstsq             # lstsq, iv (instrumental variables), iv_auto (iv unless it
-                                 #   fits much worse), ml (the filter-error correction of
-                                 #   stiffness and damping, issue 12, in progress) or auto
-                                 #   (ml where its correction is significant): iv and ml
-                                 #   remove the turbulence bias of the damping on
+    estimator: auto              # auto (ml where its correction is significant, else
+                                 #   lstsq), lstsq, iv (instrumental variables), iv_auto
+                                 #   (iv unless it fits much worse) or ml (the filter-error
+                                 #   correction of stiffness and damping): ml removes the
+                                 #   turbulence bias of least squares' damping on
                                  #   turbulence-driven runs (docs/IDENTIFICATION.md)
     iv_delay_s: 0.15             # iv: instruments = the inputs this much earlier
     iv_max_mse_increase: 0.25    # iv_auto: largest residual increase that keeps iv
-    auto_n_se: 2.0               # auto: ml where dK or dD exceeds this many SE
+    auto_alpha: 0.01             # auto: ml where the Wald test "the correction is at most
+                                 #   a constant" has p below this
     ml_max_stuck: 0.5            # ml: bearing stuck more than this: not_identifiable
     ml_misfit_p: 0.001           # ml: innovations whiteness p below this: not used
-    ml_correction: uniform       # ml: one dK, dD (uniform) or one per knot at the equilibria (local)
+    ml_correction: local         # ml: one dK, dD per knot at the equilibria (local) or one (uniform)
 
   derivatives:
     # Central differences of the fitted model at every kept point: the paper's partials

@@ -69,9 +69,16 @@ the target (the barrier's K: bound ~0.9 of |K|) the median-ratio criterion is ou
 on 16 seeds for any estimator (the median's sampling error ~1.25 x 0.9 / 4 = 0.28); the
 table shows bound/truth beside it, and only RMS/CRB and coverage speak there.
 
+Session 12 (decided and committed before any result on seeds 132-147; docs/IDENTIFICATION.md
+"Session 12"): the wing drop at turbulence 7e-4 and the free decay at 1e-4 (as first built,
+stuck more than half the time on 13 of 16 and on 16 of 16 runs of seeds 116-131, so they
+tested nothing); auto by the stage's joint Wald test (p < ``auto_alpha``) for both
+corrections, and the default (auto with the local correction) in ``loc_auto``,
+``loc_K_auto``, ``loc_D_auto``: the no-regression cells read it. Criteria unchanged.
+
 Usage::
 
-    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 116] [--jobs 2]
+    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 132] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -107,6 +114,8 @@ from rollpipe.stages.handoffs import BearingTorque  # noqa: E402
 from tools import _grid  # noqa: E402
 
 SAMPLE_RUNS = ROOT / "configs" / "synth" / "sample_runs.yaml"
+#: auto's test size: fuzzy_fit's default ``auto_alpha``
+AUTO_ALPHA = fuzzy_fit.FuzzyFitConfig().auto_alpha
 
 
 @dataclass(frozen=True)
@@ -125,7 +134,8 @@ def _cells() -> list[Cell]:
         Cell("release, D -0.25", "release", stable),
         Cell("release, D -0.5", "release", stable, {"aero": {"cl_p": -0.5}}),
         Cell("release, 20 s", "release", stable, {"duration_s": 20.0}),
-        Cell("wing drop", "drop", drop, {"effects": {"turbulence": {"rms_cl": 4.5e-4}}}),
+        # session 12: 7e-4 (was 4.5e-4, stuck > 50 % on 13 of 16 runs of seeds 116-131)
+        Cell("wing drop", "drop", drop, {"effects": {"turbulence": {"rms_cl": 7e-4}}}),
         Cell("wing drops", "drops", "ftr_wingdrops_a9p57"),
         Cell("roll-off", "roll_off", drop, {"initial": {"phi_deg": 16.0}, "duration_s": 45.0}),
         Cell("wing rock", "wing_rock", "ftr_wingrock_a4p85", grid=False),
@@ -133,7 +143,8 @@ def _cells() -> list[Cell]:
             "free decay",
             "decay",
             stable,
-            {"initial": {"phi_deg": 20.0}, "effects": {"turbulence": {"rms_cl": 3e-5}}},
+            # session 12: 1e-4 (was 3e-5, stuck 98 % on every run of seeds 116-131)
+            {"initial": {"phi_deg": 20.0}, "effects": {"turbulence": {"rms_cl": 1e-4}}},
             grid=False,
         ),
     ]
@@ -290,12 +301,18 @@ def one(task: tuple[Cell, int]) -> dict:
             spikes=s["fuzzy_ml_spikes"],
         )
     ok = row["status"] == "ok"
-    use_ml = ok and significant(s, 2.0)
+    row["wald_p"] = s.get("fuzzy_ml_wald_p", math.nan)
+    use_ml = ok and significant(s, AUTO_ALPHA)
     row["auto"] = "ml" if use_ml else "lstsq"
     row["K_auto"] = row["K"] if use_ml else k_ls
     row["D_auto"] = row["D"] if use_ml else d_ls
     row.update(_oracle(run, frame, meta, bearing, rig, tg))
     row.update(_local(run, frame, meta, bearing, rig, tg, ls_table, row.get("stick")))
+    # the default (session 12): auto with the local correction, by the stage's test
+    use_loc = row.get("loc_status") == "ok" and row.get("loc_wald_p", 1.0) < AUTO_ALPHA
+    row["loc_auto"] = "ml" if use_loc else "lstsq"
+    row["loc_K_auto"] = row["loc_K"] if use_loc else k_ls
+    row["loc_D_auto"] = row["loc_D"] if use_loc else d_ls
     return row
 
 
@@ -358,6 +375,7 @@ def _local(run, frame, meta, bearing, rig, tg, ls_table, stick) -> dict:
                 f"{name}_D_se": dse,
                 f"{name}_nll": fit.nll_,
                 f"{name}_p": fit.whiteness_p_,
+                f"{name}_wald_p": fit.no_correction_test()[2],
                 f"{name}_status": "ok" if ok else "misfit or not converged",
             }
         )
@@ -389,6 +407,8 @@ def _oracle(run, frame, meta, bearing, rig, tg) -> dict:
         "K_oracle": k,
         "D_oracle": d,
         "oracle_p": fit.whiteness_p_,
+        # the true table: no correction is the truth, so this p is the Wald test's size
+        "oracle_wald_p": fit.no_correction_test()[2],
     }
 
 
@@ -419,7 +439,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--first-seed", type=int, default=116)
+    ap.add_argument("--first-seed", type=int, default=132)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cells", default="", help="comma-separated cell names (default: all)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")

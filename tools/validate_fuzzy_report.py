@@ -58,8 +58,13 @@ def summary(rows: list[dict], cell) -> dict:
             rs = [x for x in r if math.isfinite(float(x.get(f"{q}_{est}", math.nan)))]
             out[f"{est}_med_{q}"] = _ratio_median(col(rs, f"{q}_{est}"), col(rs, f"{q}_true"))
             out[f"{est}_rms_{q}"] = _rms(col(rs, f"{q}_{est}"), col(rs, f"{q}_true"))
+        # the default (session 12): auto with the local correction (rows from then on)
+        rs = [x for x in r if math.isfinite(float(x.get(f"loc_{q}_auto", math.nan)))]
+        out[f"locauto_med_{q}"] = _ratio_median(col(rs, f"loc_{q}_auto"), col(rs, f"{q}_true"))
+        out[f"locauto_rms_{q}"] = _rms(col(rs, f"loc_{q}_auto"), col(rs, f"{q}_true"))
         r, ok = r_all, ok_all
     out["n_ml_chosen"] = sum(x["auto"] == "ml" for x in r)
+    out["n_loc_chosen"] = sum(x.get("loc_auto") == "ml" for x in r)
     out["D_ratio_ml"] = col(ok, "D") / col(ok, "D_true")
     out["D_ratio_ls"] = col(r, "D_ls") / col(r, "D_true")
     return out
@@ -128,6 +133,61 @@ def local_lines(rows: list[dict], cells) -> list[str]:
             f" {s['rms_K'] / s['crb_K']:.2f} | {s['cov_K']:.0%} | {s['oracle_med_D']:.3f} |"
             f" {s['oracle_med_K']:.3f} | {'yes' if passes_local(s) else '**no**'} |"
         )
+    names = {s["cell"].name for s in sums}
+    ok = [x for x in rows if x["cell"] in names and x.get("loc_status") == "ok"]
+    cov = {}
+    for q in ("K", "D"):
+        hit = [
+            abs(x[f"loc_{q}"] - x[f"{q}_true"]) <= 1.96 * x[f"loc_{q}_se"]
+            for x in ok
+            if math.isfinite(float(x[f"{q}_true"]))
+        ]
+        cov[q] = float(np.mean(hit)) if hit else math.nan
+    sign = sum(np.sign(x["loc_D"]) == np.sign(x["D_true"]) for x in ok)
+    lines += [
+        "",
+        f"Local, pooled over the grid cells: 95 % coverage D {cov['D']:.1%}, K {cov['K']:.1%}"
+        f" over {len(ok)} fitted runs; the sign of D right on {sign}/{len(ok)}. Cells passing:"
+        f" {sum(passes_local(s) for s in sums)}/{len(sums)}.",
+    ]
+    # auto's test on the true tables, where "no correction" is the truth: its size
+    size = []
+    for key, status in (("oracle_wald_p", None), ("loc_oracle_wald_p", "loc_oracle_status")):
+        ps = [
+            float(x[key])
+            for x in rows
+            if math.isfinite(float(x.get(key, math.nan)))
+            and (status is None or x.get(status) == "ok")
+        ]
+        if ps:
+            size.append(
+                f"{'uniform' if status is None else 'local'} {sum(p < 0.01 for p in ps)}/"
+                f"{len(ps)} below 0.01, {sum(p < 0.05 for p in ps)}/{len(ps)} below 0.05"
+            )
+    if size:
+        lines += [
+            "",
+            "auto's Wald test on the true tables (no correction is the truth there, so the",
+            f"rate below a level is the test's size at it; every cell): {'; '.join(size)}.",
+        ]
+    full = [summary(rows, c) for c in cells if c.grid]
+    if any(s["n_loc_chosen"] for s in full):
+        lines += [
+            "",
+            "The default (auto, local: the local correction where its Wald p < 0.01, else",
+            "least squares), every run:",
+            "",
+            "| cell | runs | took ml | med D/Dt | RMS(D) | med K/Kt | RMS(K) | LS RMS(D) |"
+            " LS RMS(K) |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for s in full:
+            lines.append(
+                f"| {s['cell'].name} | {s['n']} | {s['n_loc_chosen']} |"
+                f" {s['locauto_med_D']:.3f} | {s['locauto_rms_D']:.4f} |"
+                f" {s['locauto_med_K']:.3f} | {s['locauto_rms_K']:.5f} |"
+                f" {s['ls_rms_D']:.4f} | {s['ls_rms_K']:.5f} |"
+            )
     return lines
 
 
@@ -141,8 +201,10 @@ def passes(s: dict, est: str) -> bool:
     )
 
 
-def no_regression(s: dict) -> bool:
-    return all(s[f"auto_rms_{q}"] <= REGRESSION_RATIO * s[f"ls_rms_{q}"] for q in ("K", "D"))
+def no_regression(s: dict, est: str = "auto") -> bool:
+    """RMS error of ``est`` (``auto``: uniform; ``locauto``: the default, local) at most
+    :data:`REGRESSION_RATIO` x least squares', in K and in D."""
+    return all(s[f"{est}_rms_{q}"] <= REGRESSION_RATIO * s[f"ls_rms_{q}"] for q in ("K", "D"))
 
 
 def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
@@ -157,7 +219,8 @@ def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
         f"Written by `{cmd}` ({len(rows)} runs). The grid, the targets, the bound and the",
         "criteria (decided before the runs) are in `tools/validate_fuzzy_ml.py`'s docstring.",
         "ml: fuzzy_fit's least-squares model corrected by filter error (status ok only);",
-        "auto: ml where its correction exceeds 2 SE, least squares elsewhere; oracle: the",
+        "auto: ml where the Wald test of its correction (at most a constant) has p < 0.01,",
+        "least squares elsewhere (until session 11: where dK or dD exceeded 2 SE); oracle: the",
         "same correction on the true model's table (its SEs are the bound, CRB).",
         "",
         "| cell | runs (ok) | auto took ml | CRB(D) | ml med D/Dt | ml RMS/CRB D | ml cover D |"
@@ -203,19 +266,26 @@ def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
         f"{sum(passes(s, 'auto') for s in grid)}/{len(grid)}.",
         "",
         "No regression (limit cycle, free decay): RMS error of auto against least squares",
-        f"(criterion: at most {REGRESSION_RATIO} x).",
+        f"(criterion: at most {REGRESSION_RATIO} x); default: auto with the local correction",
+        "(fuzzy_fit's default since session 12), uniform: auto with the uniform one.",
         "",
-        "| cell | runs (ok) | auto took ml | RMS(D) LS | RMS(D) auto | RMS(K) LS | RMS(K) auto |"
+        "| cell | runs | est. | took ml | RMS(D) LS | RMS(D) auto | RMS(K) LS | RMS(K) auto |"
         " med D/Dt LS | med D/Dt auto | holds |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in reg:
-        lines.append(
-            f"| {s['cell'].name} | {s['n']} ({s['n_ok']}) | {s['n_ml_chosen']} |"
-            f" {s['ls_rms_D']:.4f} | {s['auto_rms_D']:.4f} | {s['ls_rms_K']:.5f} |"
-            f" {s['auto_rms_K']:.5f} | {s['ls_med_D']:.3f} | {s['auto_med_D']:.3f} |"
-            f" {'yes' if no_regression(s) else '**no**'} |"
-        )
+        for est, label, n in (
+            ("locauto", "default", s["n_loc_chosen"]),
+            ("auto", "uniform", s["n_ml_chosen"]),
+        ):
+            if not math.isfinite(s[f"{est}_rms_D"]):
+                continue
+            lines.append(
+                f"| {s['cell'].name} | {s['n']} | {label} | {n} |"
+                f" {s['ls_rms_D']:.4f} | {s[f'{est}_rms_D']:.4f} | {s['ls_rms_K']:.5f} |"
+                f" {s[f'{est}_rms_K']:.5f} | {s['ls_med_D']:.3f} | {s[f'{est}_med_D']:.3f} |"
+                f" {'yes' if no_regression(s, est) else '**no**'} |"
+            )
     lines += local_lines(rows, cells)
     lines += ["", f"![D / D_true by cell, nonlinear grid]({figure})", "", END]
     return "\n".join(lines) + "\n"

@@ -247,6 +247,30 @@ class FuzzyFilterML:
             float(math.sqrt(max(gd @ C @ gd, 0.0))),
         )
 
+    def no_correction_test(self) -> tuple[float, int, float]:
+        """``(W, dof, p)``: the Wald test that the correction is at most a constant moment
+        (least squares right but for its trim), from the parameters and their Fisher
+        covariance. Contrasts: ``dK``, ``dD`` (uniform, 2 dof); ``c_j - c_1``, ``dK_j``,
+        ``dD_j`` (local, ``3 m - 1``). Chi-square under the null where the Cramer-Rao
+        bound holds; the rank of the contrasts' covariance is the degrees of freedom."""
+        theta, cov = self.theta_, self.theta_cov_
+        if self.knots_ is None:
+            R = np.eye(theta.size)[:2]
+        else:
+            nk = len(self.knots_)
+            R = np.eye(3 * nk)[1:]
+            R[: nk - 1, 0] = -1.0
+        d = R @ theta
+        S = R @ cov @ R.T
+        w, vecs = np.linalg.eigh(0.5 * (S + S.T))
+        keep = w > max(float(w.max()), 0.0) * 1e-12
+        dof = int(keep.sum())
+        if dof == 0:
+            return math.nan, 0, math.nan
+        u = vecs[:, keep].T @ d
+        stat = float(np.sum(u * u / w[keep]))
+        return stat, dof, float(stats.chi2.sf(stat, dof))
+
     @staticmethod
     def _system(z, scales, order, vib, rig, cv, na=3):
         """The linear part: the linear filter's forcing, noises and line (``z[na:]``) with
@@ -275,6 +299,7 @@ class FuzzyFilterML:
     def summary(self) -> dict[str, Any]:
         if not hasattr(self, "dK_"):
             raise NotFittedError("FuzzyFilterML is not fitted yet: call fit first")
+        wald, dof, p = self.no_correction_test()
         return {
             "fuzzy_ml_dK": self.dK_,
             "fuzzy_ml_dK_se": self.dK_se_,
@@ -285,6 +310,9 @@ class FuzzyFilterML:
             "fuzzy_ml_fit_p": self.whiteness_p_,
             "fuzzy_ml_converged": bool(self.converged_),
             "fuzzy_ml_spikes": int(self.spikes_),
+            "fuzzy_ml_wald": wald,
+            "fuzzy_ml_wald_dof": dof,
+            "fuzzy_ml_wald_p": p,
         }
 
 

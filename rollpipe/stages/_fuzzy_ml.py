@@ -7,7 +7,9 @@ innovations. The corrected model (:func:`rollpipe.models.fuzzy_correction.plus_a
 again a fuzzy model. Scalars (docs/OUTPUT_FORMAT.md, fuzzy_fit): ``fuzzy_ml_dK``,
 ``fuzzy_ml_dD`` and their ``_se``, ``fuzzy_ml_c0``, ``fuzzy_ml_forcing_order``,
 ``fuzzy_ml_fit_p``, ``fuzzy_ml_converged``, ``fuzzy_ml_stiffness``, ``fuzzy_ml_damping``
-(the corrected model's medians along the run) and ``fuzzy_ml_status`` (``ok``,
+(the corrected model's medians along the run), ``fuzzy_ml_wald``, ``_dof``, ``_p`` (the
+test that the correction is at most a constant, which ``auto`` reads) and
+``fuzzy_ml_status`` (``ok``,
 ``misfit: ...``, ``not_identifiable: ...`` or ``not computed: ...``).
 """
 
@@ -136,10 +138,10 @@ def bearing_rates(
     return bearing.coulomb_torque_nm(load) / ixx, max(bearing.viscous_nms or 0.0, 0.0) / ixx
 
 
-def significant(scalars: Mapping[str, Any], n_se: float) -> bool:
-    """Whether the correction differs from none by more than ``n_se`` standard errors in
-    stiffness or damping (``auto``: where it does not, least squares and ml agree)."""
-    return any(
-        abs(float(scalars[f"fuzzy_ml_{p}"])) > n_se * float(scalars[f"fuzzy_ml_{p}_se"])
-        for p in ("dK", "dD")
-    )
+def significant(scalars: Mapping[str, Any], alpha: float) -> bool:
+    """Whether the correction is more than a constant moment at size ``alpha``: the joint
+    Wald test of its stiffness and damping parameters (and, local, of its values but one;
+    :meth:`~rollpipe.models.fuzzy_filter.FuzzyFilterML.no_correction_test`). ``auto``:
+    where it is not, least squares and ml agree and least squares is kept."""
+    p = float(scalars.get("fuzzy_ml_wald_p", math.nan))
+    return math.isfinite(p) and p < alpha

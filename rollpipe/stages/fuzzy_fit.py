@@ -12,8 +12,8 @@ Output: ``cl_model`` on every point. Scalars: ``fit_r2`` (all points), ``fit_r2_
 ``fuzzy_structure``, ``fuzzy_nodes`` (node positions: enough to rebuild the model
 deterministically from the frame), ``fuzzy_n_coef`` and ``fuzzy_n_rules``.
 
-Estimator (``estimator``): least squares on the equation error (default), instrumental
-variables for the consequents (structure from least squares), or the filter-error
+Estimator (``estimator``): ``auto`` (default, below), least squares on the equation error
+(``lstsq``), instrumental variables for the consequents (structure from least squares), or the filter-error
 correction (``ml``, ``auto``; issue 12). Where turbulence drives the motion, the
 turbulent moment is in ``cl_balance`` and has pushed the rate the same way, so least
 squares biases the damping towards destabilising; instruments ``iv_delay_s`` earlier
@@ -26,14 +26,17 @@ sample runs (median ``damping_total``, truth in brackets): stable run LS +0.047,
 0.0022, truth 0.0022).
 
 ``ml`` (:mod:`rollpipe.stages._fuzzy_ml`): the least-squares model tabulated on the rig
-and corrected by ``c0 - dK phi + dD p_hat``, fitted by maximum likelihood on the
-innovations of an extended Kalman filter over the whole run with the friction stage's
-bearing in the equation of motion (:mod:`rollpipe.models.fuzzy_filter`); the corrected
-model is again a fuzzy model. ``auto`` takes it where ``dK`` or ``dD`` exceeds
-``auto_n_se`` standard errors (least squares and ml disagree), else least squares. First
-numbers (session 8, the stage's derivatives, median damping_total): stable run -0.251
-(-0.246), single drop -0.013 (-0.027); work in progress (issue 12): the default stays
-``lstsq`` until the grid over wing drops, roll-off and mixed runs validates ``auto``.
+and corrected (``ml_correction``: ``local``, the default, a stiffness, damping and moment
+per knot at the model's equilibria within the data and its ends; ``uniform``, one ``c0 -
+dK phi + dD p_hat``), fitted by maximum likelihood on the innovations of an extended
+Kalman filter over the whole run with the friction stage's bearing in the equation of
+motion (:mod:`rollpipe.models.fuzzy_filter`); the corrected model is again a fuzzy model.
+``auto`` takes it where the joint Wald test that the correction is at most a constant
+moment has p below ``auto_alpha`` (least squares and ml disagree), else least squares;
+where the correction cannot be computed (bearing stuck, misfit, metadata missing) it keeps
+least squares and says why in ``fuzzy_ml_status``. Chosen by the rule in
+docs/IDENTIFICATION.md ("Session 11") from the grid over releases, wing drops, roll-off,
+wing rock and free decay (docs/VALIDATION.md).
 
 The fitted :class:`~rollpipe.models.fuzzy.FuzzyModel` travels in the result's
 ``models["model"]`` (the pipeline saves it with ``FuzzyModel.save`` as
@@ -93,9 +96,7 @@ class FuzzyFitConfig:
     ridge: float = option(1e-6, lo=0.0, lo_open=True, doc="damping of rule deviations")
     use_filter: bool = option(True, doc="fit on the filter's kept points when it has run")
     estimator: str = option(
-        # the default stays lstsq until issue 12's grid (wing drops, roll-off, mixed)
-        # validates auto: then auto
-        "lstsq",
+        "auto",
         choices=("lstsq", "iv", "iv_auto", "ml", "auto"),
         doc="least squares, instrumental variables, iv_auto (iv unless it fits much worse), "
         "ml (filter-error correction), or auto: ml where its correction is significant, "
@@ -109,8 +110,12 @@ class FuzzyFitConfig:
         lo=0.0,
         doc="iv_auto: iv kept only where its mean square residual is at most this much higher",
     )
-    auto_n_se: float = option(
-        2.0, lo=0.0, doc="auto: ml where dK or dD exceeds this many of its standard errors"
+    auto_alpha: float = option(
+        0.01,
+        lo=0.0,
+        hi=1.0,
+        doc="auto: ml where the Wald test that its correction is at most a constant has p "
+        "below this (the test's size)",
     )
     ml_max_stuck: float = option(
         0.5, lo=0.0, hi=1.0, doc="ml: bearing stuck more than this fraction: not_identifiable"
@@ -119,8 +124,7 @@ class FuzzyFitConfig:
         1e-3, lo=0.0, hi=1.0, doc="ml: innovations whiteness p below this: not used (misfit)"
     )
     ml_correction: str = option(
-        # uniform until issue 12's grid on fresh seeds scores the local one
-        "uniform",
+        "local",
         choices=("uniform", "local"),
         doc="ml: one stiffness and damping correction, or one per knot (the model's "
         "equilibria within the data and its ends)",
@@ -165,7 +169,7 @@ def run(
         corrected, extra = ml_correction(
             model, frame, meta, bearing, cfg.ml_max_stuck, cfg.ml_misfit_p, cfg.ml_correction
         )
-        if corrected is not None and (cfg.estimator == "ml" or significant(extra, cfg.auto_n_se)):
+        if corrected is not None and (cfg.estimator == "ml" or significant(extra, cfg.auto_alpha)):
             # the fit scores of the model now in use (the held-out ones stay the
             # equation-error structure's: the correction is not refitted per block)
             fit = corrected.predict(x[kept])

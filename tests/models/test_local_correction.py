@@ -157,3 +157,55 @@ def test_plus_local_adds_the_correction_to_the_output_and_its_gradient():
     np.testing.assert_allclose(plus_local(m, back).predict(Xt), m2.predict(Xt), atol=0)
     with pytest.raises(ValueError, match="3 parameters per knot"):
         lc.LocalCorrection(KNOTS, THETA[:-1])
+
+
+def _fitted(theta, cov, knots):
+    """A FuzzyFilterML holding only what its Wald test reads."""
+    fit = FuzzyFilterML.__new__(FuzzyFilterML)
+    fit.theta_, fit.theta_cov_ = np.asarray(theta, float), np.asarray(cov, float)
+    fit.knots_ = None if knots is None else np.asarray(knots, float)
+    return fit
+
+
+def test_the_no_correction_test_ignores_a_constant_moment():
+    """auto's null is "least squares right but for its trim": a correction that only
+    shifts the moment by one constant (uniform: c0; local: every c_j equal) gives W = 0,
+    with 2 and 3 m - 1 degrees of freedom."""
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(9, 9))
+    cov = a @ a.T + 9 * np.eye(9)
+    w, dof, p = _fitted([0.0, 0.0, 0.7], cov[:3, :3], None).no_correction_test()
+    assert (w, dof, p) == (0.0, 2, 1.0)
+    theta = np.r_[np.full(3, 0.4), np.zeros(6)]
+    w, dof, p = _fitted(theta, cov, [-0.1, 0.0, 0.2]).no_correction_test()
+    assert dof == 8 and abs(w) < 1e-12 and p == pytest.approx(1.0)
+
+
+def test_the_no_correction_test_is_the_chi_square_of_the_contrasts():
+    """W = (R t)' (R C R')^-1 (R t) with R the contrasts c_j - c_1, dK_j, dD_j (local) or
+    dK, dD (uniform), written out here; p its chi-square tail."""
+    from scipy import stats
+
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(9, 9))
+    cov = a @ a.T + np.eye(9)
+    theta = rng.normal(size=9)
+    R = np.zeros((8, 9))
+    R[0, [0, 1]], R[1, [0, 2]] = (-1, 1), (-1, 1)
+    R[2:, 3:] = np.eye(6)
+    d = R @ theta
+    expect = float(d @ np.linalg.solve(R @ cov @ R.T, d))
+    w, dof, p = _fitted(theta, cov, [-0.1, 0.0, 0.2]).no_correction_test()
+    assert dof == 8 and w == pytest.approx(expect, rel=1e-10)
+    assert p == pytest.approx(stats.chi2.sf(expect, 8), rel=1e-10)
+    w, dof, _ = _fitted(theta[:3], cov[:3, :3], None).no_correction_test()
+    assert dof == 2
+    assert w == pytest.approx(theta[:2] @ np.linalg.solve(cov[:2, :2], theta[:2]), rel=1e-10)
+
+
+def test_the_no_correction_test_drops_a_direction_without_information():
+    """A contrast with zero variance (a knot the record never informs, its parameter held)
+    leaves the degrees of freedom rather than dividing by zero."""
+    cov = np.diag([1.0, 0.0, 1.0])
+    w, dof, p = _fitted([2.0, 5.0, 0.0], cov, None).no_correction_test()
+    assert dof == 1 and w == pytest.approx(4.0) and math.isfinite(p)

@@ -66,17 +66,26 @@ def through_filter(frame, meta):
     return fi.frame, {"ingest": ing, "friction": fr, "filter": fi}
 
 
-def through_fuzzy_fit(frame, meta):
-    """... -> fuzzy_fit (defaults) on a raw run frame: (frame, results by stage)."""
+#: fuzzy_fit as the chain's tests run it: least squares. The default (``auto``, the
+#: filter-error correction where it is significant) has tests of its own
+#: (tests/stages/test_estimator.py, test_discrepancy.py); the tests of the other stages
+#: read a fitted model and need not pay for the filter-error fit on every run.
+LSTSQ = fuzzy_fit.FuzzyFitConfig(estimator="lstsq")
+
+
+def through_fuzzy_fit(frame, meta, fit_cfg=None):
+    """... -> fuzzy_fit (``fit_cfg``, default :data:`LSTSQ`) on a raw run frame: (frame,
+    results by stage)."""
     fi_frame, res = through_filter(frame, meta)
-    fz = fuzzy_fit.run(fi_frame, meta, fuzzy_fit.FuzzyFitConfig(), after(**res))
+    fz = fuzzy_fit.run(fi_frame, meta, fit_cfg or LSTSQ, after(**res))
     return fz.frame, {**res, "fuzzy_fit": fz}
 
 
 def chain(frame, meta, filter_cfg=None, fit_cfg=None, deriv_cfg=None):
-    """filter -> fuzzy_fit -> derivatives; returns the three results."""
+    """filter -> fuzzy_fit (default :data:`LSTSQ`) -> derivatives; returns the three
+    results."""
     r1 = filter_stage.run(frame, meta, filter_cfg or filter_stage.FilterConfig(), Upstream())
-    r2 = fuzzy_fit.run(r1.frame, meta, fit_cfg or fuzzy_fit.FuzzyFitConfig(), after(filter=r1))
+    r2 = fuzzy_fit.run(r1.frame, meta, fit_cfg or LSTSQ, after(filter=r1))
     r3 = derivatives.run(
         r2.frame,
         meta,

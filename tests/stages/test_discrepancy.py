@@ -20,7 +20,7 @@ from rollpipe.physics.identity import identity_regression
 from rollpipe.physics.rig import rig_from_metadata
 from rollpipe.sim import load_spec, parse_spec, presets, simulate_run
 from rollpipe.sim.aero import model_from_spec
-from rollpipe.stages import classify, discrepancy, ingest
+from rollpipe.stages import classify, discrepancy, fuzzy_fit, ingest
 from rollpipe.stages.handoffs import FittedFuzzy, Upstream
 from tests.stages._chain_runs import after, through_fuzzy_fit
 
@@ -135,9 +135,12 @@ def test_discrepancy_needs_the_fuzzy_model_of_the_balance():
 
 
 @cache
-def _sample_loop(run_id: str):
+def _sample_loop(run_id: str, estimator: str = "lstsq"):
+    """The loop on a sample run as `rollpipe run` gives it, fuzzy_fit by ``estimator``
+    (least squares unless a test asks for the default)."""
     run = read_run(ROOT / "sample_runs" / f"{run_id}.csv")
-    fitted, results = through_fuzzy_fit(run.frame, run.meta)
+    cfg = fuzzy_fit.FuzzyFitConfig(estimator=estimator)
+    fitted, results = through_fuzzy_fit(run.frame, run.meta, cfg)
     # classify with its upstream (the friction stage's bearing), as in `rollpipe run`
     cl = classify.run(fitted, run.meta, classify.ClassifyConfig(), after(**results))
     up = after(**results, classify=cl)
@@ -180,8 +183,9 @@ def test_the_iv_refit_of_the_single_drop_run():
 def test_the_damping_check_flags_the_biased_damping_of_a_turbulence_driven_run():
     """The replay cannot arbitrate here (it favours the under-damped model); classify's
     stationary maximum likelihood (the friction stage's bearing out) can: least squares'
-    +0.047 disagrees with it, and the likelihood's damping holds the truth within 2.5 of
-    its SEs. The white-forcing spectrum (bearing in, biased low) stays beside it."""
+    +0.047 (fuzzy_fit's estimator until session 12) disagrees with it, and the
+    likelihood's damping holds the truth within 2.5 of its SEs. The white-forcing
+    spectrum (bearing in, biased low) stays beside it."""
     result, truth = _sample_loop("ftr_stable_a6")
     check = result.scalars["spectral_check"]
     true = truth["totals"]["damping_total_median"]
@@ -237,3 +241,17 @@ def test_the_heldout_replay_columns_are_what_the_gain_was_computed_on(which):
     gain = 100 * (1 - np.sum((ext - phi)[held] ** 2) / np.sum((base - phi)[held] ** 2))
     assert gain == pytest.approx(s["gain_pct"], rel=1e-9, abs=1e-9)
     np.testing.assert_array_equal(base[held], f["phi_window_rad"].to_numpy()[held])
+
+
+def test_with_the_default_estimator_the_damping_check_agrees_on_the_stable_run():
+    """fuzzy_fit's default (auto: the filter-error correction, taken here) fixes what the
+    check above flags: the model's median damping (the local correction over the whole
+    record) and classify's stationary likelihood (the linear filter on the stretch from
+    5 s), two fits of one record by different models, agree within the check's 2 SE, and
+    both have the truth's sign."""
+    result, truth = _sample_loop("ftr_stable_a6", "auto")
+    check = result.scalars["spectral_check"]
+    assert check["reference"] == "maximum likelihood"
+    assert check["agree"] is True and check["model"] < 0 and check["ml"] < 0, check
+    assert truth["totals"]["damping_total_median"] < 0
+    assert "likelihood check" in result.scalars["cause_evidence"]

@@ -127,3 +127,36 @@ def test_the_local_correction_through_the_stage_on_the_single_drop_run():
     rebuilt = FittedFuzzy.from_outputs(s, {}).model_for(fz.frame)
     x = fz.frame[model.feature_names_]
     np.testing.assert_allclose(rebuilt.predict(x), model.predict(x), rtol=1e-9, atol=1e-12)
+
+
+def test_the_default_gets_the_damping_of_the_turbulence_driven_run_right():
+    """fuzzy_fit's default (estimator auto, local correction; docs/IDENTIFICATION.md
+    "Session 12") through the stage with the friction stage's bearing, on the run where
+    least squares has the wrong sign (the first test): auto takes ml (its Wald test
+    rejects "no correction"), and the median damping_total has the truth's sign and lies
+    within 3 of the correction's standard errors of it."""
+    run = read_run(SAMPLES / "ftr_stable_a6.csv")
+    frame, res = through_filter(run.frame, run.meta)
+    truth = yaml.safe_load((SAMPLES / "ftr_stable_a6.truth.yaml").read_text())["totals"]
+    fz = fuzzy_fit.run(frame, run.meta, fuzzy_fit.FuzzyFitConfig(), after(**res))
+    s = fz.scalars
+    assert s["fuzzy_estimator"] == "ml" and s["fuzzy_ml_correction"] == "local", s
+    assert s["fuzzy_ml_wald_p"] < 0.01
+    d = derivatives.run(fz.frame, run.meta, FAST, after(fuzzy_fit=fz))
+    damping, target = d.scalars["damping_total_median"], truth["damping_total_median"]
+    assert damping < 0
+    assert abs(damping - target) < 3 * s["fuzzy_ml_dD_se"], (damping, target, s["fuzzy_ml_dD_se"])
+
+
+def test_the_default_keeps_least_squares_on_the_limit_cycle():
+    """On the wing-rock sample run the motion, not the turbulence, drives the rate, and
+    least squares is right (-0.0159 against -0.0172): the correction's Wald test does not
+    reject at 1 %, so the default keeps least squares (its estimate, unchanged)."""
+    run = read_run(SAMPLES / "ftr_wingrock_a4p85.csv")
+    frame, res = through_filter(run.frame, run.meta)
+    fz = fuzzy_fit.run(frame, run.meta, fuzzy_fit.FuzzyFitConfig(), after(**res))
+    s = fz.scalars
+    assert s["fuzzy_ml_status"] == "ok" and s["fuzzy_ml_wald_p"] > 0.01, s
+    assert s["fuzzy_estimator"] == "lstsq"
+    ls = fuzzy_fit.run(frame, run.meta, fuzzy_fit.FuzzyFitConfig(estimator="lstsq"), after(**res))
+    np.testing.assert_array_equal(fz.frame["cl_model"], ls.frame["cl_model"])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -112,15 +114,17 @@ def test_paper_method_without_bearing_data_is_an_error(wing_rock_runs):
 
 
 def test_the_time_at_rest_is_reported_where_the_inertial_estimate_cannot_be_made():
-    """issue 12's free-decay grid cell: released from 20 deg at a tenth of the sample
-    turbulence, the model decays and then rests on the sample bearing ~88 % of the run.
-    The inertial estimate has no moving samples and is not computed (the paper's method,
-    which the bearing data allow, goes on), but the time at rest still is: the
-    filter-error fits downstream gate on it (not_identifiable)."""
+    """issue 12's free-decay grid cell as first built (session 12 raised its turbulence):
+    released from 20 deg at a tenth of the sample turbulence, the model decays and then
+    rests on the sample bearing ~88 % of the run. The inertial estimate has no moving
+    samples and is not computed (the paper's method, which the bearing data allow, goes
+    on), but the time at rest still is: the filter-error fits downstream gate on it
+    (not_identifiable)."""
     from tools.validate_fuzzy_ml import CELLS, spec_of
 
     (cell,) = [c for c in CELLS if c.name == "free decay"]
-    (run,) = parse_spec(spec_of(cell, 100), "test")
+    quiet = {"initial": {"phi_deg": 20.0}, "effects": {"turbulence": {"rms_cl": 3e-5}}}
+    (run,) = parse_spec(spec_of(dataclasses.replace(cell, over=quiet), 100), "test")
     frame, meta, truth = simulate_run(run)
     ing = ingest.run(frame, meta, ingest.IngestConfig())
     res = estimate(ing, meta)
