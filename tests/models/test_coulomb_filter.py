@@ -10,6 +10,7 @@ itself. The whole grid (13 cells and 3 outside them, 40 seeds each) is `make val
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -24,7 +25,7 @@ from rollpipe.models.coulomb_filter import (
     state_space,
 )
 from rollpipe.models.linear_ml import RigConstants
-from tools import validate_ml
+from tools import _grid, validate_ml
 from tools.exact_model import euler_record
 
 RIG = RigConstants(alpha=20939.47, beta=0.0025954)
@@ -46,8 +47,30 @@ def test_discretisation_is_exact():
     assert np.allclose(q, ref, rtol=1e-6, atol=1e-12)
 
 
+def _own_model_fit(task: tuple[int, float]) -> dict:
+    """One record of the filter's own model and its fit (a pool worker's task)."""
+    seed, fc = task
+    t, y1, y2 = euler_record(seed, fc, K, D, a=A, sig_w=SIG_W, rig=RIG)
+    m = CoulombFilterML().fit(t, y1, y2, RIG, fc)
+    names = ("converged_", "forcing_order_", "damping_", "damping_se_", "stiffness_")
+    return {"fc": fc, **{n: getattr(m, n) for n in (*names, "stiffness_se_")}}
+
+
+def _in_two_processes(fn, tasks) -> list[dict]:
+    """``fn`` over the tasks on the machine's two cores (spawned processes), in task
+    order: the fits are independent, and serially they are the suite's longest wait."""
+    rows = _grid.run_grid(fn, tasks, repr, "test", 2, progress=False)
+    order = {json.dumps(repr(t)): i for i, t in enumerate(tasks)}
+    return sorted(rows, key=lambda r: order[r["task_key"]])
+
+
+@pytest.fixture(scope="module")
+def own_model_fits():
+    return _in_two_processes(_own_model_fit, [(seed, fc) for fc in (0.0, 1.0) for seed in range(6)])
+
+
 @pytest.mark.parametrize("fc", [0.0, 1.0])
-def test_recovers_its_own_model(fc):
+def test_recovers_its_own_model(fc, own_model_fits):
     """Six seeds each, without a bearing and with one (1 rad/s^2: the sample rig's
     ~0.9 N m on 0.9 kg m^2, its equivalent damping ~ -0.1 beside D -0.25).
 
@@ -56,14 +79,17 @@ def test_recovers_its_own_model(fc):
     calibration: the RMS of the 12 errors in SE units below 1.5 (for right SEs its square
     is chi-square(12)/12: above 2.25 with probability 0.8 %). The innovations white."""
     ratios, rel_se, z = [], [], []
-    for seed in range(6):
-        t, y1, y2 = euler_record(seed, fc, K, D, a=A, sig_w=SIG_W, rig=RIG)
-        m = CoulombFilterML().fit(t, y1, y2, RIG, fc)
-        assert m.converged_ and m.forcing_order_ == 1
-        ratios.append((m.damping_ / D, m.stiffness_ / K))
-        rel_se.append((m.damping_se_ / -D, m.stiffness_se_ / K))
-        z += [(m.damping_ - D) / m.damping_se_, (m.stiffness_ - K) / m.stiffness_se_]
-        assert m.damping_ < 0 and m.damping_se_ > 0
+    fits = [m for m in own_model_fits if m["fc"] == fc]
+    assert len(fits) == 6
+    for m in fits:
+        assert m["converged_"] and m["forcing_order_"] == 1
+        d, d_se, k, k_se = (
+            m[n] for n in ("damping_", "damping_se_", "stiffness_", "stiffness_se_")
+        )
+        ratios.append((d / D, k / K))
+        rel_se.append((d_se / -D, k_se / K))
+        z += [(d - D) / d_se, (k - K) / k_se]
+        assert d < 0 and d_se > 0
     med = np.median(ratios, axis=0)
     tol = 3 * 1.2533 * np.mean(rel_se, axis=0) / math.sqrt(len(ratios))
     assert np.all(np.abs(med - 1) < tol), (med, tol)
@@ -89,7 +115,7 @@ def test_not_fitted():
 
 @pytest.fixture(scope="module")
 def centre_runs():
-    return [validate_ml.one((validate_ml.CENTRE, seed)) for seed in range(4)]
+    return _in_two_processes(validate_ml.one, [(validate_ml.CENTRE, seed) for seed in range(4)])
 
 
 def test_damping_with_the_sample_bearing(centre_runs):
