@@ -123,14 +123,19 @@ def _coerce(value: Any, tp: Any, meta: dict, path: str) -> Any:
 
 
 def build(cls: type, data: Any, path: str) -> Any:
-    """Build the frozen dataclass ``cls`` from a mapping; errors name ``path``."""
+    """Build the frozen dataclass ``cls`` from a mapping; errors name ``path`` (a key in
+    the class's ``RENAMED`` mapping, ``{old: what to use instead}``, says what replaced
+    it)."""
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping, got {data!r}")
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    renamed = getattr(cls, "RENAMED", {})
     for key in data:
+        if key in renamed and key not in fields:
+            raise ConfigError(f"{path}.{key}: no longer a key; use {renamed[key]}")
         if key not in fields:
             raise ConfigError(
                 f"{path}.{key}: unknown key"

@@ -214,6 +214,10 @@ BAD_CONFIGS = {
         ["differentiator", "did you mean 'savgol'"],
     ),
     "yaml_syntax": ("stages: [\n", ["YAML syntax error"]),
+    "renamed_key": (
+        "stages:\n  fuzzy_fit:\n    auto_n_se: 2.0\n",
+        ["stages.fuzzy_fit.auto_n_se", "no longer a key", "use auto_alpha"],
+    ),
 }
 
 

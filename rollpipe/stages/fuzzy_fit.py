@@ -51,7 +51,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -79,6 +79,12 @@ COLUMNS = ("cl_model",)
 @dataclass(frozen=True)
 class FuzzyFitConfig:
     """Settings of the fuzzy_fit stage."""
+
+    #: keys of earlier versions, and what replaced them (the config error says so)
+    RENAMED: ClassVar[dict[str, str]] = {
+        "auto_n_se": "auto_alpha (since session 12 auto's test is one joint Wald test, "
+        "and auto_alpha its size, e.g. 0.01)"
+    }
 
     target: str = option(
         "cl_balance", choices=("cl_balance", "cl_corr"), doc="modelled coefficient"
