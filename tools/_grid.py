@@ -5,17 +5,17 @@ Shared by the recovery grids (tools/validate_ml.py, tools/validate_fuzzy_ml.py).
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import multiprocessing as mp
-import os
 import sys
 from collections.abc import Callable, Hashable, Sequence
 from pathlib import Path
 from typing import Any
 
-from rollpipe.threads import ONE_THREAD
+# spawned workers get one BLAS / OpenMP thread each (2 processes x 2 threads thrashed 2
+# cores: 12 filter fits took 41.7 s in two workers, 18 s with it)
+from rollpipe.pipeline.pool import single_threaded_children
 
 
 def source_hash(root: Path, sources: Sequence[str]) -> str:
@@ -58,7 +58,7 @@ def run_grid(
         done = {r["task_key"] for r in out}
         tasks = [t for t in tasks if json.dumps(key(t), default=str) not in done]
     if tasks:
-        with _one_thread(), mp.get_context("spawn").Pool(jobs) as pool:
+        with single_threaded_children(), mp.get_context("spawn").Pool(jobs) as pool:
             calls = [(fn, t) for t in tasks]
             for i, (task, row) in enumerate(pool.imap_unordered(_call, calls), 1):
                 row["source"] = stamp
@@ -72,22 +72,6 @@ def run_grid(
         if progress:
             print(file=sys.stderr)
     return out
-
-
-@contextlib.contextmanager
-def _one_thread():
-    """The workers spawned inside get one BLAS / OpenMP thread each
-    (:data:`rollpipe.threads.ONE_THREAD`): N processes x N threads thrash N cores."""
-    saved = {k: os.environ.get(k) for k in ONE_THREAD}
-    os.environ.update(ONE_THREAD)
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def not_fitted(rows: list[dict], reason: Callable[[str], str]) -> str:
