@@ -32,7 +32,11 @@ from tests.test_serve import (
     needs_make,
 )
 
-SLOW = CONFIG.replace("[ingest, friction]", "[ingest, friction, filter, fuzzy_fit]")
+# a run that takes a while (fuzzy_fit by least squares: the workers, not the estimator,
+# are tested here)
+SLOW = CONFIG.replace("[ingest, friction]", "[ingest, friction, filter, fuzzy_fit]") + (
+    "stages:\n  fuzzy_fit: {estimator: lstsq}\n"
+)
 
 
 def _serve(out: Path, workers: int, idle_s: float = 120.0) -> int:

@@ -17,6 +17,8 @@ SAMPLES = ROOT / "sample_runs"
 PIPELINE = """pipeline:
   free_to_roll: [ingest, friction, filter, fuzzy_fit, derivatives, classify, discrepancy]
   forced_oscillation: [ingest, frequency_response, atf_fit, compare]
+stages:
+  fuzzy_fit: {estimator: lstsq}  # the figures, not the estimator, are tested here
 """
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 from rollpipe.config import load_config
 from rollpipe.pipeline import run_pipeline
 from rollpipe.sim import simulate_spec
+from rollpipe.stages import fuzzy_fit
 from rollpipe.stages.campaign_fit import campaign_key
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -21,10 +23,18 @@ def true_clbeta(alpha_rad):
     return -0.10 - 1.0 * (alpha_rad - np.deg2rad(6.0))  # configs/synth/campaign.yaml
 
 
+def _campaign_config():
+    """configs/campaign.yaml with fuzzy_fit by least squares: campaign_fit fits its own
+    model over the runs' data, and the per-run estimator has tests of its own."""
+    cfg = load_config(ROOT / "configs" / "campaign.yaml")
+    lstsq = fuzzy_fit.FuzzyFitConfig(estimator="lstsq")
+    return dataclasses.replace(cfg, stages={**cfg.stages, "fuzzy_fit": lstsq})
+
+
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
     out = tmp_path_factory.mktemp("campaign")
-    cfg = load_config(ROOT / "configs" / "campaign.yaml")
+    cfg = _campaign_config()
     report = run_pipeline(cfg, out_dir=out)
     return out, report
 
@@ -62,7 +72,7 @@ def test_campaign_excursions_are_identifiable(campaign):
 
 
 def test_single_run_campaign_leaves_the_alpha_derivative_undetermined(tmp_path):
-    cfg = load_config(ROOT / "configs" / "campaign.yaml")
+    cfg = _campaign_config()
     report = run_pipeline(cfg, runs=[str(CAMPAIGN / "camp_t06.*")], out_dir=tmp_path)
     (group,) = report.groups
     med = group.scalars["campaign_median"]
