@@ -78,7 +78,7 @@ corrections, and the default (auto with the local correction) in ``loc_auto``,
 
 Usage::
 
-    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 132] [--jobs 2]
+    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 148] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -439,7 +439,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--first-seed", type=int, default=132)
+    ap.add_argument("--first-seed", type=int, default=148)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cells", default="", help="comma-separated cell names (default: all)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")

@@ -92,7 +92,9 @@ class FuzzyFilterML:
     converged_ : bool
     """
 
-    def __init__(self, step_s: float = 2.5e-3, skip_s: float = 0.2) -> None:
+    def __init__(self, step_s: float = 1e-3, skip_s: float = 0.2) -> None:
+        # the split step's kick is O(h): 2.5 ms read the benchmark record's D 3 % low, 1 ms
+        # 1.1 % (+10 % time; docs/IDENTIFICATION.md, "Session 12, late")
         self.step_s = step_s
         self.skip_s = skip_s
 
