@@ -309,7 +309,8 @@ def one(task: tuple[Cell, int]) -> dict:
     row.update(_oracle(run, frame, meta, bearing, rig, tg))
     row.update(_local(run, frame, meta, bearing, rig, tg, ls_table, row.get("stick")))
     # the default (session 12): auto with the local correction, by the stage's test
-    use_loc = row.get("loc_status") == "ok" and row.get("loc_wald_p", 1.0) < AUTO_ALPHA
+    loc_test = {"fuzzy_ml_wald_p": row.get("loc_wald_p", math.nan)}
+    use_loc = row.get("loc_status") == "ok" and significant(loc_test, AUTO_ALPHA)
     row["loc_auto"] = "ml" if use_loc else "lstsq"
     row["loc_K_auto"] = row["loc_K"] if use_loc else k_ls
     row["loc_D_auto"] = row["loc_D"] if use_loc else d_ls

@@ -70,6 +70,22 @@ def summary(rows: list[dict], cell) -> dict:
     return out
 
 
+def _pooled(ok: list[dict], prefix: str) -> tuple[dict, int]:
+    """Over fitted rows, the 95 % coverage of K and D (rows with a target) and the number
+    with the sign of D right, for the estimates ``{prefix}K``, ``{prefix}D`` and their
+    ``_se``."""
+    cov = {}
+    for q in ("K", "D"):
+        hit = [
+            abs(x[f"{prefix}{q}"] - x[f"{q}_true"]) <= 1.96 * x[f"{prefix}{q}_se"]
+            for x in ok
+            if math.isfinite(float(x[f"{q}_true"]))
+        ]
+        cov[q] = float(np.mean(hit)) if hit else math.nan
+    sign = sum(np.sign(x[f"{prefix}D"]) == np.sign(x["D_true"]) for x in ok)
+    return cov, int(sign)
+
+
 def local_summary(rows: list[dict], cell) -> dict:
     """The local correction (``loc_*``) against the local oracle's bound (``loc_oracle_*``
     SEs: the shape near each equilibrium free)."""
@@ -135,15 +151,7 @@ def local_lines(rows: list[dict], cells) -> list[str]:
         )
     names = {s["cell"].name for s in sums}
     ok = [x for x in rows if x["cell"] in names and x.get("loc_status") == "ok"]
-    cov = {}
-    for q in ("K", "D"):
-        hit = [
-            abs(x[f"loc_{q}"] - x[f"{q}_true"]) <= 1.96 * x[f"loc_{q}_se"]
-            for x in ok
-            if math.isfinite(float(x[f"{q}_true"]))
-        ]
-        cov[q] = float(np.mean(hit)) if hit else math.nan
-    sign = sum(np.sign(x["loc_D"]) == np.sign(x["D_true"]) for x in ok)
+    cov, sign = _pooled(ok, "loc_")
     lines += [
         "",
         f"Local, pooled over the grid cells: 95 % coverage D {cov['D']:.1%}, K {cov['K']:.1%}"
@@ -242,15 +250,7 @@ def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
         )
     names = {s["cell"].name for s in grid}
     ok = [x for x in rows if x["cell"] in names and x["status"] == "ok"]
-    cov = {}
-    for q in ("K", "D"):
-        hit = [
-            abs(x[q] - x[f"{q}_true"]) <= 1.96 * x[f"{q}_se"]
-            for x in ok
-            if math.isfinite(float(x[f"{q}_true"]))
-        ]
-        cov[q] = float(np.mean(hit)) if hit else math.nan
-    sign = sum(np.sign(x["D"]) == np.sign(x["D_true"]) for x in ok)
+    cov, sign = _pooled(ok, "")
     excl = [x for x in ok if abs(x["D"]) > 1.96 * x["D_se"]]
     sign_excl = sum(np.sign(x["D"]) == np.sign(x["D_true"]) for x in excl)
     all_rows = [x for x in rows if x["cell"] in names]

@@ -13,8 +13,8 @@ Output: ``cl_model`` on every point. Scalars: ``fit_r2`` (all points), ``fit_r2_
 deterministically from the frame), ``fuzzy_n_coef`` and ``fuzzy_n_rules``.
 
 Estimator (``estimator``): ``auto`` (default, below), least squares on the equation error
-(``lstsq``), instrumental variables for the consequents (structure from least squares), or the filter-error
-correction (``ml``, ``auto``; issue 12). Where turbulence drives the motion, the
+(``lstsq``), instrumental variables for the consequents (structure from least squares),
+or the filter-error correction (``ml``, ``auto``; issue 12). Where turbulence drives the motion, the
 turbulent moment is in ``cl_balance`` and has pushed the rate the same way, so least
 squares biases the damping towards destabilising; instruments ``iv_delay_s`` earlier
 (beyond the turbulence's correlation time) remove that. ``iv_auto`` (until session 8

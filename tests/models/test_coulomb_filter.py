@@ -10,7 +10,6 @@ itself. The whole grid (13 cells and 3 outside them, 40 seeds each) is `make val
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -57,11 +56,9 @@ def _own_model_fit(task: tuple[int, float]) -> dict:
 
 
 def _in_two_processes(fn, tasks) -> list[dict]:
-    """``fn`` over the tasks on the machine's two cores (spawned processes), in task
-    order: the fits are independent, and serially they are the suite's longest wait."""
-    rows = _grid.run_grid(fn, tasks, repr, "test", 2, progress=False)
-    order = {json.dumps(repr(t)): i for i, t in enumerate(tasks)}
-    return sorted(rows, key=lambda r: order[r["task_key"]])
+    """``fn`` over the tasks on the machine's two cores (spawned processes; rows in any
+    order): the fits are independent, and serially they are the suite's longest wait."""
+    return _grid.run_grid(fn, tasks, repr, "test", 2, progress=False)
 
 
 @pytest.fixture(scope="module")
