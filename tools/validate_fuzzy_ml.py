@@ -76,9 +76,17 @@ tested nothing); auto by the stage's joint Wald test (p < ``auto_alpha``) for bo
 corrections, and the default (auto with the local correction) in ``loc_auto``,
 ``loc_K_auto``, ``loc_D_auto``: the no-regression cells read it. Criteria unchanged.
 
+Session 13 (decided and committed before any result on seeds 164-179; docs/IDENTIFICATION.md
+"Session 13"): the local correction's knots are filled so that no gap exceeds 8 deg, and
+least squares' table has its shape in phi (p = 0) projected onto the knots' Hermite space
+before the fit, as the stage now does (:func:`rollpipe.models.local_correction.knots_for`,
+:func:`~rollpipe.models.local_correction.shape_offset`); the local oracle is the same knots
+on the true table itself. Criteria unchanged and read as written; each row also carries
+the local fits' times (``loc_seconds``, ``loc_oracle_seconds``).
+
 Usage::
 
-    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 148] [--jobs 2]
+    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 164] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -317,12 +325,16 @@ def one(task: tuple[Cell, int]) -> dict:
     return row
 
 
-def local_knots(table: TabulatedAero, phi_rad) -> np.ndarray:
-    """The local correction's knots: the table's equilibria (p = 0) within the data, and
-    the data's ends (:func:`rollpipe.models.local_correction.equilibrium_knots`)."""
+def local_knots(table: TabulatedAero, phi_rad) -> tuple[np.ndarray, TabulatedAero]:
+    """The local correction's knots as the stage places them (the table's equilibria at
+    p = 0 within the data, the data's ends, gaps filled:
+    :func:`rollpipe.models.local_correction.knots_for`), and the table with its shape in
+    phi projected onto them (:func:`~rollpipe.models.local_correction.shape_offset`)."""
     g = table.phi_grid
     m0 = _interp(table, table.table, np.column_stack([g, np.zeros(g.size)]))
-    return local_correction.equilibrium_knots(g, m0, phi_rad)
+    knots = local_correction.knots_for(g, m0, phi_rad)
+    offset = local_correction.shape_offset(g, m0, phi_rad, knots)
+    return knots, TabulatedAero(g, table.p_grid, table.table + offset[:, None])
 
 
 def read_local(table: TabulatedAero, tg: dict, frame, rig: RigConstants, fit) -> tuple:
@@ -352,20 +364,23 @@ def _local(run, frame, meta, bearing, rig, tg, ls_table, stick) -> dict:
     fc, cv = bearing_rates(frame, meta, bearing)
     col = {c: frame[c].to_numpy(dtype=float) for c in ("time_s", "phi_rad", "p_rad_s")}
     y = despike(frame["cl_balance"].to_numpy(dtype=float))
-    knots = local_knots(ls_table, col["phi_rad"])
+    knots, projected = local_knots(ls_table, col["phi_rad"])
     out: dict = {"knots_deg": [round(math.degrees(x), 2) for x in knots]}
     args = (col["time_s"], col["phi_rad"], y, col["p_rad_s"])
-    for name, table in (("loc", ls_table), ("loc_oracle", None)):
+    # the oracle: the same knots on the true table itself (its shape is the truth)
+    for name, table in (("loc", projected), ("loc_oracle", None)):
         if table is None:
             try:
                 table = true_table(run, frame, meta)
             except ValueError:
                 continue
+        t0 = time.perf_counter()
         try:
             fit = FuzzyFilterML().fit(*args, table, rig, fc, cv, knots=knots)
         except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
             out[f"{name}_status"] = f"not computed: {exc}"
             continue
+        out[f"{name}_seconds"] = time.perf_counter() - t0
         k, kse, d, dse = read_local(table, tg, frame, rig, fit)
         ok = fit.converged_ and fit.whiteness_p_ >= 1e-3
         out.update(
@@ -440,7 +455,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--first-seed", type=int, default=148)
+    ap.add_argument("--first-seed", type=int, default=164)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cells", default="", help="comma-separated cell names (default: all)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")

@@ -20,8 +20,19 @@ end slope and ``dD`` is constant. One knot is the uniform correction (``c0 - dK 
 dD beta p``), so the local model nests it and a likelihood-ratio test says whether the
 record needs the shape. The knots are the table's own equilibria within the data (where
 the targets of a test team sit: wells and barriers) and the data's ends
-(:func:`equilibrium_knots`). A knot the record barely visits gets a wide standard error:
-the correction says so rather than borrowing the shape from the rest of the run.
+(:func:`equilibrium_knots`), with knots added evenly into any gap wider than
+:data:`MAX_GAP` (:func:`knots_for`). A knot the record barely visits gets a wide standard
+error: the correction says so rather than borrowing the shape from the rest of the run.
+
+The table's own shape in ``phi`` (at ``p = 0``) is first replaced by its projection onto
+the same Hermite space (:func:`shape_offset`), so the correction can move every feature of
+the shape it leaves. Why (session 13, docs/IDENTIFICATION.md): least squares' hat
+memberships over collinear inputs (``phi`` and ``beta`` are one variable on the rig) put a
+slope kink at every node, and two nodes 0.6 deg apart at a wing drop's barrier made a
+spike, K -0.144 against -0.011, which no smooth correction can cancel; and with knots only
+at the equilibria the shape between them is least squares', so the barrier's K came with
+an SE (0.006) that assumed it right. Filled and projected, the fit lands where the same
+knots on the true table do, with the SE the record supports (0.018 there).
 """
 
 from __future__ import annotations
@@ -35,6 +46,12 @@ from numpy.typing import NDArray
 MIN_SPACING = math.radians(1.5)
 #: the data's ends: these quantiles of the roll angle
 END_QUANTILES = (0.005, 0.995)
+#: the widest gap between knots [rad] (8 deg: two cubic segments or more between a wing
+#: drop's wells and its barrier, 11-14 deg apart in the sample aerodynamics)
+MAX_GAP = math.radians(8.0)
+#: the shape's projection: weight of the table's grid points within the data against the
+#: data's samples (a segment the record never visits follows the table)
+GRID_WEIGHT = 0.01
 
 
 def equilibrium_knots(phi_grid: NDArray, moment: NDArray, phi_data: NDArray) -> NDArray:
@@ -60,6 +77,49 @@ def equilibrium_knots(phi_grid: NDArray, moment: NDArray, phi_data: NDArray) -> 
     if not knots or hi - knots[-1] >= MIN_SPACING:
         out.append(float(hi))
     return np.array(out)
+
+
+def fill_knots(knots: NDArray, max_gap: float) -> NDArray:
+    """``knots`` (sorted) with knots added evenly into every gap wider than ``max_gap``."""
+    x = np.sort(np.asarray(knots, dtype=float))
+    if not (max_gap > 0):
+        raise ValueError(f"fill_knots: expected a positive max_gap, found {max_gap!r}")
+    out = [float(x[0])] if x.size else []
+    for b in x[1:]:
+        a = out[-1]
+        n = max(1, int(math.ceil((b - a) / max_gap - 1e-9)))
+        out += [a + (b - a) * k / n for k in range(1, n)] + [float(b)]
+    return np.array(out)
+
+
+def knots_for(
+    phi_grid: NDArray, moment: NDArray, phi_data: NDArray, max_gap: float = MAX_GAP
+) -> NDArray:
+    """The local correction's knots: :func:`equilibrium_knots`, then :func:`fill_knots`."""
+    return fill_knots(equilibrium_knots(phi_grid, moment, phi_data), max_gap)
+
+
+def shape_offset(phi_grid: NDArray, moment: NDArray, phi_data: NDArray, knots: NDArray) -> NDArray:
+    """What added to ``moment`` (the table at ``p = 0`` on ``phi_grid``) replaces its shape
+    between the end knots by its projection onto the knots' Hermite space: least squares
+    over the data's roll angles (and, at :data:`GRID_WEIGHT`, the grid's points between
+    the end knots). Beyond the end knots the offset stays at its end value, so the table
+    keeps its own slope there. On ``phi_grid``."""
+    g = np.asarray(phi_grid, dtype=float)
+    m = np.asarray(moment, dtype=float)
+    x = np.asarray(knots, dtype=float)
+    ph = np.asarray(phi_data, dtype=float)
+    ph = ph[(ph >= x[0]) & (ph <= x[-1])]
+    inner = g[(g >= x[0]) & (g <= x[-1])]
+    w = math.sqrt(GRID_WEIGHT * max(ph.size, 1) / max(inner.size, 1))
+    B_d, _, _, _ = basis(x, ph)
+    B_g, _, _, _ = basis(x, inner)
+    A = np.vstack([B_d, w * B_g])
+    b = np.concatenate([np.interp(ph, g, m), w * np.interp(inner, g, m)])
+    cs, *_ = np.linalg.lstsq(A, b, rcond=None)
+    B_all, _, _, _ = basis(x, np.clip(g, x[0], x[-1]))
+    ends = np.interp(np.clip(g, x[0], x[-1]), g, m)
+    return B_all @ cs - ends
 
 
 def basis(knots: NDArray, phi: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -143,7 +203,7 @@ class LocalCorrection:
     """A fitted local correction: knots [rad] and parameters ``[c, dK, dD]`` per knot, as a
     function of the roll angle [rad] and the reduced rate ``p_hat`` (= beta p)."""
 
-    def __init__(self, knots, theta) -> None:
+    def __init__(self, knots, theta, shape=None) -> None:
         self.knots = np.asarray(knots, dtype=float)
         self.theta = np.asarray(theta, dtype=float)
         if self.theta.size != 3 * self.knots.size or self.knots.size == 0:
@@ -151,12 +211,28 @@ class LocalCorrection:
                 f"LocalCorrection: expected 3 parameters per knot ({self.knots.size} knots), "
                 f"found {self.theta.size}"
             )
+        #: (phi grid [rad], offset [cl]) of :func:`shape_offset`, or None
+        self.shape = None
+        if shape is not None:
+            g, o = (np.asarray(v, dtype=float) for v in shape)
+            if g.ndim != 1 or g.shape != o.shape or g.size < 2 or np.any(np.diff(g) <= 0):
+                raise ValueError(
+                    "LocalCorrection: expected the shape offset as an increasing phi grid "
+                    f"and as many values, found {g.size} and {o.size}"
+                )
+            self.shape = (g, o, np.gradient(o, g))
 
     def _parts(self, phi):
         c, dk, dd = unpack(self.theta, self.knots.size)
         B, Bd, L, Ld = basis(self.knots, phi)
         cs = np.concatenate([c, -dk])
-        return B @ cs, Bd @ cs, L @ dd, Ld @ dd
+        m, dm = B @ cs, Bd @ cs
+        if self.shape is not None:
+            # the table's offset on its grid, linear between grid points as in the filter
+            g, o, do = self.shape
+            ph = np.atleast_1d(np.asarray(phi, dtype=float))
+            m, dm = m + np.interp(ph, g, o), dm + np.interp(ph, g, do)
+        return m, dm, L @ dd, Ld @ dd
 
     def value(self, phi, p_hat) -> NDArray:
         """The correction's moment [cl] at ``(phi, p_hat)``."""

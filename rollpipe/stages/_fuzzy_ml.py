@@ -46,10 +46,12 @@ def ml_correction(
     max_stuck: float,
     misfit_p: float,
     correction: str = "uniform",
+    knot_gap_deg: float = math.degrees(local_correction.MAX_GAP),
 ) -> tuple[FuzzyModel | None, dict[str, Any]]:
     """(the corrected model or None, the ``fuzzy_ml_*`` scalars) of one run;
     ``correction`` ``uniform`` (one dK, dD, c0) or ``local`` (per knot at the model's
-    equilibria within the data and its ends, :mod:`rollpipe.models.local_correction`)."""
+    equilibria within the data and its ends, gaps filled to ``knot_gap_deg``, the table's
+    shape in phi projected onto the knots first: :mod:`rollpipe.models.local_correction`)."""
     missing = [k for k in META_KEYS if meta.get(k) is None]
     if missing:
         return None, {"fuzzy_ml_status": f"not computed: metadata key '{missing[0]}' missing"}
@@ -72,11 +74,13 @@ def ml_correction(
     aero = TabulatedAero.from_model(lambda f: model.predict(f[names]), names, frame, dict(meta))
     fc, cv = bearing_rates(frame, meta, bearing)
     col = {c: frame[c].to_numpy(dtype=float) for c in COLUMNS}
-    knots = None
+    knots = shape = None
     if correction == "local":
         g = aero.phi_grid
         m0 = _interp(aero, aero.table, np.column_stack([g, np.zeros(g.size)]))
-        knots = local_correction.equilibrium_knots(g, m0, col["phi_rad"])
+        knots = local_correction.knots_for(g, m0, col["phi_rad"], math.radians(knot_gap_deg))
+        shape = (g, local_correction.shape_offset(g, m0, col["phi_rad"], knots))
+        aero = TabulatedAero(g, aero.p_grid, aero.table + shape[1][:, None])
     try:
         ml = FuzzyFilterML().fit(
             col["time_s"],
@@ -100,6 +104,8 @@ def ml_correction(
     if knots is not None:
         out["fuzzy_ml_knots_rad"] = [float(x) for x in knots]
         out["fuzzy_ml_theta"] = [float(v) for v in ml.theta_]
+        out["fuzzy_ml_shape_phi_rad"] = [float(shape[0][0]), float(shape[0][-1])]
+        out["fuzzy_ml_shape"] = [float(v) for v in shape[1]]
         out["fuzzy_ml_local"] = [
             dict(zip(("dK", "dK_se", "dD", "dD_se"), ml.correction_at(x), strict=True))
             | {"phi_deg": math.degrees(x)}
@@ -116,7 +122,7 @@ def ml_correction(
             f"p {ml.whiteness_p_:.2g} < {misfit_p:g})",
         }
     if knots is not None:
-        corrected = plus_local(model, LocalCorrection(knots, ml.theta_))
+        corrected = plus_local(model, LocalCorrection(knots, ml.theta_, shape))
     else:
         corrected = plus_affine(model, {"phi_rad": -ml.dK_, "p_hat": ml.dD_}, ml.c0_)
     return corrected, {**out, "fuzzy_ml_status": "ok"}

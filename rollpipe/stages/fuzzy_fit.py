@@ -135,6 +135,12 @@ class FuzzyFitConfig:
         doc="ml: one stiffness and damping correction, or one per knot (the model's "
         "equilibria within the data and its ends)",
     )
+    ml_knot_gap_deg: float = option(
+        8.0,
+        lo=0.5,
+        hi=180.0,
+        doc="ml, local: knots added evenly into any wider gap between them [deg]",
+    )
 
 
 def run(
@@ -173,7 +179,14 @@ def run(
     if cfg.estimator in ("ml", "auto") and cfg.target == "cl_balance":
         bearing = upstream.get(BearingTorque) if upstream is not None else None
         corrected, extra = ml_correction(
-            model, frame, meta, bearing, cfg.ml_max_stuck, cfg.ml_misfit_p, cfg.ml_correction
+            model,
+            frame,
+            meta,
+            bearing,
+            cfg.ml_max_stuck,
+            cfg.ml_misfit_p,
+            cfg.ml_correction,
+            cfg.ml_knot_gap_deg,
         )
         if corrected is not None and (cfg.estimator == "ml" or significant(extra, cfg.auto_alpha)):
             # the fit scores of the model now in use (the held-out ones stay the
