@@ -131,6 +131,7 @@ stages:
     ml_max_stuck: 0.5            # ml: bearing stuck more than this: not_identifiable
     ml_misfit_p: 0.001           # ml: innovations whiteness p below this: not used
     ml_correction: local         # ml: one dK, dD per knot at the equilibria (local) or one (uniform)
+    ml_knot_gap_deg: 8.0         # ml, local: knots added into wider gaps between them [deg]
 
   derivatives:
     # Central differences of the fitted model at every kept point: the paper's partials

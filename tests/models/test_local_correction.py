@@ -209,3 +209,90 @@ def test_the_no_correction_test_drops_a_direction_without_information():
     cov = np.diag([1.0, 0.0, 1.0])
     w, dof, p = _fitted([2.0, 5.0, 0.0], cov, None).no_correction_test()
     assert dof == 1 and w == pytest.approx(4.0) and math.isfinite(p)
+
+
+def test_filled_knots_keep_every_knot_and_leave_no_wider_gap():
+    """Gaps wider than max_gap get evenly spaced knots; the original knots stay; a gap
+    already narrow enough is left alone."""
+    knots = np.radians([0.75, 11.74, 25.13, 28.59])
+    out = lc.fill_knots(knots, math.radians(8.0))
+    assert np.all(np.isin(knots, out))
+    assert np.max(np.diff(out)) <= math.radians(8.0) + 1e-12
+    np.testing.assert_allclose(np.degrees(out), [0.75, 6.245, 11.74, 18.435, 25.13, 28.59])
+    np.testing.assert_array_equal(lc.fill_knots(knots, math.radians(30.0)), knots)
+    with pytest.raises(ValueError, match="positive max_gap"):
+        lc.fill_knots(knots, 0.0)
+
+
+def test_the_projection_keeps_a_shape_the_knots_hold_and_stops_at_the_ends():
+    """A moment that is a cubic Hermite on the knots is its own projection (offset 0
+    between the end knots); beyond them the offset is its end value (0 here)."""
+    g = np.linspace(-0.2, 0.35, 241)
+    c, dk, _ = lc.unpack(THETA, 4)
+    B, _, _, _ = lc.basis(KNOTS, g)
+    moment = B @ np.concatenate([c, -dk])
+    data = np.random.default_rng(1).uniform(KNOTS[0], KNOTS[-1], 3000)
+    off = lc.shape_offset(g, moment, data, KNOTS)
+    # the data's moment is the grid's interpolated: exact only to its curvature
+    np.testing.assert_allclose(off, 0.0, atol=2e-6)
+
+
+def test_the_projection_removes_a_feature_narrower_than_the_knots():
+    """Session 13's seed 150: a step of 0.0017 in cl over 0.6 deg at a barrier the data
+    crosses a few times gives least squares' table K -0.14 there. Projected onto 5.5 deg
+    Hermite segments the step can steepen the slope by about 1.5 h / L (a smooth step over
+    one segment); the bound asserted is twice that. The well, with most of the data, keeps
+    its shape to 1 % of its stiffness."""
+    g = np.radians(np.linspace(-12.0, 40.0, 241))
+    smooth = -0.01 * g + 0.3 * g**3
+    bar, h, w = math.radians(11.5), 0.0017, math.radians(0.3)
+    moment = smooth + h / (1 + np.exp(-(g - bar) / (w / 4)))
+    knots = lc.fill_knots(np.radians([0.75, 11.74, 25.13, 28.59]), math.radians(8.0))
+    rng = np.random.default_rng(2)
+    data = np.concatenate(
+        [rng.normal(math.radians(25.0), 0.02, 10000), rng.uniform(knots[0], knots[-1], 200)]
+    )
+    off = lc.shape_offset(g, moment, data, knots)
+    k_raw = -np.gradient(moment, g)
+    k_new = -np.gradient(moment + off, g)
+    i = np.argmin(np.abs(g - bar))
+    k_smooth = -np.gradient(smooth, g)
+    assert abs(k_raw[i] - k_smooth[i]) > 0.1  # the spike is there
+    seg = np.diff(knots).max()
+    assert abs(k_new[i] - k_smooth[i]) < 2 * 1.5 * h / seg
+    j = np.argmin(np.abs(g - math.radians(25.0)))
+    assert k_new[j] == pytest.approx(k_raw[j], rel=0.01)
+
+
+def test_a_shape_offset_rides_in_the_correction_and_its_scalars():
+    """With the projection's offset the correction's value and gradient include it (the
+    gradient the value's derivative), and the artifact's scalars rebuild it exactly."""
+    from rollpipe.stages.handoffs import _correction
+
+    g = np.linspace(-0.3, 0.4, 241)
+    off = 1e-4 * np.sin(20 * g)
+    plain = lc.LocalCorrection(KNOTS, THETA)
+    corr = lc.LocalCorrection(KNOTS, THETA, (g, off))
+    phi = np.random.default_rng(4).uniform(-0.25, 0.35, 400)
+    p_hat = np.full(phi.size, 0.01)
+    np.testing.assert_allclose(
+        corr.value(phi, p_hat), plain.value(phi, p_hat) + np.interp(phi, g, off), atol=1e-15
+    )
+    # the gradient is the derivative of the grid's linear interpolation: central differences
+    # within a grid cell match np.gradient's slope only to the cell's curvature
+    dv = (corr.value(phi + 1e-7, p_hat) - corr.value(phi - 1e-7, p_hat)) / 2e-7
+    cell = g[1] - g[0]
+    assert np.max(np.abs(dv - corr.gradient(phi, p_hat)[0])) < 1e-4 * 400 * cell
+    back = _correction(
+        {
+            "fuzzy_estimator": "ml",
+            "fuzzy_ml_correction": "local",
+            "fuzzy_ml_knots_rad": list(KNOTS),
+            "fuzzy_ml_theta": list(THETA),
+            "fuzzy_ml_shape_phi_rad": [g[0], g[-1]],
+            "fuzzy_ml_shape": list(off),
+        }
+    )
+    np.testing.assert_allclose(back.value(phi, p_hat), corr.value(phi, p_hat), atol=1e-15)
+    with pytest.raises(ValueError, match="increasing phi grid"):
+        lc.LocalCorrection(KNOTS, THETA, (g[::-1], off))
