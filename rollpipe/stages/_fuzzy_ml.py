@@ -8,7 +8,9 @@ again a fuzzy model. Scalars (docs/OUTPUT_FORMAT.md, fuzzy_fit): ``fuzzy_ml_dK``
 ``fuzzy_ml_dD`` and their ``_se``, ``fuzzy_ml_c0``, ``fuzzy_ml_forcing_order``,
 ``fuzzy_ml_fit_p``, ``fuzzy_ml_converged``, ``fuzzy_ml_stiffness``, ``fuzzy_ml_damping``
 (the corrected model's medians along the run), ``fuzzy_ml_wald``, ``_dof``, ``_p`` (the
-test that the correction is at most a constant, which ``auto`` reads) and
+test that the correction is at most a constant, which ``auto`` reads), with the local
+correction ``fuzzy_ml_knots_rad``, ``fuzzy_ml_theta``, ``fuzzy_ml_local`` and the shape's
+projection ``fuzzy_ml_shape_phi_rad``, ``fuzzy_ml_shape`` (the corrected model carries it), and
 ``fuzzy_ml_status`` (``ok``,
 ``misfit: ...``, ``not_identifiable: ...`` or ``not computed: ...``).
 """

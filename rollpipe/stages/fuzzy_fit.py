@@ -27,8 +27,9 @@ sample runs (median ``damping_total``, truth in brackets): stable run LS +0.047,
 
 ``ml`` (:mod:`rollpipe.stages._fuzzy_ml`): the least-squares model tabulated on the rig
 and corrected (``ml_correction``: ``local``, the default, a stiffness, damping and moment
-per knot at the model's equilibria within the data and its ends; ``uniform``, one ``c0 -
-dK phi + dD p_hat``), fitted by maximum likelihood on the innovations of an extended
+per knot at the model's equilibria within the data and its ends, with knots added where
+two are more than ``ml_knot_gap_deg`` apart and the model's shape in phi first projected
+onto them; ``uniform``, one ``c0 - dK phi + dD p_hat``), fitted by maximum likelihood on the innovations of an extended
 Kalman filter over the whole run with the friction stage's bearing in the equation of
 motion (:mod:`rollpipe.models.fuzzy_filter`); the corrected model is again a fuzzy model.
 ``auto`` takes it where the joint Wald test that the correction is at most a constant
