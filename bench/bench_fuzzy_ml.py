@@ -9,9 +9,11 @@ uniform and local: tabulating the model, the extended Kalman filter's scoring ov
 forcing orders 1 and 2),
 and part 1's linear filter-error fit on the stationary stretch (classify's estimator).
 One warm-up call first (numba compiles the kernel once per machine, cached on disk).
-Median of ``--repeats``.
+Median of ``--repeats``. ``--run ftr_wingdrop_a7p85``: the single-drop run's specification
+instead (60 s, 12,001 samples; its local correction has more knots: wells, barrier, ends,
+gaps filled to 8 deg since session 13).
 
-taskset -c 0 .venv/bin/python bench/bench_fuzzy_ml.py [--repeats 3]
+taskset -c 0 .venv/bin/python bench/bench_fuzzy_ml.py [--repeats 3] [--run RUN_ID]
 """
 
 from __future__ import annotations
@@ -37,11 +39,11 @@ from tests.stages._chain_runs import after  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def record():
+def record(run_id: str = "ftr_stable_a6"):
     """The benchmark's run through ingest, friction and filter: (frame, meta, upstream
     hand-offs, truth)."""
     data = yaml.safe_load((ROOT / "configs/synth/sample_runs.yaml").read_text())
-    (raw,) = [r for r in data["runs"] if r["run_id"] == "ftr_stable_a6"]
+    (raw,) = [r for r in data["runs"] if r["run_id"] == run_id]
     spec = {k: v for k, v in data.items() if k != "runs"}
     (run,) = parse_spec({**spec, "runs": [{**raw, "duration_s": 60.0}]}, "bench_fuzzy_ml")
     frame, meta, truth = simulate_run(run)
@@ -62,8 +64,9 @@ def least_squares(frame, meta, up):
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--run", default="ftr_stable_a6", help="a sample run's specification")
     args = ap.parse_args()
-    frame, meta, up, truth = record()
+    frame, meta, up, truth = record(args.run)
     bearing = up.get(BearingTorque)
     t_ls, model = median_time(lambda: least_squares(frame, meta, up), args.repeats)
 

@@ -12,7 +12,6 @@ import pytest
 from rollpipe.config import load_config
 from rollpipe.pipeline import run_pipeline
 from rollpipe.sim import simulate_spec
-from rollpipe.stages import fuzzy_fit
 from rollpipe.stages.campaign_fit import campaign_key
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -24,11 +23,14 @@ def true_clbeta(alpha_rad):
 
 
 def _campaign_config():
-    """configs/campaign.yaml with fuzzy_fit by least squares: campaign_fit fits its own
-    model over the runs' data, and the per-run estimator has tests of its own."""
+    """configs/campaign.yaml with only the stages campaign_fit reads (ingest's columns,
+    the filter's kept points): it fits its own model over the runs' data, and the per-run
+    fuzzy_fit, derivatives and classify have tests of their own (and cost three quarters
+    of the chain's time here)."""
     cfg = load_config(ROOT / "configs" / "campaign.yaml")
-    lstsq = fuzzy_fit.FuzzyFitConfig(estimator="lstsq")
-    return dataclasses.replace(cfg, stages={**cfg.stages, "fuzzy_fit": lstsq})
+    assert cfg.pipeline.free_to_roll[-1] == "campaign_fit", cfg.pipeline
+    short = ("ingest", "friction", "filter", "campaign_fit")
+    return dataclasses.replace(cfg, pipeline=dataclasses.replace(cfg.pipeline, free_to_roll=short))
 
 
 @pytest.fixture(scope="module")
