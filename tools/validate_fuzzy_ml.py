@@ -79,14 +79,19 @@ corrections, and the default (auto with the local correction) in ``loc_auto``,
 Session 13 (decided and committed before any result on seeds 164-179; docs/IDENTIFICATION.md
 "Session 13"): the local correction's knots are filled so that no gap exceeds 8 deg, and
 least squares' table has its shape in phi (p = 0) projected onto the knots' Hermite space
-before the fit, as the stage now does (:func:`rollpipe.models.local_correction.knots_for`,
-:func:`~rollpipe.models.local_correction.shape_offset`); the local oracle is the same knots
-on the true table itself. Criteria unchanged and read as written; each row also carries
-the local fits' times (``loc_seconds``, ``loc_oracle_seconds``).
+before the fit; the local oracle is the same knots on the true table itself. Criteria
+unchanged and read as written; each row also carries the local fits' times
+(``loc_seconds``, ``loc_oracle_seconds``).
+
+Session 13, second grid (decided and committed before any result on seeds 180-195): the
+whole table projected onto the correction's form before the fit (the moment's Hermite in
+phi and a damping linear in the rate, its slope piecewise linear in phi:
+:func:`rollpipe.stages._fuzzy_ml.project_table`), as the stage now does. The rest as on
+164-179.
 
 Usage::
 
-    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 164] [--jobs 2]
+    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 180] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -116,7 +121,12 @@ from rollpipe.sim.aero import model_from_spec  # noqa: E402
 from rollpipe.sim.truth import path_totals  # noqa: E402
 from rollpipe.stages import filter as filter_stage  # noqa: E402
 from rollpipe.stages import friction, fuzzy_fit, ingest  # noqa: E402
-from rollpipe.stages._fuzzy_ml import bearing_rates, ml_correction, significant  # noqa: E402
+from rollpipe.stages._fuzzy_ml import (  # noqa: E402
+    bearing_rates,
+    ml_correction,
+    project_table,
+    significant,
+)
 from rollpipe.stages._stationary_ml import despike  # noqa: E402
 from rollpipe.stages.handoffs import BearingTorque  # noqa: E402
 from tools import _grid  # noqa: E402
@@ -325,16 +335,17 @@ def one(task: tuple[Cell, int]) -> dict:
     return row
 
 
-def local_knots(table: TabulatedAero, phi_rad) -> tuple[np.ndarray, TabulatedAero]:
+def local_knots(table: TabulatedAero, frame, rig: RigConstants) -> tuple[np.ndarray, TabulatedAero]:
     """The local correction's knots as the stage places them (the table's equilibria at
     p = 0 within the data, the data's ends, gaps filled:
-    :func:`rollpipe.models.local_correction.knots_for`), and the table with its shape in
-    phi projected onto them (:func:`~rollpipe.models.local_correction.shape_offset`)."""
+    :func:`rollpipe.models.local_correction.knots_for`), and the table projected onto the
+    correction's form (:func:`rollpipe.stages._fuzzy_ml.project_table`)."""
+    phi = frame["phi_rad"].to_numpy(dtype=float)
     g = table.phi_grid
     m0 = _interp(table, table.table, np.column_stack([g, np.zeros(g.size)]))
-    knots = local_correction.knots_for(g, m0, phi_rad)
-    offset = local_correction.shape_offset(g, m0, phi_rad, knots)
-    return knots, TabulatedAero(g, table.p_grid, table.table + offset[:, None])
+    knots = local_correction.knots_for(g, m0, phi)
+    p = frame["p_rad_s"].to_numpy(dtype=float)
+    return knots, project_table(table, knots, phi, p, rig.beta)[1]
 
 
 def read_local(table: TabulatedAero, tg: dict, frame, rig: RigConstants, fit) -> tuple:
@@ -364,7 +375,7 @@ def _local(run, frame, meta, bearing, rig, tg, ls_table, stick) -> dict:
     fc, cv = bearing_rates(frame, meta, bearing)
     col = {c: frame[c].to_numpy(dtype=float) for c in ("time_s", "phi_rad", "p_rad_s")}
     y = despike(frame["cl_balance"].to_numpy(dtype=float))
-    knots, projected = local_knots(ls_table, col["phi_rad"])
+    knots, projected = local_knots(ls_table, frame, rig)
     out: dict = {"knots_deg": [round(math.degrees(x), 2) for x in knots]}
     args = (col["time_s"], col["phi_rad"], y, col["p_rad_s"])
     # the oracle: the same knots on the true table itself (its shape is the truth)
@@ -455,7 +466,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--first-seed", type=int, default=164)
+    ap.add_argument("--first-seed", type=int, default=180)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cells", default="", help="comma-separated cell names (default: all)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")

@@ -48,7 +48,9 @@ class LocallyCorrectedFuzzy(FuzzyModel):
     """A fuzzy model plus a local correction in ``(phi_rad, p_hat)``
     (:class:`rollpipe.models.local_correction.LocalCorrection`): ``predict`` and
     ``gradient`` include it, so derivatives, classify and the loop read it as any model.
-    Made by :func:`plus_local`, never fitted itself."""
+    A correction that ``replaces`` (least squares' table projected onto its form, then
+    corrected) is the whole model: the fuzzy model's own output and gradient are not
+    used, the other inputs' partials are zero. Made by :func:`plus_local`, never fitted."""
 
     local_correction_: LocalCorrection
 
@@ -59,13 +61,17 @@ class LocallyCorrectedFuzzy(FuzzyModel):
     def predict(self, X):
         arr = self._prepare(X, "predict")
         i, j = self._carriers()
-        return self._predict_active(arr[:, self.active_]) + self.local_correction_.value(
-            arr[:, i], arr[:, j]
-        )
+        value = self.local_correction_.value(arr[:, i], arr[:, j])
+        if self.local_correction_.replaces:
+            return value
+        return self._predict_active(arr[:, self.active_]) + value
 
     def gradient(self, X, method: str = "analytic", rel_step: float = 0.05):
-        out = super().gradient(X, method, rel_step)
         arr = self._prepare(X, "gradient")
+        if self.local_correction_.replaces:
+            out = np.zeros((arr.shape[0], len(self.feature_names_)))
+        else:
+            out = super().gradient(X, method, rel_step)
         i, j = self._carriers()
         g_phi, g_p = self.local_correction_.gradient(arr[:, i], arr[:, j])
         out[:, i] += g_phi

@@ -24,15 +24,19 @@ the targets of a test team sit: wells and barriers) and the data's ends
 :data:`MAX_GAP` (:func:`knots_for`). A knot the record barely visits gets a wide standard
 error: the correction says so rather than borrowing the shape from the rest of the run.
 
-The table's own shape in ``phi`` (at ``p = 0``) is first replaced by its projection onto
-the same Hermite space (:func:`shape_offset`), so the correction can move every feature of
-the shape it leaves. Why (session 13, docs/IDENTIFICATION.md): least squares' hat
-memberships over collinear inputs (``phi`` and ``beta`` are one variable on the rig) put a
-slope kink at every node, and two nodes 0.6 deg apart at a wing drop's barrier made a
-spike, K -0.144 against -0.011, which no smooth correction can cancel; and with knots only
-at the equilibria the shape between them is least squares', so the barrier's K came with
-an SE (0.006) that assumed it right. Filled and projected, the fit lands where the same
-knots on the true table do, with the SE the record supports (0.018 there).
+The table itself is first replaced by its projection onto the same space
+(:func:`projection`: least squares over the record's states), so the fitted model is this
+module's form everywhere, ``m(phi) + dD(phi) p_hat`` with its parameters the projection's
+plus the correction's, and least squares' table is its start. Why (session 13,
+docs/IDENTIFICATION.md): least squares' hat memberships over collinear inputs (``phi`` and
+``beta`` are one variable on the rig; ``p_hat`` and ``alphadot_hat`` another) put a slope
+kink at every node. Two nodes 0.6 deg apart at a wing drop's barrier made a spike, K
+-0.144 against -0.011, which no smooth correction can cancel; nodes in ``p_hat`` made the
+damping in a well run from +0.041 to +0.074 to -0.015 across the rates, which one damping
+per knot cannot undo. And with knots only at the equilibria the shape between them was
+least squares', so the barrier's K came with an SE (0.006) that assumed it right. The form
+is the quasi-steady one (the moment linear in the rate, with angle-dependent
+coefficients), which every model of rollpipe's simulator has.
 """
 
 from __future__ import annotations
@@ -49,7 +53,7 @@ END_QUANTILES = (0.005, 0.995)
 #: the widest gap between knots [rad] (8 deg: two cubic segments or more between a wing
 #: drop's wells and its barrier, 11-14 deg apart in the sample aerodynamics)
 MAX_GAP = math.radians(8.0)
-#: the shape's projection: weight of the table's grid points within the data against the
+#: the projection: weight of the table's grid points within the data's range against the
 #: data's samples (a segment the record never visits follows the table)
 GRID_WEIGHT = 0.01
 
@@ -99,27 +103,27 @@ def knots_for(
     return fill_knots(equilibrium_knots(phi_grid, moment, phi_data), max_gap)
 
 
-def shape_offset(phi_grid: NDArray, moment: NDArray, phi_data: NDArray, knots: NDArray) -> NDArray:
-    """What added to ``moment`` (the table at ``p = 0`` on ``phi_grid``) replaces its shape
-    between the end knots by its projection onto the knots' Hermite space: least squares
-    over the data's roll angles (and, at :data:`GRID_WEIGHT`, the grid's points between
-    the end knots). Beyond the end knots the offset stays at its end value, so the table
-    keeps its own slope there. On ``phi_grid``."""
-    g = np.asarray(phi_grid, dtype=float)
-    m = np.asarray(moment, dtype=float)
-    x = np.asarray(knots, dtype=float)
-    ph = np.asarray(phi_data, dtype=float)
-    ph = ph[(ph >= x[0]) & (ph <= x[-1])]
-    inner = g[(g >= x[0]) & (g <= x[-1])]
-    w = math.sqrt(GRID_WEIGHT * max(ph.size, 1) / max(inner.size, 1))
-    B_d, _, _, _ = basis(x, ph)
-    B_g, _, _, _ = basis(x, inner)
-    A = np.vstack([B_d, w * B_g])
-    b = np.concatenate([np.interp(ph, g, m), w * np.interp(inner, g, m)])
-    cs, *_ = np.linalg.lstsq(A, b, rcond=None)
-    B_all, _, _, _ = basis(x, np.clip(g, x[0], x[-1]))
-    ends = np.interp(np.clip(g, x[0], x[-1]), g, m)
-    return B_all @ cs - ends
+def design(knots: NDArray, phi: NDArray, p_hat: NDArray) -> NDArray:
+    """The model ``m(phi) + dD(phi) p_hat`` at the points ``(phi, p_hat)`` is ``design @
+    theta`` for the parameters ``theta = [c, dK, dD]`` (n, 3 nk)."""
+    nk = len(knots)
+    B, _, L, _ = basis(knots, phi)
+    return np.hstack([B[:, :nk], -B[:, nk:], L * np.asarray(p_hat, dtype=float)[:, None]])
+
+
+def projection(
+    knots: NDArray, phi: NDArray, p_hat: NDArray, value: NDArray, weight=None
+) -> NDArray:
+    """The parameters ``[c, dK, dD]`` of the model of this module's form nearest ``value``
+    at the points ``(phi, p_hat)``, in least squares with the points' ``weight`` (default
+    1)."""
+    A = design(knots, np.asarray(phi, dtype=float), np.asarray(p_hat, dtype=float))
+    b = np.asarray(value, dtype=float)
+    if weight is not None:
+        w = np.sqrt(np.asarray(weight, dtype=float))
+        A, b = A * w[:, None], b * w
+    theta, *_ = np.linalg.lstsq(A, b, rcond=None)
+    return theta
 
 
 def basis(knots: NDArray, phi: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -203,39 +207,33 @@ class LocalCorrection:
     """A fitted local correction: knots [rad] and parameters ``[c, dK, dD]`` per knot, as a
     function of the roll angle [rad] and the reduced rate ``p_hat`` (= beta p)."""
 
-    def __init__(self, knots, theta, shape=None) -> None:
+    def __init__(self, knots, theta, base=None) -> None:
         self.knots = np.asarray(knots, dtype=float)
         self.theta = np.asarray(theta, dtype=float)
-        if self.theta.size != 3 * self.knots.size or self.knots.size == 0:
-            raise ValueError(
-                f"LocalCorrection: expected 3 parameters per knot ({self.knots.size} knots), "
-                f"found {self.theta.size}"
-            )
-        #: (phi grid [rad], offset [cl]) of :func:`shape_offset`, or None
-        self.shape = None
-        if shape is not None:
-            g, o = (np.asarray(v, dtype=float) for v in shape)
-            if g.ndim != 1 or g.shape != o.shape or g.size < 2 or np.any(np.diff(g) <= 0):
+        #: the projection's parameters (:func:`projection`): with them the correction is the
+        #: whole model (``replaces``), its parameters ``base + theta``; None: it is added
+        self.base = None if base is None else np.asarray(base, dtype=float)
+        for name, v in (("theta", self.theta), ("base", self.base)):
+            if v is not None and (v.size != 3 * self.knots.size or self.knots.size == 0):
                 raise ValueError(
-                    "LocalCorrection: expected the shape offset as an increasing phi grid "
-                    f"and as many values, found {g.size} and {o.size}"
+                    f"LocalCorrection: expected 3 parameters per knot in {name} "
+                    f"({self.knots.size} knots), found {v.size}"
                 )
-            self.shape = (g, o, np.gradient(o, g))
+
+    @property
+    def replaces(self) -> bool:
+        """Whether this is the whole model (least squares' table projected, then corrected)."""
+        return self.base is not None
 
     def _parts(self, phi):
-        c, dk, dd = unpack(self.theta, self.knots.size)
+        theta = self.theta if self.base is None else self.theta + self.base
+        c, dk, dd = unpack(theta, self.knots.size)
         B, Bd, L, Ld = basis(self.knots, phi)
         cs = np.concatenate([c, -dk])
-        m, dm = B @ cs, Bd @ cs
-        if self.shape is not None:
-            # the table's offset on its grid, linear between grid points as in the filter
-            g, o, do = self.shape
-            ph = np.atleast_1d(np.asarray(phi, dtype=float))
-            m, dm = m + np.interp(ph, g, o), dm + np.interp(ph, g, do)
-        return m, dm, L @ dd, Ld @ dd
+        return B @ cs, Bd @ cs, L @ dd, Ld @ dd
 
     def value(self, phi, p_hat) -> NDArray:
-        """The correction's moment [cl] at ``(phi, p_hat)``."""
+        """The correction's moment [cl] at ``(phi, p_hat)`` (with ``base``: the model's)."""
         m, _, d, _ = self._parts(phi)
         return m + d * np.asarray(p_hat, dtype=float)
 

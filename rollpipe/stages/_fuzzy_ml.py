@@ -9,8 +9,9 @@ again a fuzzy model. Scalars (docs/OUTPUT_FORMAT.md, fuzzy_fit): ``fuzzy_ml_dK``
 ``fuzzy_ml_fit_p``, ``fuzzy_ml_converged``, ``fuzzy_ml_stiffness``, ``fuzzy_ml_damping``
 (the corrected model's medians along the run), ``fuzzy_ml_wald``, ``_dof``, ``_p`` (the
 test that the correction is at most a constant, which ``auto`` reads), with the local
-correction ``fuzzy_ml_knots_rad``, ``fuzzy_ml_theta``, ``fuzzy_ml_local`` and the shape's
-projection ``fuzzy_ml_shape_phi_rad``, ``fuzzy_ml_shape`` (the corrected model carries it), and
+correction ``fuzzy_ml_knots_rad``, ``fuzzy_ml_theta``, ``fuzzy_ml_local`` and the
+parameters of least squares' table projected onto its form, ``fuzzy_ml_base_theta`` (the
+corrected model is that form with the sum of the two), and
 ``fuzzy_ml_status`` (``ok``,
 ``misfit: ...``, ``not_identifiable: ...`` or ``not computed: ...``).
 """
@@ -52,8 +53,8 @@ def ml_correction(
 ) -> tuple[FuzzyModel | None, dict[str, Any]]:
     """(the corrected model or None, the ``fuzzy_ml_*`` scalars) of one run;
     ``correction`` ``uniform`` (one dK, dD, c0) or ``local`` (per knot at the model's
-    equilibria within the data and its ends, gaps filled to ``knot_gap_deg``, the table's
-    shape in phi projected onto the knots first: :mod:`rollpipe.models.local_correction`)."""
+    equilibria within the data and its ends, gaps filled to ``knot_gap_deg``, the table
+    projected onto the correction's form first: :mod:`rollpipe.models.local_correction`)."""
     missing = [k for k in META_KEYS if meta.get(k) is None]
     if missing:
         return None, {"fuzzy_ml_status": f"not computed: metadata key '{missing[0]}' missing"}
@@ -76,13 +77,13 @@ def ml_correction(
     aero = TabulatedAero.from_model(lambda f: model.predict(f[names]), names, frame, dict(meta))
     fc, cv = bearing_rates(frame, meta, bearing)
     col = {c: frame[c].to_numpy(dtype=float) for c in COLUMNS}
-    knots = shape = None
+    rig = RigConstants.from_meta(dict(meta))
+    knots = base = None
     if correction == "local":
         g = aero.phi_grid
         m0 = _interp(aero, aero.table, np.column_stack([g, np.zeros(g.size)]))
         knots = local_correction.knots_for(g, m0, col["phi_rad"], math.radians(knot_gap_deg))
-        shape = (g, local_correction.shape_offset(g, m0, col["phi_rad"], knots))
-        aero = TabulatedAero(g, aero.p_grid, aero.table + shape[1][:, None])
+        base, aero = project_table(aero, knots, col["phi_rad"], col["p_rad_s"], rig.beta)
     try:
         ml = FuzzyFilterML().fit(
             col["time_s"],
@@ -90,7 +91,7 @@ def ml_correction(
             despike(col["cl_balance"]),
             col["p_rad_s"],
             aero,
-            RigConstants.from_meta(dict(meta)),
+            rig,
             fc,
             cv,
             knots=knots,
@@ -106,8 +107,7 @@ def ml_correction(
     if knots is not None:
         out["fuzzy_ml_knots_rad"] = [float(x) for x in knots]
         out["fuzzy_ml_theta"] = [float(v) for v in ml.theta_]
-        out["fuzzy_ml_shape_phi_rad"] = [float(shape[0][0]), float(shape[0][-1])]
-        out["fuzzy_ml_shape"] = [float(v) for v in shape[1]]
+        out["fuzzy_ml_base_theta"] = [float(v) for v in base]
         out["fuzzy_ml_local"] = [
             dict(zip(("dK", "dK_se", "dD", "dD_se"), ml.correction_at(x), strict=True))
             | {"phi_deg": math.degrees(x)}
@@ -124,10 +124,35 @@ def ml_correction(
             f"p {ml.whiteness_p_:.2g} < {misfit_p:g})",
         }
     if knots is not None:
-        corrected = plus_local(model, LocalCorrection(knots, ml.theta_, shape))
+        corrected = plus_local(model, LocalCorrection(knots, ml.theta_, base))
     else:
         corrected = plus_affine(model, {"phi_rad": -ml.dK_, "p_hat": ml.dD_}, ml.c0_)
     return corrected, {**out, "fuzzy_ml_status": "ok"}
+
+
+def project_table(
+    aero: TabulatedAero, knots, phi_rad, p_rad_s, beta: float
+) -> tuple[np.ndarray, TabulatedAero]:
+    """(the parameters, the table) of the local correction's form nearest ``aero``
+    (:func:`rollpipe.models.local_correction.projection`): least squares over the record's
+    states ``(phi, p)``, and at ``GRID_WEIGHT`` over the grid's points within the record's
+    range of both (where the record never goes the projection follows the table)."""
+    phi = np.asarray(phi_rad, dtype=float)
+    p = np.asarray(p_rad_s, dtype=float)
+    G, P = np.meshgrid(aero.phi_grid, aero.p_grid, indexing="ij")
+    inside = (G >= phi.min()) & (G <= phi.max()) & (np.abs(P) <= np.max(np.abs(p)))
+    gp = np.column_stack([G[inside], P[inside]])
+    pts = np.vstack([np.column_stack([phi, p]), gp])
+    value = _interp(aero, aero.table, pts)
+    w = np.concatenate(
+        [
+            np.ones(phi.size),
+            np.full(len(gp), local_correction.GRID_WEIGHT * phi.size / max(len(gp), 1)),
+        ]
+    )
+    base = local_correction.projection(knots, pts[:, 0], beta * pts[:, 1], value, w)
+    table, _, _ = local_correction.tables(knots, base, aero.phi_grid, aero.p_grid, beta)
+    return base, TabulatedAero(aero.phi_grid, aero.p_grid, table)
 
 
 def bearing_rates(

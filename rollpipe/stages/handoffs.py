@@ -263,10 +263,10 @@ def _correction(scalars: Mapping[str, Any]) -> tuple[float, float, float] | Loca
     if scalars.get("fuzzy_estimator") != "ml":
         return None
     if scalars.get("fuzzy_ml_correction") == "local":
-        shape = None
-        if scalars.get("fuzzy_ml_shape") is not None:  # since session 13
-            values = np.asarray(scalars["fuzzy_ml_shape"], dtype=float)
-            lo, hi = scalars["fuzzy_ml_shape_phi_rad"]
-            shape = (np.linspace(float(lo), float(hi), values.size), values)
-        return LocalCorrection(scalars["fuzzy_ml_knots_rad"], scalars["fuzzy_ml_theta"], shape)
+        # the projection's parameters since session 13 (absent: the correction is added)
+        return LocalCorrection(
+            scalars["fuzzy_ml_knots_rad"],
+            scalars["fuzzy_ml_theta"],
+            scalars.get("fuzzy_ml_base_theta"),
+        )
     return tuple(float(scalars[f"fuzzy_ml_{k}"]) for k in ("dK", "dD", "c0"))

@@ -224,17 +224,37 @@ def test_filled_knots_keep_every_knot_and_leave_no_wider_gap():
         lc.fill_knots(knots, 0.0)
 
 
-def test_the_projection_keeps_a_shape_the_knots_hold_and_stops_at_the_ends():
-    """A moment that is a cubic Hermite on the knots is its own projection (offset 0
-    between the end knots); beyond them the offset is its end value (0 here)."""
-    g = np.linspace(-0.2, 0.35, 241)
-    c, dk, _ = lc.unpack(THETA, 4)
-    B, _, _, _ = lc.basis(KNOTS, g)
-    moment = B @ np.concatenate([c, -dk])
-    data = np.random.default_rng(1).uniform(KNOTS[0], KNOTS[-1], 3000)
-    off = lc.shape_offset(g, moment, data, KNOTS)
-    # the data's moment is the grid's interpolated: exact only to its curvature
-    np.testing.assert_allclose(off, 0.0, atol=2e-6)
+def _table(g, pg, fn, beta=BETA):
+    """A TabulatedAero of ``fn(phi, p_hat)`` on the grid ``g`` x ``pg`` (p in rad/s)."""
+    G, P = np.meshgrid(g, pg, indexing="ij")
+    return TabulatedAero(g, pg, fn(G.ravel(), beta * P.ravel()).reshape(G.shape))
+
+
+def test_the_projection_returns_a_model_of_its_own_form():
+    """A table that is of the correction's form (a Hermite moment, a damping linear in phi
+    between knots, linear in the rate) projects onto its own parameters."""
+    from rollpipe.stages._fuzzy_ml import project_table
+
+    # the grid spans the data with a margin (as TabulatedAero.from_model's): no clamping
+    g, pg = np.linspace(-0.2, 0.35, 241), np.linspace(-2.0, 2.0, 121)
+    corr = lc.LocalCorrection(KNOTS, THETA)
+    aero = _table(g, pg, corr.value)
+    rng = np.random.default_rng(1)
+    phi, p = rng.uniform(KNOTS[0], KNOTS[-1], 3000), rng.normal(0, 0.3, 3000)
+    # on the model's own values the projection is exact
+    exact = lc.projection(KNOTS, phi, BETA * p, corr.value(phi, BETA * p))
+    np.testing.assert_allclose(exact, THETA, rtol=1e-9, atol=1e-12)
+    # through the table, bilinear between its grid points (spacing h): the moment's values
+    # to m'' h^2, its slopes to m'' h, the damping (linear in phi and in p between knots)
+    # to its kinks at the knots
+    base, table = project_table(aero, KNOTS, phi, p, BETA)
+    h = g[1] - g[0]
+    m2 = np.max(np.abs(np.gradient(np.gradient(corr.value(g, 0 * g), h), h)))
+    nk = KNOTS.size
+    np.testing.assert_allclose(base[:nk], THETA[:nk], rtol=0, atol=m2 * h * h)
+    np.testing.assert_allclose(base[nk : 2 * nk], THETA[nk : 2 * nk], rtol=0, atol=m2 * h)
+    np.testing.assert_allclose(base[2 * nk :], THETA[2 * nk :], rtol=1e-2)
+    np.testing.assert_allclose(table.table, aero.table, atol=m2 * h * h)
 
 
 def test_the_projection_removes_a_feature_narrower_than_the_knots():
@@ -242,57 +262,101 @@ def test_the_projection_removes_a_feature_narrower_than_the_knots():
     crosses a few times gives least squares' table K -0.14 there. Projected onto 5.5 deg
     Hermite segments the step can steepen the slope by about 1.5 h / L (a smooth step over
     one segment); the bound asserted is twice that. The well, with most of the data, keeps
-    its shape to 1 % of its stiffness."""
-    g = np.radians(np.linspace(-12.0, 40.0, 241))
-    smooth = -0.01 * g + 0.3 * g**3
+    its stiffness to 1 %."""
+    from rollpipe.stages._fuzzy_ml import project_table
+
     bar, h, w = math.radians(11.5), 0.0017, math.radians(0.3)
-    moment = smooth + h / (1 + np.exp(-(g - bar) / (w / 4)))
+
+    def smooth(phi, p_hat):
+        return -0.01 * phi + 0.3 * phi**3 - 0.05 * p_hat
+
+    def stepped(phi, p_hat):
+        return smooth(phi, p_hat) + h / (1 + np.exp(-(phi - bar) / (w / 4)))
+
+    g, pg = np.radians(np.linspace(-12.0, 40.0, 241)), np.linspace(-1.0, 1.0, 41)
     knots = lc.fill_knots(np.radians([0.75, 11.74, 25.13, 28.59]), math.radians(8.0))
     rng = np.random.default_rng(2)
-    data = np.concatenate(
+    phi = np.concatenate(
         [rng.normal(math.radians(25.0), 0.02, 10000), rng.uniform(knots[0], knots[-1], 200)]
     )
-    off = lc.shape_offset(g, moment, data, knots)
-    k_raw = -np.gradient(moment, g)
-    k_new = -np.gradient(moment + off, g)
-    i = np.argmin(np.abs(g - bar))
-    k_smooth = -np.gradient(smooth, g)
-    assert abs(k_raw[i] - k_smooth[i]) > 0.1  # the spike is there
-    seg = np.diff(knots).max()
-    assert abs(k_new[i] - k_smooth[i]) < 2 * 1.5 * h / seg
-    j = np.argmin(np.abs(g - math.radians(25.0)))
-    assert k_new[j] == pytest.approx(k_raw[j], rel=0.01)
+    p = rng.normal(0.0, 0.3, phi.size)
+    base, _ = project_table(_table(g, pg, stepped), knots, phi, p, BETA)
+    corr = lc.LocalCorrection(knots, np.zeros_like(base), base)
+    k_new = -corr.gradient(np.array([bar, math.radians(25.0)]), np.zeros(2))[0]
+    k_smooth = 0.01 - 0.9 * np.array([bar, math.radians(25.0)]) ** 2
+    k_raw = k_smooth[0] - h / w  # the step's own slope, at its middle (w/4 logistic)
+    assert abs(k_raw - k_smooth[0]) > 0.1  # the spike is there
+    seg = knots[2] - knots[1]
+    assert abs(k_new[0] - k_smooth[0]) < 2 * 1.5 * h / seg
+    assert k_new[1] == pytest.approx(k_smooth[1], rel=0.01)
 
 
-def test_a_shape_offset_rides_in_the_correction_and_its_scalars():
-    """With the projection's offset the correction's value and gradient include it (the
-    gradient the value's derivative), and the artifact's scalars rebuild it exactly."""
+def test_the_projection_undoes_a_shape_in_the_rate():
+    """Session 13's seed 176: least squares' damping in a well ran from +0.041 to +0.074
+    to -0.015 across the rates (nodes in p_hat). Projected, the damping is the one slope
+    in the rate that fits the table over the record's rates: the least-squares slope of
+    the table against p_hat there (computed here by polyfit over the record's points), not
+    the table's slope at p = 0."""
+    from rollpipe.stages._fuzzy_ml import project_table
+
+    knots = np.radians([20.0, 25.0, 30.0])
+    kink = 0.0007
+
+    def kinked(phi, p_hat):
+        return 0.05 * (phi - knots[1]) + np.where(
+            p_hat < kink, 0.07 * p_hat, 0.07 * kink - 0.015 * (p_hat - kink)
+        )
+
+    g, pg = np.radians(np.linspace(15.0, 35.0, 161)), np.linspace(-2.0, 2.0, 161)
+    rng = np.random.default_rng(3)
+    phi = rng.uniform(knots[0], knots[-1], 20000)
+    # rates spread evenly over the grid's part the projection also weighs (its 1 % of
+    # grid points then has the data's distribution and cannot tilt the slope)
+    p = rng.uniform(-1.0, 1.0, phi.size)
+    base, _ = project_table(_table(g, pg, kinked), knots, phi, p, BETA)
+    corr = lc.LocalCorrection(knots, np.zeros_like(base), base)
+    d_proj = corr.gradient(np.array([knots[1]]), np.zeros(1))[1][0]
+    slope = np.polyfit(BETA * p, kinked(phi, BETA * p) - 0.05 * (phi - knots[1]), 1)[0]
+    assert abs(0.07 - slope) > 0.01  # the table's slope at p = 0 is not the answer
+    assert d_proj == pytest.approx(slope, rel=0.02)
+
+
+def test_a_correction_with_a_base_is_the_whole_model_and_rebuilds_from_its_scalars():
+    """With the projection's parameters the correction is the model: its value is the form
+    with ``base + theta``; plus_local then ignores the fuzzy model's own output and
+    gradient (the other inputs' partials zero); the artifact's scalars rebuild it."""
+    from rollpipe.models.fuzzy import FuzzyModel
+    from rollpipe.models.fuzzy_correction import plus_local
     from rollpipe.stages.handoffs import _correction
 
-    g = np.linspace(-0.3, 0.4, 241)
-    off = 1e-4 * np.sin(20 * g)
-    plain = lc.LocalCorrection(KNOTS, THETA)
-    corr = lc.LocalCorrection(KNOTS, THETA, (g, off))
+    base = THETA[::-1].copy()
+    corr = lc.LocalCorrection(KNOTS, THETA, base)
+    assert corr.replaces and not lc.LocalCorrection(KNOTS, THETA).replaces
     phi = np.random.default_rng(4).uniform(-0.25, 0.35, 400)
     p_hat = np.full(phi.size, 0.01)
     np.testing.assert_allclose(
-        corr.value(phi, p_hat), plain.value(phi, p_hat) + np.interp(phi, g, off), atol=1e-15
+        corr.value(phi, p_hat), lc.LocalCorrection(KNOTS, THETA + base).value(phi, p_hat)
     )
-    # the gradient is the derivative of the grid's linear interpolation: central differences
-    # within a grid cell match np.gradient's slope only to the cell's curvature
-    dv = (corr.value(phi + 1e-7, p_hat) - corr.value(phi - 1e-7, p_hat)) / 2e-7
-    cell = g[1] - g[0]
-    assert np.max(np.abs(dv - corr.gradient(phi, p_hat)[0])) < 1e-4 * 400 * cell
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(2000, 3)) * [0.2, 0.01, 1.0]
+    names = ["phi_rad", "p_hat", "beta_rad"]
+    m = FuzzyModel(nodes={"phi_rad": 4}).fit(X, np.sin(5 * X[:, 0]) + X[:, 2], names)
+    m2 = plus_local(m, corr)
+    np.testing.assert_allclose(m2.predict(X), corr.value(X[:, 0], X[:, 1]), atol=1e-15)
+    grad = m2.gradient(X)
+    g_phi, g_p = corr.gradient(X[:, 0], X[:, 1])
+    np.testing.assert_allclose(grad[:, 0], g_phi, atol=1e-15)
+    np.testing.assert_allclose(grad[:, 1], g_p, atol=1e-15)
+    np.testing.assert_array_equal(grad[:, 2], 0.0)
     back = _correction(
         {
             "fuzzy_estimator": "ml",
             "fuzzy_ml_correction": "local",
             "fuzzy_ml_knots_rad": list(KNOTS),
             "fuzzy_ml_theta": list(THETA),
-            "fuzzy_ml_shape_phi_rad": [g[0], g[-1]],
-            "fuzzy_ml_shape": list(off),
+            "fuzzy_ml_base_theta": list(base),
         }
     )
-    np.testing.assert_allclose(back.value(phi, p_hat), corr.value(phi, p_hat), atol=1e-15)
-    with pytest.raises(ValueError, match="increasing phi grid"):
-        lc.LocalCorrection(KNOTS, THETA, (g[::-1], off))
+    np.testing.assert_allclose(plus_local(m, back).predict(X), m2.predict(X), atol=0)
+    with pytest.raises(ValueError, match="3 parameters per knot in base"):
+        lc.LocalCorrection(KNOTS, THETA, base[:-1])
