@@ -28,10 +28,14 @@ runner = CliRunner()
 
 
 def _config(tmp_path: Path, stages=STAGES) -> Path:
+    """The API's and the CLI's jobs on the wing-rock run. fuzzy_fit by least squares: these
+    tests compare the two paths, whatever the estimator; the README's and the docstrings'
+    examples below run the default (and tests/stages/test_estimator.py its numbers)."""
     path = tmp_path / "config.yaml"
     path.write_text(
         f"runs: ['{ROOT}/sample_runs/{RUN}.*']\nout: out\nreport: {{plots: false}}\n"
         f"pipeline:\n  free_to_roll: [{', '.join(stages)}]\n"
+        "stages:\n  fuzzy_fit: {estimator: lstsq}\n"
     )
     return path
 
