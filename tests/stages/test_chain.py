@@ -121,7 +121,9 @@ def test_chain_is_registered_and_fuzzy_model_travels_as_a_model():
     paper = fuzzy_fit.run(
         r1.frame,
         meta,
-        fuzzy_fit.FuzzyFitConfig(inputs=PAPER_INPUTS, nodes=dict.fromkeys(PAPER_INPUTS, 1)),
+        fuzzy_fit.FuzzyFitConfig(
+            inputs=PAPER_INPUTS, nodes=dict.fromkeys(PAPER_INPUTS, 1), estimator="lstsq"
+        ),
         after(filter=r1),
     )
     assert "mach" in paper.scalars["fuzzy_dropped"]
