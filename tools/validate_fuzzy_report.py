@@ -67,6 +67,9 @@ def summary(rows: list[dict], cell) -> dict:
     out["n_loc_chosen"] = sum(x.get("loc_auto") == "ml" for x in r)
     out["D_ratio_ml"] = col(ok, "D") / col(ok, "D_true")
     out["D_ratio_ls"] = col(r, "D_ls") / col(r, "D_true")
+    # the default since session 12: auto with the local correction, every run
+    loc = [x for x in r if math.isfinite(float(x.get("loc_D_auto", math.nan)))]
+    out["D_ratio_default"] = col(loc, "loc_D_auto") / col(loc, "D_true")
     return out
 
 
@@ -132,9 +135,11 @@ def local_lines(rows: list[dict], cells) -> list[str]:
     lines = [
         "",
         "Local correction (knots at least squares' equilibria within the data and at its",
-        "ends; `rollpipe/models/local_correction.py`) against the local oracle's bound (the",
-        "same knots on the true table: the bound where the shape near each equilibrium is",
-        "free). bound/truth: the bound relative to the target's size.",
+        "ends, gaps filled to 8 deg, least squares' table first projected onto the",
+        "correction's form: a Hermite moment, a damping linear in the rate, since session 13;",
+        "`rollpipe/models/local_correction.py`) against the local oracle's bound (the same",
+        "knots on the true table: the bound where the shape near each equilibrium is free).",
+        "bound/truth: the bound relative to the target's size.",
         "",
         "| cell | runs (ok) | CRB(D) | bound/truth D | med D/Dt | RMS/CRB D | cover D | CRB(K) |"
         " bound/truth K | med K/Kt | RMS/CRB K | cover K | oracle med D/Dt | oracle med K/Kt |"
@@ -320,17 +325,20 @@ def _figure(sums: list[dict], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for i, s in enumerate(sums):
-        for ratio, dx, color in ((s["D_ratio_ml"], -0.12, "C0"), (s["D_ratio_ls"], 0.12, "0.6")):
+        parts = ((s["D_ratio_default"], -0.2, "C2"), (s["D_ratio_ml"], 0.0, "C0"))
+        for ratio, dx, color in (*parts, (s["D_ratio_ls"], 0.2, "0.6")):
             shown = np.clip(ratio, -1.0, 3.0)
-            ax.plot(i + dx + np.linspace(-0.08, 0.08, shown.size), shown, "o", ms=3, color=color)
-        ax.plot([i - 0.25, i + 0.05], [s["ml_med_D"]] * 2, color="C3", lw=2)
+            ax.plot(i + dx + np.linspace(-0.07, 0.07, shown.size), shown, "o", ms=3, color=color)
+            if color != "0.6" and shown.size:
+                ax.plot([i + dx - 0.09, i + dx + 0.09], [np.median(ratio)] * 2, color="C3", lw=2)
     ax.axhline(1.0, color="k", lw=0.8)
     ax.axhline(0.0, color="k", lw=0.5, ls=":")
     ax.axhspan(0.9, 1.1, color="C2", alpha=0.15)
     ax.set_xticks(range(len(sums)), [s["cell"].name for s in sums], rotation=30, ha="right")
     ax.set_ylabel("D / D_true (clipped to [-1, 3])")
     ax.set_title(
-        "Filter-error correction (blue; red: median) and least squares (grey), per run",
+        "The default (green: auto, local correction), the uniform correction (blue), least"
+        " squares (grey), per run; red: medians",
         fontsize=9,
     )
     fig.tight_layout()
