@@ -123,8 +123,8 @@ from rollpipe.stages import filter as filter_stage  # noqa: E402
 from rollpipe.stages import friction, fuzzy_fit, ingest  # noqa: E402
 from rollpipe.stages._fuzzy_ml import (  # noqa: E402
     bearing_rates,
+    local_start,
     ml_correction,
-    project_table,
     significant,
 )
 from rollpipe.stages._stationary_ml import despike  # noqa: E402
@@ -335,19 +335,6 @@ def one(task: tuple[Cell, int]) -> dict:
     return row
 
 
-def local_knots(table: TabulatedAero, frame, rig: RigConstants) -> tuple[np.ndarray, TabulatedAero]:
-    """The local correction's knots as the stage places them (the table's equilibria at
-    p = 0 within the data, the data's ends, gaps filled:
-    :func:`rollpipe.models.local_correction.knots_for`), and the table projected onto the
-    correction's form (:func:`rollpipe.stages._fuzzy_ml.project_table`)."""
-    phi = frame["phi_rad"].to_numpy(dtype=float)
-    g = table.phi_grid
-    m0 = _interp(table, table.table, np.column_stack([g, np.zeros(g.size)]))
-    knots = local_correction.knots_for(g, m0, phi)
-    p = frame["p_rad_s"].to_numpy(dtype=float)
-    return knots, project_table(table, knots, phi, p, rig.beta)[1]
-
-
 def read_local(table: TabulatedAero, tg: dict, frame, rig: RigConstants, fit) -> tuple:
     """(K, K_se, D, D_se) of a table plus a fitted local correction at the cell's targets
     (medians along the path: the correction at every point, its SE at the median angle)."""
@@ -375,7 +362,8 @@ def _local(run, frame, meta, bearing, rig, tg, ls_table, stick) -> dict:
     fc, cv = bearing_rates(frame, meta, bearing)
     col = {c: frame[c].to_numpy(dtype=float) for c in ("time_s", "phi_rad", "p_rad_s")}
     y = despike(frame["cl_balance"].to_numpy(dtype=float))
-    knots, projected = local_knots(ls_table, frame, rig)
+    # the knots and the projected table as the stage makes them
+    knots, _, projected = local_start(ls_table, col["phi_rad"], col["p_rad_s"], rig.beta)
     out: dict = {"knots_deg": [round(math.degrees(x), 2) for x in knots]}
     args = (col["time_s"], col["phi_rad"], y, col["p_rad_s"])
     # the oracle: the same knots on the true table itself (its shape is the truth)

@@ -80,10 +80,9 @@ def ml_correction(
     rig = RigConstants.from_meta(dict(meta))
     knots = base = None
     if correction == "local":
-        g = aero.phi_grid
-        m0 = _interp(aero, aero.table, np.column_stack([g, np.zeros(g.size)]))
-        knots = local_correction.knots_for(g, m0, col["phi_rad"], math.radians(knot_gap_deg))
-        base, aero = project_table(aero, knots, col["phi_rad"], col["p_rad_s"], rig.beta)
+        knots, base, aero = local_start(
+            aero, col["phi_rad"], col["p_rad_s"], rig.beta, knot_gap_deg
+        )
     try:
         ml = FuzzyFilterML().fit(
             col["time_s"],
@@ -128,6 +127,25 @@ def ml_correction(
     else:
         corrected = plus_affine(model, {"phi_rad": -ml.dK_, "p_hat": ml.dD_}, ml.c0_)
     return corrected, {**out, "fuzzy_ml_status": "ok"}
+
+
+def local_start(
+    aero: TabulatedAero,
+    phi_rad,
+    p_rad_s,
+    beta: float,
+    knot_gap_deg: float = math.degrees(local_correction.MAX_GAP),
+) -> tuple[np.ndarray, np.ndarray, TabulatedAero]:
+    """Where the local correction's fit starts: (its knots, the projection's parameters,
+    the projected table). Knots at the table's equilibria at p = 0 within the data and at
+    the data's ends, gaps filled to ``knot_gap_deg``
+    (:func:`rollpipe.models.local_correction.knots_for`); the table projected onto the
+    correction's form (:func:`project_table`)."""
+    g = aero.phi_grid
+    m0 = _interp(aero, aero.table, np.column_stack([g, np.zeros(g.size)]))
+    knots = local_correction.knots_for(g, m0, phi_rad, math.radians(knot_gap_deg))
+    base, projected = project_table(aero, knots, phi_rad, p_rad_s, beta)
+    return knots, base, projected
 
 
 def project_table(
