@@ -143,7 +143,7 @@ validate: $(STAMP)
 # issue 12's grid: the filter-error correction of the fuzzy model on mixed runs (about
 # 128 runs of 20-60 s, two fits each; resumable from its journal)
 validate-fuzzy: $(STAMP)
-	$(BIN)/python tools/validate_fuzzy_ml.py --seeds 16 --first-seed 180 --jobs 2
+	$(BIN)/python tools/validate_fuzzy_ml.py --seeds 16 --first-seed 196 --jobs 2
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

@@ -118,8 +118,8 @@ stages:
     min_gain: 0.01               # the search stops below this relative held-out gain
     ridge: 1.0e-6
     use_filter: true             # fit on the filter's kept points
-    estimator: auto              # auto (ml where its correction is significant, else
-                                 #   lstsq), lstsq, iv (instrumental variables), iv_auto
+    estimator: auto              # auto (lstsq on a limit cycle, elsewhere ml where its
+                                 #   correction is significant, else lstsq), lstsq, iv (instrumental variables), iv_auto
                                  #   (iv unless it fits much worse) or ml (the filter-error
                                  #   correction of stiffness and damping): ml removes the
                                  #   turbulence bias of least squares' damping on
@@ -128,6 +128,9 @@ stages:
     iv_max_mse_increase: 0.25    # iv_auto: largest residual increase that keeps iv
     auto_alpha: 0.01             # auto: ml where the Wald test "the correction is at most
                                  #   a constant" has p below this
+    auto_deterministic_alpha: 0.01  # auto: lstsq where the roll angle's envelope is
+                                 #   steadier than all but this fraction of Gaussian surrogates
+    auto_deterministic_max_cv: 0.25  # auto: and its coefficient of variation at most this
     ml_max_stuck: 0.5            # ml: bearing stuck more than this: not_identifiable
     ml_misfit_p: 0.001           # ml: innovations whiteness p below this: not used
     ml_correction: local         # ml: one dK, dD per knot at the equilibria (local) or one (uniform)

@@ -89,9 +89,17 @@ phi and a damping linear in the rate, its slope piecewise linear in phi:
 :func:`rollpipe.stages._fuzzy_ml.project_table`), as the stage now does. The rest as on
 164-179.
 
+Session 14 (decided and committed before any result on seeds 196-211; docs/IDENTIFICATION.md
+"Session 14"): auto's determinism gate (:mod:`rollpipe.models.determinism`: least squares
+where the roll angle's envelope is steadier than 99 % of Gaussian surrogates and its cv is
+at most 0.25), in the default columns and the uniform ``auto``; session 13's ungated
+default in ``loc_K_wald``, ``loc_D_wald``; the wing drops cell on 4 x the seeds (64: its
+D bound is 0.37 of the target, the median's sampling error on 16 seeds ~0.12). Criteria
+unchanged and read as written.
+
 Usage::
 
-    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 180] [--jobs 2]
+    python tools/validate_fuzzy_ml.py [--seeds 16] [--first-seed 196] [--jobs 2]
 """
 
 from __future__ import annotations
@@ -143,6 +151,7 @@ class Cell:
     base: str  #: the sample run whose specification is the cell's start
     over: dict = field(default_factory=dict, hash=False)  #: spec keys replaced
     grid: bool = True  #: in the pass count (False: the no-regression table)
+    seeds_factor: int = 1  #: this many times the grid's seeds (session 14: wing drops 4)
 
 
 def _cells() -> list[Cell]:
@@ -154,7 +163,8 @@ def _cells() -> list[Cell]:
         Cell("release, 20 s", "release", stable, {"duration_s": 20.0}),
         # session 12: 7e-4 (was 4.5e-4, stuck > 50 % on 13 of 16 runs of seeds 116-131)
         Cell("wing drop", "drop", drop, {"effects": {"turbulence": {"rms_cl": 7e-4}}}),
-        Cell("wing drops", "drops", "ftr_wingdrops_a9p57"),
+        # session 14: 64 seeds (the median's sampling error at 16 was ~0.12 of the target)
+        Cell("wing drops", "drops", "ftr_wingdrops_a9p57", seeds_factor=4),
         Cell("roll-off", "roll_off", drop, {"initial": {"phi_deg": 16.0}, "duration_s": 45.0}),
         Cell("wing rock", "wing_rock", "ftr_wingrock_a4p85", grid=False),
         Cell(
@@ -320,7 +330,11 @@ def one(task: tuple[Cell, int]) -> dict:
         )
     ok = row["status"] == "ok"
     row["wald_p"] = s.get("fuzzy_ml_wald_p", math.nan)
-    use_ml = ok and significant(s, AUTO_ALPHA)
+    # session 14: auto's determinism gate, as the stage computes it
+    motion = fuzzy_fit.motion_test(frame, fuzzy_fit.FuzzyFitConfig())
+    row.update(env_cv=motion.cv, env_p=motion.p, env_f0_hz=motion.f0_hz)
+    row["deterministic"] = motion.deterministic
+    use_ml = ok and not motion.deterministic and significant(s, AUTO_ALPHA)
     row["auto"] = "ml" if use_ml else "lstsq"
     row["K_auto"] = row["K"] if use_ml else k_ls
     row["D_auto"] = row["D"] if use_ml else d_ls
@@ -329,6 +343,10 @@ def one(task: tuple[Cell, int]) -> dict:
     # the default (session 12): auto with the local correction, by the stage's test
     loc_test = {"fuzzy_ml_wald_p": row.get("loc_wald_p", math.nan)}
     use_loc = row.get("loc_status") == "ok" and significant(loc_test, AUTO_ALPHA)
+    # the session-13 default (no gate), for the record
+    row["loc_K_wald"] = row["loc_K"] if use_loc else k_ls
+    row["loc_D_wald"] = row["loc_D"] if use_loc else d_ls
+    use_loc = use_loc and not motion.deterministic
     row["loc_auto"] = "ml" if use_loc else "lstsq"
     row["loc_K_auto"] = row["loc_K"] if use_loc else k_ls
     row["loc_D_auto"] = row["loc_D"] if use_loc else d_ls
@@ -430,6 +448,7 @@ def _oracle(run, frame, meta, bearing, rig, tg) -> dict:
 #: the files whose code makes a row (journal rows are reused only under the same code)
 SOURCES = (
     "rollpipe/models/fuzzy_filter.py",
+    "rollpipe/models/determinism.py",
     "rollpipe/models/local_correction.py",
     "rollpipe/models/_coulomb_kernel.py",
     "rollpipe/models/coulomb_filter.py",
@@ -454,17 +473,17 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=16)
-    ap.add_argument("--first-seed", type=int, default=180)
+    ap.add_argument("--first-seed", type=int, default=196)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--cells", default="", help="comma-separated cell names (default: all)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "VALIDATION.md")
     args = ap.parse_args(argv)
     cells = [c for c in CELLS if not args.cells or c.name in args.cells.split(",")]
     journal = args.out.with_name("validation_fuzzy_runs.partial.jsonl")
-    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    first = args.first_seed
     rows = _grid.run_grid(
         one,
-        [(c, s) for c in cells for s in seeds],
+        [(c, s) for c in cells for s in range(first, first + args.seeds * c.seeds_factor)],
         lambda task: (task[0].name, task[1]),
         _grid.source_hash(ROOT, SOURCES),
         args.jobs,

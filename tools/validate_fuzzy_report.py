@@ -62,9 +62,19 @@ def summary(rows: list[dict], cell) -> dict:
         rs = [x for x in r if math.isfinite(float(x.get(f"loc_{q}_auto", math.nan)))]
         out[f"locauto_med_{q}"] = _ratio_median(col(rs, f"loc_{q}_auto"), col(rs, f"{q}_true"))
         out[f"locauto_rms_{q}"] = _rms(col(rs, f"loc_{q}_auto"), col(rs, f"{q}_true"))
+        # session 13's default, without the determinism gate (rows from session 14 on)
+        rs = [x for x in r if math.isfinite(float(x.get(f"loc_{q}_wald", math.nan)))]
+        out[f"locwald_med_{q}"] = _ratio_median(col(rs, f"loc_{q}_wald"), col(rs, f"{q}_true"))
+        out[f"locwald_rms_{q}"] = _rms(col(rs, f"loc_{q}_wald"), col(rs, f"{q}_true"))
         r, ok = r_all, ok_all
     out["n_ml_chosen"] = sum(x["auto"] == "ml" for x in r)
     out["n_loc_chosen"] = sum(x.get("loc_auto") == "ml" for x in r)
+    out["n_locwald_chosen"] = sum(
+        math.isfinite(float(x.get("loc_D_wald", math.nan))) and x["loc_D_wald"] != x["D_ls"]
+        for x in r
+    )
+    out["n_det"] = sum(bool(x.get("deterministic", False)) for x in r)
+    out["has_gate"] = any("deterministic" in x for x in r)
     out["D_ratio_ml"] = col(ok, "D") / col(ok, "D_true")
     out["D_ratio_ls"] = col(r, "D_ls") / col(r, "D_true")
     # the default since session 12: auto with the local correction, every run
@@ -187,8 +197,8 @@ def local_lines(rows: list[dict], cells) -> list[str]:
     if any(s["n_loc_chosen"] for s in full):
         lines += [
             "",
-            "The default (auto, local: the local correction where its Wald p < 0.01, else",
-            "least squares), every run:",
+            "The default (auto, local: the local correction where its Wald p < 0.01 and the",
+            "motion is not deterministic, else least squares), every run:",
             "",
             "| cell | runs | took ml | med D/Dt | RMS(D) | med K/Kt | RMS(K) | LS RMS(D) |"
             " LS RMS(K) |",
@@ -232,8 +242,9 @@ def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
         f"Written by `{cmd}` ({len(rows)} runs). The grid, the targets, the bound and the",
         "criteria (decided before the runs) are in `tools/validate_fuzzy_ml.py`'s docstring.",
         "ml: fuzzy_fit's least-squares model corrected by filter error (status ok only);",
-        "auto: ml where the Wald test of its correction (at most a constant) has p < 0.01,",
-        "least squares elsewhere (until session 11: where dK or dD exceeded 2 SE); oracle: the",
+        "auto: ml where the Wald test of its correction (at most a constant) has p < 0.01 and",
+        "(since session 14) the motion is not deterministic, least squares elsewhere (until",
+        "session 11: ml where dK or dD exceeded 2 SE); oracle: the",
         "same correction on the true model's table (its SEs are the bound, CRB).",
         "",
         "| cell | runs (ok) | auto took ml | CRB(D) | ml med D/Dt | ml RMS/CRB D | ml cover D |"
@@ -281,6 +292,7 @@ def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
     for s in reg:
         for est, label, n in (
             ("locauto", "default", s["n_loc_chosen"]),
+            ("locwald", "session 13's default (no gate)", s["n_locwald_chosen"]),
             ("auto", "uniform", s["n_ml_chosen"]),
         ):
             if not math.isfinite(s[f"{est}_rms_D"]):
@@ -291,6 +303,14 @@ def section(rows: list[dict], cells, cmd: str, figure: str) -> str:
                 f" {s[f'{est}_rms_K']:.5f} | {s['ls_med_D']:.3f} | {s[f'{est}_med_D']:.3f} |"
                 f" {'yes' if no_regression(s, est) else '**no**'} |"
             )
+    if any(s["has_gate"] for s in sums):
+        counts = ", ".join(f"{s['cell'].name} {s['n_det']}/{s['n']}" for s in sums)
+        lines += [
+            "",
+            "auto's determinism gate (session 14: the roll angle's envelope steadier than 99 %",
+            "of Gaussian surrogates and its cv <= 0.25; `rollpipe/models/determinism.py`),",
+            f"runs called deterministic, so least squares kept: {counts}.",
+        ]
     lines += local_lines(rows, cells)
     lines += ["", f"![D / D_true by cell, nonlinear grid]({figure})", "", END]
     return "\n".join(lines) + "\n"

@@ -32,8 +32,11 @@ two are more than ``ml_knot_gap_deg`` apart and the model's shape in phi first p
 onto them; ``uniform``, one ``c0 - dK phi + dD p_hat``), fitted by maximum likelihood on the innovations of an extended
 Kalman filter over the whole run with the friction stage's bearing in the equation of
 motion (:mod:`rollpipe.models.fuzzy_filter`); the corrected model is again a fuzzy model.
-``auto`` takes it where the joint Wald test that the correction is at most a constant
-moment has p below ``auto_alpha`` (least squares and ml disagree), else least squares;
+``auto`` keeps least squares where the motion is deterministic (a limit cycle: the roll
+angle's envelope steadier than Gaussian surrogates', :mod:`rollpipe.models.determinism`,
+scalars ``fuzzy_motion_*``; session 14), and elsewhere takes ml where the joint Wald test
+that the correction is at most a constant moment has p below ``auto_alpha`` (least
+squares and ml disagree), else least squares;
 where the correction cannot be computed (bearing stuck, misfit, metadata missing) it keeps
 least squares and says why in ``fuzzy_ml_status``. Chosen by the rule in
 docs/IDENTIFICATION.md ("Session 11") from the grid over releases, wing drops, roll-off,
@@ -49,6 +52,7 @@ estimator), rebuilt from the artifact when the stage was up to date.
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -58,6 +62,7 @@ import numpy as np
 import pandas as pd
 
 from rollpipe.columns import STATE_INPUTS
+from rollpipe.models.determinism import envelope_test
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.models.fuzzy_fitting import (
     check_nodes,
@@ -106,8 +111,8 @@ class FuzzyFitConfig:
         "auto",
         choices=("lstsq", "iv", "iv_auto", "ml", "auto"),
         doc="least squares, instrumental variables, iv_auto (iv unless it fits much worse), "
-        "ml (filter-error correction), or auto: ml where its correction is significant, "
-        "else least squares",
+        "ml (filter-error correction), or auto: least squares on a limit cycle, elsewhere "
+        "ml where its correction is significant",
     )
     iv_delay_s: float = option(
         0.15, lo=0.0, lo_open=True, doc="iv: instruments are the inputs this much earlier [s]"
@@ -123,6 +128,19 @@ class FuzzyFitConfig:
         hi=1.0,
         doc="auto: ml where the Wald test that its correction is at most a constant has p "
         "below this (the test's size)",
+    )
+    auto_deterministic_alpha: float = option(
+        0.01,
+        lo=0.0,
+        hi=1.0,
+        doc="auto: least squares kept where the roll angle's envelope is steadier than all but "
+        "this fraction of Gaussian surrogates (a limit cycle; rollpipe.models.determinism)",
+    )
+    auto_deterministic_max_cv: float = option(
+        0.25,
+        lo=0.0,
+        hi=1.0,
+        doc="auto: and its coefficient of variation at most this (Gaussian: 0.52)",
     )
     ml_max_stuck: float = option(
         0.5, lo=0.0, hi=1.0, doc="ml: bearing stuck more than this fraction: not_identifiable"
@@ -189,7 +207,15 @@ def run(
             cfg.ml_correction,
             cfg.ml_knot_gap_deg,
         )
-        if corrected is not None and (cfg.estimator == "ml" or significant(extra, cfg.auto_alpha)):
+        motion = motion_test(frame, cfg)
+        extra.update(motion.scalars())
+        if cfg.estimator == "ml":
+            take = corrected is not None
+        else:
+            take = corrected is not None and not motion.deterministic
+            take = take and significant(extra, cfg.auto_alpha)
+            extra["fuzzy_auto_reason"] = _reason(corrected, motion, take, extra)
+        if take:
             # the fit scores of the model now in use (the held-out ones stay the
             # equation-error structure's: the correction is not refitted per block)
             fit = corrected.predict(x[kept])
@@ -227,6 +253,34 @@ def run(
         f"R^2 {model.r2_:.4f} kept / {scalars['fit_r2']:.4f} all / {model.cv_r2_:.4f} held out"
     ]
     return StageResult(out, scalars, notes, models={"model": model})
+
+
+def motion_test(frame: pd.DataFrame, cfg: FuzzyFitConfig):  # noqa: ANN202
+    """The envelope test of the run's roll angle (``auto``'s determinism gate)."""
+    if not {"time_s", "phi_rad"} <= set(frame.columns):
+        return envelope_test([], [])
+    return envelope_test(
+        frame["time_s"].to_numpy(dtype=float),
+        frame["phi_rad"].to_numpy(dtype=float),
+        alpha=cfg.auto_deterministic_alpha,
+        max_cv=cfg.auto_deterministic_max_cv,
+    )
+
+
+def _reason(corrected, motion, take: bool, extra: Mapping[str, Any]) -> str:  # noqa: ANN001
+    """Why ``auto`` chose what it chose, in one line (``fuzzy_auto_reason``)."""
+    if corrected is None:
+        return "lstsq: the correction was not computed or not used (fuzzy_ml_status)"
+    if motion.deterministic:
+        return (
+            f"lstsq: deterministic motion (envelope cv {motion.cv:.3f}, surrogate p "
+            f"{motion.p:.3f}): equation error kept; ml's Wald p "
+            f"{float(extra.get('fuzzy_ml_wald_p', math.nan)):.3g}"
+        )
+    p = float(extra.get("fuzzy_ml_wald_p", math.nan))
+    if take:
+        return f"ml: driven or mixed motion, the correction significant (Wald p {p:.3g})"
+    return f"lstsq: driven or mixed motion, ml agrees (Wald p {p:.3g})"
 
 
 def _instrumental(model, frame, x, y, kept, cfg):  # noqa: ANN001, ANN202

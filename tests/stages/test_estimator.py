@@ -142,6 +142,9 @@ def test_the_default_gets_the_damping_of_the_turbulence_driven_run_right():
     s = fz.scalars
     assert s["fuzzy_estimator"] == "ml" and s["fuzzy_ml_correction"] == "local", s
     assert s["fuzzy_ml_wald_p"] < 0.01
+    # driven: the roll angle's envelope is as random as a Gaussian process's
+    assert not s["fuzzy_motion_deterministic"] and s["fuzzy_motion_envelope_cv"] > 0.3, s
+    assert s["fuzzy_auto_reason"].startswith("ml: driven"), s["fuzzy_auto_reason"]
     d = derivatives.run(fz.frame, run.meta, FAST, after(fuzzy_fit=fz))
     damping, target = d.scalars["damping_total_median"], truth["damping_total_median"]
     assert damping < 0
@@ -150,13 +153,17 @@ def test_the_default_gets_the_damping_of_the_turbulence_driven_run_right():
 
 def test_the_default_keeps_least_squares_on_the_limit_cycle():
     """On the wing-rock sample run the motion, not the turbulence, drives the rate, and
-    least squares is right (-0.0159 against -0.0172): the correction's Wald test does not
-    reject at 1 %, so the default keeps least squares (its estimate, unchanged)."""
+    least squares is right (-0.0159 against -0.0172): the envelope test calls the motion
+    deterministic (session 14), so the default keeps least squares (its estimate,
+    unchanged); the correction is still computed, and its Wald test agrees (no rejection
+    at 1 %)."""
     run = read_run(SAMPLES / "ftr_wingrock_a4p85.csv")
     frame, res = through_filter(run.frame, run.meta)
     fz = fuzzy_fit.run(frame, run.meta, fuzzy_fit.FuzzyFitConfig(), after(**res))
     s = fz.scalars
     assert s["fuzzy_ml_status"] == "ok" and s["fuzzy_ml_wald_p"] > 0.01, s
+    assert s["fuzzy_motion_deterministic"] and s["fuzzy_motion_envelope_cv"] < 0.2, s
+    assert s["fuzzy_auto_reason"].startswith("lstsq: deterministic"), s["fuzzy_auto_reason"]
     assert s["fuzzy_estimator"] == "lstsq"
     ls = fuzzy_fit.run(frame, run.meta, fuzzy_fit.FuzzyFitConfig(estimator="lstsq"), after(**res))
     np.testing.assert_array_equal(fz.frame["cl_model"], ls.frame["cl_model"])
