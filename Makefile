@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 OUT ?= out
 CONFIG ?= configs/example.yaml
 
-.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate validate-fuzzy report-check report-examples
+.PHONY: demo test lint format install sample-runs bench clean test-slow hidden batch validate validate-fuzzy validate-loop report-check report-examples
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -144,6 +144,11 @@ validate: $(STAMP)
 # 128 runs of 20-60 s, two fits each; resumable from its journal)
 validate-fuzzy: $(STAMP)
 	$(BIN)/python tools/validate_fuzzy_ml.py --seeds 16 --first-seed 196 --jobs 2
+
+# issue 13's suite: the loop's decisions on hidden rig effects (two run types, two
+# strengths) and on clean runs, through the whole default chain (resumable)
+validate-loop: $(STAMP)
+	$(BIN)/python tools/validate_loop.py --seeds 5 --first-seed 0 --jobs 2
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
