@@ -192,8 +192,9 @@ stages:
     cutoff_factor: 3.0           # identity low-pass corner in dominant frequencies
     t_min: 4.0                   # identity t-statistic that makes a rig term a candidate
     min_gain_pct: 5.0            # least held-out gain that accepts an extension
-    n_se: 2.0                    #   and this many standard errors of it
-    confounded_corr: 0.9         # estimate correlation above which two causes are confounded
+    gain_alpha: 0.025            #   and beyond Student's t over the blocks at this
+                                 #   one-sided level; two or more accepted: each must add
+                                 #   to the others (drop-one), else confounded
     iv_delay_s: 0.15             # the estimators' check (evidence, not a cause): IV refit's instrument delay
 
   frequency_response:

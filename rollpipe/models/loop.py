@@ -240,9 +240,21 @@ class ReplayLoop:
 
     def extension(self, cause: str, value: Mapping[str, float]) -> tuple[TabulatedAero, RigParams]:
         """The baseline extended by a rig cause with the identity estimates ``value``."""
-        if cause == "time_skew":
-            return self.skew_aero(value["skew"]), self.base_rig
-        return self.base_aero, candidate_rig(self.meta, cause, value, self.cn)
+        return self.joint_extension((cause,), value)
+
+    def joint_extension(
+        self, causes: Sequence[str], value: Mapping[str, float]
+    ) -> tuple[TabulatedAero, RigParams]:
+        """The baseline extended by every rig cause in ``causes`` at once (the identity
+        estimates ``value`` are joint already): the skew's refit, the inertia ratio and the
+        friction torque composed; no cause gives the baseline."""
+        aero = self.skew_aero(value["skew"]) if "time_skew" in causes else self.base_aero
+        rig = self.base_rig
+        if "bearing_friction" in causes:
+            rig = candidate_rig(self.meta, "bearing_friction", value, self.cn)
+        if "inertia_error" in causes:
+            rig = replace(rig, ixx_kgm2=rig.ixx_kgm2 * value["inertia"])
+        return aero, rig
 
 
 def significant(fit: IdentityFit, cause: str, t_min: float) -> bool:
@@ -334,6 +346,33 @@ def heldout_rig_gain(loop: ReplayLoop, cause: str) -> tuple[dict[str, Any], Held
         return fit.value[CAUSES[cause][2]], base, loop.windows(aero, rig, which)
 
     return heldout_score(loop, cause, fold)
+
+
+def heldout_added_gain(
+    loop: ReplayLoop, cause: str, others: Sequence[str]
+) -> tuple[dict[str, Any], HeldoutReplay]:
+    """What ``cause`` adds to the extension by ``others`` (a drop-one gain): the joint
+    extension by both against the one by ``others`` alone, every parameter from the
+    identity on the other blocks. With no others it is :func:`heldout_rig_gain`."""
+    if not others:
+        return heldout_rig_gain(loop, cause)
+    both = (*others, cause)
+
+    def fold(b: int, which: list[int]) -> tuple[float, list[Window], list[Window]]:
+        fit = loop.identity(use=loop.labels != b)
+        base = loop.windows(*loop.joint_extension(others, fit.value), which)
+        ext = loop.windows(*loop.joint_extension(both, fit.value), which)
+        return fit.value[CAUSES[cause][2]], base, ext
+
+    return heldout_score(loop, cause, fold)
+
+
+def critical_t(n_blocks: int, alpha: float) -> float:
+    """One-sided critical value of a mean over ``n_blocks`` block gains at level
+    ``alpha``: Student's t with ``n_blocks - 1`` degrees of freedom (inf below two)."""
+    from scipy import stats
+
+    return float(stats.t.ppf(1.0 - alpha, n_blocks - 1)) if n_blocks >= 2 else math.inf
 
 
 def heldout_turbulence_gain(loop: ReplayLoop) -> tuple[dict[str, Any], HeldoutReplay]:

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from rollpipe.models import loop as replay_loop
 from rollpipe.models.replay import replay_run
-from rollpipe.physics.identity import TERMS, IdentityFit
+from rollpipe.physics.identity import IdentityFit
 from rollpipe.physics.motion import second_half_summary
 
 
@@ -81,7 +81,7 @@ def diagnose_run(
         Classify's damping of a stationary stable run (its maximum likelihood's, and the
         spectrum's), for the damping check.
     cfg : DiscrepancyConfig
-        ``t_min``, ``min_gain_pct``, ``n_se``, ``confounded_corr``.
+        ``t_min``, ``min_gain_pct``, ``gain_alpha``.
     """
     # 1. show: baseline windows and the whole run
     err = np.full(loop.t.size, np.nan)
@@ -114,9 +114,23 @@ def diagnose_run(
     scored.sort(key=lambda s: s["gain_pct"], reverse=True)
 
     def passes(s: dict[str, Any]) -> bool:
-        return s["gain_pct"] > cfg.min_gain_pct and s["gain_pct"] > cfg.n_se * s["gain_se_pct"]
+        # a mean over the blocks: Student's t with their number less one (issue 13)
+        crit = replay_loop.critical_t(len(s["block_gains_pct"]), cfg.gain_alpha)
+        return s["gain_pct"] > cfg.min_gain_pct and s["gain_pct"] > crit * s["gain_se_pct"]
 
     accepted = [s for s in scored if passes(s)]
+    # drop-one: what each accepted candidate adds to the others, fitted jointly; an
+    # extension that gains only because another effect is there adds nothing to it
+    needed = accepted
+    if len(accepted) >= 2:
+        names = [s["cause"] for s in accepted]
+        for s in accepted:
+            others = [n for n in names if n != s["cause"]]
+            added, _ = replay_loop.heldout_added_gain(loop, s["cause"], others)
+            s["added_gain_pct"] = added["gain_pct"]
+            s["added_gain_se_pct"] = added["gain_se_pct"]
+            s["added_passes"] = passes(added)
+        needed = [s for s in accepted if s["added_passes"]]
     estimators = None
     if estimator == "lstsq":
         score, _ = replay_loop.heldout_turbulence_gain(loop)
@@ -128,16 +142,14 @@ def diagnose_run(
         }
     cause, param, value, stderr, gain = "none", None, None, None, None
     if accepted:
-        best = accepted[0]
-        cause = best["cause"]
+        # the best of those the others cannot stand in for; where each stands in for
+        # the other (none adds to the rest), confounded
+        best = needed[0] if needed else accepted[0]
+        accepted = [best] + [s for s in accepted if s is not best]
+        cause = best["cause"] if needed else "confounded"
         gain = best["gain_pct"]
-        _, param, term = causes[cause]
+        _, param, term = causes[best["cause"]]
         value, stderr = fit.value[term], fit.se[term]
-        mine = [TERMS.index(k) for k in causes[cause][0]]
-        for other in accepted[1:]:
-            theirs = [TERMS.index(k) for k in causes[other["cause"]][0]]
-            if max(abs(fit.corr[a, b]) for a in mine for b in theirs) > cfg.confounded_corr:
-                cause = "confounded"
     check = replay_loop.spectral_check(loop, model, reference)
     d = LoopDiagnosis(
         cause=cause,

@@ -19,10 +19,15 @@ DOMAIN.md, "Simulation, discrepancy and extension". Needs ``fuzzy_fit`` (target
    contiguous time blocks; for each block the candidate's parameter comes from the
    identity on the other blocks, and the baseline and the extension are replayed
    over the block's windows. ``gain_pct = 100 (1 - SSE_ext / SSE_base)`` over all
-   held-out windows, its standard error from the spread over blocks. The cause is the
-   candidate with the largest gain, accepted only if the gain exceeds ``min_gain_pct``
-   and ``n_se`` standard errors; otherwise ``none``. Two accepted candidates whose
-   identity estimates correlate beyond ``confounded_corr`` give ``confounded``.
+   held-out windows, its standard error from the spread over blocks. A candidate is
+   accepted if the gain exceeds ``min_gain_pct`` and the one-sided critical value of
+   Student's t (the blocks less one degrees of freedom, level ``gain_alpha``) times its
+   standard error. Where two or more are accepted, each is also scored by what it adds
+   to the others (the joint extension against the one without it: a drop-one gain,
+   same test); the cause is the accepted candidate with the largest gain among those
+   that add, ``confounded`` where none adds to the others (each stands in for the
+   other), ``none`` where nothing is accepted. (Until session 14: a fixed 2 SE, and
+   ``confounded`` by the identity estimates' correlation.)
 
 The machinery (the replayed baseline, the candidate rigs, the held-out scoring, the
 spectral check) is :mod:`rollpipe.models.loop`; this stage checks its inputs, runs it
@@ -37,7 +42,7 @@ explain.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -56,6 +61,14 @@ COLUMNS = ("phi_replay_rad", "phi_window_rad", "window_error_deg")
 class DiscrepancyConfig:
     """Settings of the discrepancy loop (module doc)."""
 
+    #: keys of earlier versions, and what replaced them (the config error says so)
+    RENAMED: ClassVar[dict[str, str]] = {
+        "n_se": "gain_alpha (since session 14 the gain's test is Student's t over the "
+        "blocks at this one-sided level, e.g. 0.025)",
+        "confounded_corr": "nothing (since session 14 confounded is decided by drop-one "
+        "gains of jointly fitted candidates)",
+    }
+
     window_periods: float = option(
         4.0, lo=0.5, hi=100.0, doc="replay window length in dominant periods"
     )
@@ -68,9 +81,12 @@ class DiscrepancyConfig:
     min_gain_pct: float = option(
         5.0, lo=0.0, hi=100.0, doc="smallest held-out gain that accepts an extension [%]"
     )
-    n_se: float = option(2.0, lo=0.0, doc="gain must exceed this many of its standard errors")
-    confounded_corr: float = option(
-        0.9, lo=0.0, hi=1.0, doc="estimate correlation above which two causes are confounded"
+    gain_alpha: float = option(
+        0.025,
+        lo=0.0,
+        lo_open=True,
+        hi=0.5,
+        doc="one-sided level of the held-out gain's t test over the blocks",
     )
     iv_delay_s: float = option(
         0.15,
@@ -163,14 +179,25 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
             evidence += "; also tried " + ", ".join(
                 f"{o['cause']} {-o['gain_pct']:+.1f} %" for o in d.scored if o is not best
             )
+        added = [o for o in d.accepted if "added_gain_pct" in o]
+        if added:
+            evidence += "; drop-one (what each adds to the others) " + ", ".join(
+                f"{o['cause']} {o['added_gain_pct']:+.1f} +- {o['added_gain_se_pct']:.1f} %"
+                for o in added
+            )
         if d.cause == "confounded":
-            evidence = "confounded with " + d.accepted[1]["cause"] + "; " + evidence
+            evidence = (
+                "confounded with "
+                + d.accepted[1]["cause"]
+                + " (neither adds to the other); "
+                + evidence
+            )
     elif d.scored:
         s = d.scored[0]
         evidence = (
             f"none: best candidate {s['cause']} gains {s['gain_pct']:.1f} +- "
             f"{s['gain_se_pct']:.1f} % on held-out windows (needs > {cfg.min_gain_pct:g} % "
-            f"and {cfg.n_se:g} SE)"
+            f"and a one-sided t test over the blocks at {cfg.gain_alpha:g})"
         )
     elif fit is None:
         evidence = "none: the rig candidates could not be tested"

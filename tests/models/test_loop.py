@@ -37,3 +37,11 @@ def test_window_errors_add_up():
     b = Window(4, 11, phi[4:] - 0.2)
     assert np.isclose(a.sse(phi), 4 * 0.01) and np.isclose(a.rms_error(phi), 0.1)
     assert np.isclose(replay_sse([a, b], phi), 4 * 0.01 + 7 * 0.04)
+
+
+def test_critical_values_are_students_t_over_the_blocks():
+    from rollpipe.models.loop import critical_t
+
+    assert abs(critical_t(5, 0.025) - 2.776) < 1e-3  # 4 degrees of freedom
+    assert abs(critical_t(30, 0.05) - 1.699) < 1e-3
+    assert critical_t(1, 0.025) == float("inf")

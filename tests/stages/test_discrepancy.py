@@ -255,3 +255,25 @@ def test_with_the_default_estimator_the_damping_check_agrees_on_the_stable_run()
     assert check["agree"] is True and check["model"] < 0 and check["ml"] < 0, check
     assert truth["totals"]["damping_total_median"] < 0
     assert "likelihood check" in result.scalars["cause_evidence"]
+
+
+def test_a_candidate_that_gains_only_beside_another_is_not_named():
+    """Issue 13's baseline (docs/LOOP.md): a 30 ms skew on the wing-rock run made the
+    friction extension gain 13-33 % alone (the skew's error partly looks like a
+    dissipation), and the loop said ``confounded`` by the identity's correlation. Fitted
+    jointly, the bearing adds nothing to the skew, the skew adds most of the gain to the
+    bearing: the skew is named, with its value."""
+    from tools.validate_loop import Case, cases, spec_of
+
+    (case,) = [c for c in cases() if c == Case("wing rock", "time_skew", 0.030)]
+    (run,) = parse_spec(spec_of(case, 0), "test")
+    frame, meta, _ = simulate_run(run)
+    fitted, results = through_fuzzy_fit(frame, meta)
+    s = discrepancy.run(fitted, meta, discrepancy.DiscrepancyConfig(), after(**results)).scalars
+    assert s["cause"] == "time_skew", s["cause_evidence"]
+    assert abs(s["cause_value"] / 0.030 - 1) < 0.25, s["cause_value"]
+    scored = {c["cause"]: c for c in s["candidates"]}
+    assert "drop-one" in s["cause_evidence"]
+    assert scored["time_skew"]["added_passes"]
+    others = [c for c in s["candidates"] if "added_passes" in c and c["cause"] != "time_skew"]
+    assert others and not any(c["added_passes"] for c in others), others
