@@ -218,6 +218,10 @@ BAD_CONFIGS = {
         "stages:\n  fuzzy_fit:\n    auto_n_se: 2.0\n",
         ["stages.fuzzy_fit.auto_n_se", "no longer a key", "use auto_alpha"],
     ),
+    "renamed_gain_key": (
+        "stages:\n  discrepancy:\n    n_se: 2.0\n",
+        ["stages.discrepancy.n_se", "no longer a key", "use gain_alpha"],
+    ),
 }
 
 
