@@ -28,8 +28,12 @@ format: $(STAMP)
 	$(BIN)/ruff format rollpipe tests bench tools
 	$(BIN)/ruff check --fix rollpipe tests bench tools
 
+# two workers, one file each at a time (a file's cached chain runs stay in one worker),
+# one BLAS thread per worker (two workers x two threads thrash two cores)
+TEST_JOBS ?= 2
 test: lint
-	$(BIN)/python -m pytest
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadfile
 
 # the HTML report in a real browser: installs Debian's chromium (needs root) if absent,
 # then the report tests, the browser ones included (they skip where chromium is absent)
