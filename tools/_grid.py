@@ -74,6 +74,19 @@ def run_grid(
     return out
 
 
+def replace_section(out: Path, begin: str, end: str, text: str) -> None:
+    """Put ``text`` (which starts with ``begin`` and ends with ``end``) in place of the
+    section between those markers in ``out``, or append it; written atomically."""
+    old = out.read_text() if out.exists() else ""
+    if begin in old and end in old:
+        new = old[: old.index(begin)] + text + old[old.index(end) + len(end) + 1 :]
+    else:
+        new = old.rstrip("\n") + ("\n\n" if old else "") + text
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(new)
+    tmp.replace(out)
+
+
 def not_fitted(rows: list[dict], reason: Callable[[str], str]) -> str:
     """The rows whose ``status`` is not ``ok``, counted by ``reason(status)``: ``"n x
     reason; ..."`` (sorted by reason), or ``"none"``."""

@@ -322,14 +322,7 @@ def write(rows: list[dict], cells, out: Path, cmd: str) -> str:
 
     figure = out.with_name("validation_fuzzy.png")
     text = section(rows, cells, cmd, figure.name)
-    old = out.read_text() if out.exists() else ""
-    if BEGIN in old and END in old:
-        new = old[: old.index(BEGIN)] + text + old[old.index(END) + len(END) + 1 :]
-    else:
-        new = old.rstrip("\n") + ("\n\n" if old else "") + text
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(new)
-    tmp.replace(out)
+    _grid.replace_section(out, BEGIN, END, text)
     pd.DataFrame(rows).sort_values(["cell", "seed"]).to_csv(
         out.with_name("validation_fuzzy_runs.csv"), index=False
     )

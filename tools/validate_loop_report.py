@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tools import _grid
 from tools.validate_loop import outcome, within
 
 BEGIN = "<!-- validate_loop: begin (written by tools/validate_loop.py) -->"
@@ -114,14 +115,7 @@ def write(rows: list[dict], out: Path, cmd: str) -> str:
     import pandas as pd
 
     text = section(rows, cmd)
-    old = out.read_text() if out.exists() else ""
-    if BEGIN in old and END in old:
-        new = old[: old.index(BEGIN)] + text + old[old.index(END) + len(END) + 1 :]
-    else:
-        new = old.rstrip("\n") + ("\n\n" if old else "") + text
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(new)
-    tmp.replace(out)
+    _grid.replace_section(out, BEGIN, END, text)
     pd.DataFrame(rows).sort_values(["case", "truth_value", "seed"]).to_csv(
         out.with_name("validation_loop_runs.csv"), index=False
     )

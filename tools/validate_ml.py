@@ -406,6 +406,19 @@ def passes(s: dict) -> tuple[bool, bool]:
     return bool(d), bool(k)
 
 
+def kept_sections(old: str) -> str:
+    """The other tools' sections of docs/VALIDATION.md (the nonlinear grid's,
+    tools/validate_fuzzy_report.py, and the loop suite's, tools/validate_loop_report.py),
+    which part 1's report keeps below its own when it rewrites the file."""
+    from tools import validate_fuzzy_report, validate_loop_report
+
+    return "\n".join(
+        old[old.index(m.BEGIN) : old.index(m.END) + len(m.END)] + "\n"
+        for m in (validate_fuzzy_report, validate_loop_report)
+        if m.BEGIN in old and m.END in old
+    )
+
+
 def write_report(
     rows: list[dict],
     cells: list[Cell],
@@ -472,15 +485,7 @@ def write_report(
         "",
     ]
     text = "\n".join(lines) + "\n"
-    # the nonlinear grid's section (tools/validate_fuzzy_report.py) is kept below
-    from tools.validate_fuzzy_report import BEGIN, END
-
-    old = out.read_text() if out.exists() else ""
-    kept = (
-        old[old.index(BEGIN) : old.index(END) + len(END)] + "\n"
-        if BEGIN in old and END in old
-        else ""
-    )
+    kept = kept_sections(out.read_text() if out.exists() else "")
     tmp = out.with_suffix(".tmp")
     tmp.write_text(text.rstrip("\n") + "\n\n" + kept if kept else text)
     tmp.replace(out)
