@@ -60,6 +60,7 @@ from rollpipe.models.frequency_profile import (
 )
 from rollpipe.models.innovation_scoring import scoring
 from rollpipe.models.linear_ml import LinearRollML, RigConstants
+from rollpipe.physics.stats import ljung_box
 
 #: 1 % critical value of chi-square with one degree of freedom
 CHI2_1_99 = 6.635
@@ -134,12 +135,15 @@ def _line_start(line: tuple[float, float, float] | None) -> list[float]:
     return [math.log(w), math.log(zeta), math.log(rms), math.log(rms * math.sqrt(zeta * w))]
 
 
-def _two_poles(z1: NDArray) -> NDArray:
-    """An order-2 start from an order-1 optimum: the forcing's pole ``a`` and a second
-    real pole at ``10 a`` (``w_w = a sqrt 10``, ``zeta_w = 11 / (2 sqrt 10)``)."""
-    a = math.exp(z1[2])
+def two_poles(z1: NDArray, na: int = 2) -> NDArray:
+    """An order-2 start from an order-1 optimum whose forcing pole's log is ``z1[na]``
+    (``na`` model parameters before it): the pole ``a`` and a second real pole at ``10 a``
+    (``w_w = a sqrt 10``, ``zeta_w = 11 / (2 sqrt 10)``)."""
+    a = math.exp(z1[na])
     zeta = 11.0 / (2.0 * math.sqrt(10.0))
-    return np.concatenate([z1[:2], [math.log(a * math.sqrt(10.0)), math.log(zeta - 1.0)], z1[3:]])
+    return np.concatenate(
+        [z1[:na], [math.log(a * math.sqrt(10.0)), math.log(zeta - 1.0)], z1[na + 1 :]]
+    )
 
 
 def _exchange(z: NDArray) -> NDArray:
@@ -293,7 +297,7 @@ class CoulombFilterML:
         # a two-real-pole forcing, whose order-1 fits then erred 3.5 SE (docs/VALIDATION)
         if 2 in aux.fits_:
             th2 = aux.fits_[2].theta
-            starts2 = start(th2, 2, fc, cv) + [_two_poles(fit[0])]
+            starts2 = start(th2, 2, fc, cv) + [two_poles(fit[0])]
             if math.exp(th2[3]) < 1.0:  # the linear fit's forcing resonant: exchanged too
                 starts2 += start(th2, 2, fc, cv, exchanged=True)
             run2 = objective(2)
@@ -411,20 +415,9 @@ class CoulombFilterML:
         l10 = sv[:, 1] / l00
         l11 = np.sqrt(np.maximum(sv[:, 2] - l10 * l10, 1e-300))
         self.innovations_ = np.column_stack([v[:, 0] / l00, (v[:, 1] - l10 * v[:, 0] / l00) / l11])
-        ps = [stats.chi2.sf(self._ljung_box(self.innovations_[:, c], 20), 20) for c in range(2)]
+        ps = [stats.chi2.sf(ljung_box(self.innovations_[:, c], 20), 20) for c in range(2)]
         self.whiteness_p_ = float(min(1.0, 2.0 * min(ps)))
         return self
-
-    @staticmethod
-    def _ljung_box(x: NDArray, lags: int) -> float:
-        x = x - x.mean()
-        n = x.size
-        c0 = float(x @ x)
-        q = 0.0
-        for k in range(1, lags + 1):
-            r = float(x[k:] @ x[:-k]) / c0
-            q += r * r / (n - k)
-        return n * (n + 2) * q
 
     @staticmethod
     def _generic_start(order: int, rig, dt, a, b, line) -> NDArray:

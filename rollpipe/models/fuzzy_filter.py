@@ -48,14 +48,15 @@ from rollpipe.models._coulomb_kernel import _kernel
 from rollpipe.models.balance_line import vibration_line
 from rollpipe.models.coulomb_filter import (
     CHI2_1_99,
-    CoulombFilterML,
     _line_start,
     discretise,
     state_space,
+    two_poles,
 )
 from rollpipe.models.innovation_scoring import scoring
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.replay import TabulatedAero
+from rollpipe.physics.stats import ljung_box
 
 #: the correction's scales (parameters are dK / K_scale, dD / D_SCALE, c0 / c0_scale)
 D_SCALE = 0.05
@@ -196,8 +197,8 @@ class FuzzyFilterML:
             else (lambda z: float(z[0]) * k_scale)
         )
         if 2 in orders:
-            z2 = _two_poles(fits[1][0], na)
-            fit2 = _fit(objective(2, y), z2, _two_poles(z1, na), _noise(na, 2))
+            z2 = two_poles(fits[1][0], na)
+            fit2 = _fit(objective(2, y), z2, two_poles(z1, na), _noise(na, 2))
             self.order_lr_ = 2.0 * (fits[1][1] - fit2[1])
             k1 = self.table_stiffness_ + k_of(fits[1][0])
             k2 = self.table_stiffness_ + k_of(fit2[0])
@@ -230,7 +231,7 @@ class FuzzyFilterML:
         l10 = sv[:, 1] / l00
         l11 = np.sqrt(np.maximum(sv[:, 2] - l10 * l10, 1e-300))
         inn = np.column_stack([v[:, 0] / l00, (v[:, 1] - l10 * v[:, 0] / l00) / l11])
-        ps = [stats.chi2.sf(CoulombFilterML._ljung_box(inn[:, c], 20), 20) for c in range(2)]
+        ps = [stats.chi2.sf(ljung_box(inn[:, c], 20), 20) for c in range(2)]
         self.whiteness_p_ = float(min(1.0, 2.0 * min(ps)))
         self.innovations_ = inn
         return self
@@ -376,15 +377,6 @@ def _interp(aero: TabulatedAero, tab: NDArray, pts: NDArray) -> NDArray:
     hi = [aero.phi_grid[-1], aero.p_grid[-1]]
     f = RegularGridInterpolator((aero.phi_grid, aero.p_grid), tab, method="linear")
     return f(np.clip(pts, lo, hi))
-
-
-def _two_poles(z1: NDArray, na: int = 3) -> NDArray:
-    """Order 2 from order 1: the forcing's pole ``a`` and a second at ``10 a``."""
-    a = math.exp(z1[na])
-    zeta = 11.0 / (2.0 * math.sqrt(10.0))
-    return np.concatenate(
-        [z1[:na], [math.log(a * math.sqrt(10.0)), math.log(zeta - 1.0)], z1[na + 1 :]]
-    )
 
 
 def _initial_covariance(A: NDArray, Qc: NDArray, r1: float, var_dp: float) -> NDArray:

@@ -279,3 +279,17 @@ def r2_score(y: ArrayLike, pred: ArrayLike, weight: ArrayLike | None = None) -> 
     mean = float(np.sum(w * yv) / np.sum(w))
     ss = float(np.sum(w * (yv - mean) ** 2))
     return 1.0 - float(np.sum(w * (yv - pv) ** 2)) / ss if ss > 0 else float("nan")
+
+
+def ljung_box(x: ArrayLike, lags: int) -> float:
+    """Ljung-Box portmanteau statistic of ``x`` over ``lags`` lags (chi-square with
+    ``lags`` degrees of freedom for white noise): ``n (n + 2) sum r_k^2 / (n - k)``."""
+    x = np.asarray(x, dtype=float)
+    x = x - x.mean()
+    n = x.size
+    c0 = float(x @ x)
+    q = 0.0
+    for k in range(1, lags + 1):
+        r = float(x[k:] @ x[:-k]) / c0
+        q += r * r / (n - k)
+    return n * (n + 2) * q

@@ -25,3 +25,19 @@ def test_r2_score_is_nan_for_a_constant_target():
     y = np.full(10, 2.0)
     assert np.isnan(r2_score(y, y + 1.0))
     assert np.isnan(r2_score(y, y, np.ones(10)))
+
+
+def test_ljung_box_has_its_size_on_white_noise_and_rejects_an_ar1():
+    from scipy import stats as sps
+
+    from rollpipe.physics.stats import ljung_box
+
+    rng = np.random.default_rng(11)
+    p = np.array([sps.chi2.sf(ljung_box(rng.standard_normal(2000), 20), 20) for _ in range(400)])
+    # p <= 0.05 on 5 % of 400 (binomial sd 4.4): 2.5 sd either side
+    assert 9 <= np.count_nonzero(p <= 0.05) <= 31
+    e = rng.standard_normal(2000)
+    ar = np.zeros_like(e)
+    for k in range(1, e.size):
+        ar[k] = 0.2 * ar[k - 1] + e[k]
+    assert sps.chi2.sf(ljung_box(ar, 20), 20) < 1e-6
