@@ -211,10 +211,13 @@ class ReplayLoop:
         starts = [self.starts[i] for i in which]
         return replay_windows(aero, rig, self.t, self.phi, self.p, starts, self.length)
 
-    def skew_aero(self, tau: float) -> TabulatedAero:
-        """The model refitted (same nodes) on the balance moved back by ``tau`` [s]."""
+    def skew_aero(self, tau: float, use: np.ndarray | None = None) -> TabulatedAero:
+        """The model refitted (same nodes) on the balance moved back by ``tau`` [s], on
+        the kept points within ``use`` (default all: a held-out block's fold passes its
+        training blocks, so the refit never sees the block it is scored on)."""
         shifted = np.interp(self.t + tau, self.t, self.y)
-        refit = fit_fixed(self.x[self.kept], shifted[self.kept], self.names, self.nodes)
+        train = self.kept if use is None else self.kept & np.asarray(use, dtype=bool)
+        refit = fit_fixed(self.x[train], shifted[train], self.names, self.nodes)
         return self.tabulate(refit)
 
     def fold_models(self, b: int) -> tuple[Any, Any]:
@@ -238,17 +241,22 @@ class ReplayLoop:
         widths = model.local_cell_widths(x)
         return float(np.median(directional_derivative(model, x, damp_dir, widths)))
 
-    def extension(self, cause: str, value: Mapping[str, float]) -> tuple[TabulatedAero, RigParams]:
+    def extension(
+        self, cause: str, value: Mapping[str, float], use: np.ndarray | None = None
+    ) -> tuple[TabulatedAero, RigParams]:
         """The baseline extended by a rig cause with the identity estimates ``value``."""
-        return self.joint_extension((cause,), value)
+        return self.joint_extension((cause,), value, use)
 
     def joint_extension(
-        self, causes: Sequence[str], value: Mapping[str, float]
+        self,
+        causes: Sequence[str],
+        value: Mapping[str, float],
+        use: np.ndarray | None = None,
     ) -> tuple[TabulatedAero, RigParams]:
         """The baseline extended by every rig cause in ``causes`` at once (the identity
-        estimates ``value`` are joint already): the skew's refit, the inertia ratio and the
-        friction torque composed; no cause gives the baseline."""
-        aero = self.skew_aero(value["skew"]) if "time_skew" in causes else self.base_aero
+        estimates ``value`` are joint already): the skew's refit (on the points ``use``),
+        the inertia ratio and the friction torque composed; no cause gives the baseline."""
+        aero = self.skew_aero(value["skew"], use) if "time_skew" in causes else self.base_aero
         rig = self.base_rig
         if "bearing_friction" in causes:
             rig = candidate_rig(self.meta, "bearing_friction", value, self.cn)
@@ -340,8 +348,9 @@ def heldout_rig_gain(loop: ReplayLoop, cause: str) -> tuple[dict[str, Any], Held
     """A rig candidate: parameter from the identity on the other blocks, same baseline."""
 
     def fold(b: int, which: list[int]) -> tuple[float, list[Window], list[Window]]:
-        fit = loop.identity(use=loop.labels != b)
-        aero, rig = loop.extension(cause, fit.value)
+        train = loop.labels != b
+        fit = loop.identity(use=train)
+        aero, rig = loop.extension(cause, fit.value, train)
         base = [loop.base_windows[i] for i in which]
         return fit.value[CAUSES[cause][2]], base, loop.windows(aero, rig, which)
 
@@ -359,9 +368,10 @@ def heldout_added_gain(
     both = (*others, cause)
 
     def fold(b: int, which: list[int]) -> tuple[float, list[Window], list[Window]]:
-        fit = loop.identity(use=loop.labels != b)
-        base = loop.windows(*loop.joint_extension(others, fit.value), which)
-        ext = loop.windows(*loop.joint_extension(both, fit.value), which)
+        train = loop.labels != b
+        fit = loop.identity(use=train)
+        base = loop.windows(*loop.joint_extension(others, fit.value, train), which)
+        ext = loop.windows(*loop.joint_extension(both, fit.value, train), which)
         return fit.value[CAUSES[cause][2]], base, ext
 
     return heldout_score(loop, cause, fold)

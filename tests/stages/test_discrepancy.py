@@ -277,3 +277,30 @@ def test_a_candidate_that_gains_only_beside_another_is_not_named():
     assert scored["time_skew"]["added_passes"]
     others = [c for c in s["candidates"] if "added_passes" in c and c["cause"] != "time_skew"]
     assert others and not any(c["added_passes"] for c in others), others
+
+
+def test_the_skew_refit_of_a_fold_never_sees_its_block(monkeypatch):
+    """Issue 13: held-out scoring that is held out. The skew candidate's model is
+    refitted on the balance moved by the skew; in the fold that scores block b the refit
+    gets the other blocks' points only."""
+    from rollpipe.models import loop as replay_loop
+
+    frame, meta, _, up = _chain("hid_skew")
+    fz = up.get(FittedFuzzy)
+    cfg = discrepancy.DiscrepancyConfig()
+    loop = replay_loop.ReplayLoop(
+        frame, meta, cfg, fz.model_for(frame), fz.kept(frame), fz.nodes, 0.0
+    )
+    seen = []
+    real = loop.skew_aero
+
+    def spy(tau, use=None):
+        seen.append(None if use is None else np.asarray(use).copy())
+        return real(tau, use)
+
+    monkeypatch.setattr(loop, "skew_aero", spy)
+    score, _ = replay_loop.heldout_rig_gain(loop, "time_skew")
+    assert len(seen) == len(score["block_gains_pct"]) == cfg.n_blocks
+    for b, use in enumerate(seen):
+        assert use is not None and not use[loop.labels == b].any() and use[loop.labels != b].all()
+    assert score["gain_pct"] > 50  # still the skew's gain, now honestly held out
