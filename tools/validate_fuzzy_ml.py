@@ -334,7 +334,7 @@ def one(task: tuple[Cell, int]) -> dict:
     motion = fuzzy_fit.motion_test(frame, fuzzy_fit.FuzzyFitConfig())
     row.update(env_cv=motion.cv, env_p=motion.p, env_f0_hz=motion.f0_hz)
     row["deterministic"] = motion.deterministic
-    use_ml = ok and not motion.deterministic and significant(s, AUTO_ALPHA)
+    use_ml = fuzzy_fit.auto_takes_ml(ok, motion, s, AUTO_ALPHA)
     row["auto"] = "ml" if use_ml else "lstsq"
     row["K_auto"] = row["K"] if use_ml else k_ls
     row["D_auto"] = row["D"] if use_ml else d_ls
@@ -342,11 +342,12 @@ def one(task: tuple[Cell, int]) -> dict:
     row.update(_local(run, frame, meta, bearing, rig, tg, ls_table, row.get("stick")))
     # the default (session 12): auto with the local correction, by the stage's test
     loc_test = {"fuzzy_ml_wald_p": row.get("loc_wald_p", math.nan)}
-    use_loc = row.get("loc_status") == "ok" and significant(loc_test, AUTO_ALPHA)
+    loc_ok = row.get("loc_status") == "ok"
     # the session-13 default (no gate), for the record
-    row["loc_K_wald"] = row["loc_K"] if use_loc else k_ls
-    row["loc_D_wald"] = row["loc_D"] if use_loc else d_ls
-    use_loc = use_loc and not motion.deterministic
+    use_wald = loc_ok and significant(loc_test, AUTO_ALPHA)
+    row["loc_K_wald"] = row["loc_K"] if use_wald else k_ls
+    row["loc_D_wald"] = row["loc_D"] if use_wald else d_ls
+    use_loc = fuzzy_fit.auto_takes_ml(loc_ok, motion, loc_test, AUTO_ALPHA)
     row["loc_auto"] = "ml" if use_loc else "lstsq"
     row["loc_K_auto"] = row["loc_K"] if use_loc else k_ls
     row["loc_D_auto"] = row["loc_D"] if use_loc else d_ls

@@ -68,10 +68,9 @@ def clean_lines(rows: list[dict]) -> tuple[list[str], int, int]:
     ]
     for (run_type,), grp in sorted(_group(clean, "run_type").items()):
         c = Counter(outcome(r) for r in grp)
-        named = sum(v for k, v in c.items() if k == "wrong")
         other = {k: v for k, v in c.items() if k not in ("none", "wrong")}
         lines.append(
-            f"| {run_type} | {len(grp)} | {c['none']} | {named} |"
+            f"| {run_type} | {len(grp)} | {c['none']} | {c['wrong']} |"
             f" {', '.join(f'{k} {v}' for k, v in sorted(other.items())) or '-'} |"
             f" {sum(r.get('estimator') == 'ml' for r in grp)} |"
         )

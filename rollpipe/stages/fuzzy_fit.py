@@ -62,7 +62,7 @@ import numpy as np
 import pandas as pd
 
 from rollpipe.columns import STATE_INPUTS
-from rollpipe.models.determinism import envelope_test
+from rollpipe.models.determinism import Determinism, envelope_test
 from rollpipe.models.fuzzy import FuzzyModel
 from rollpipe.models.fuzzy_fitting import (
     check_nodes,
@@ -212,8 +212,7 @@ def run(
         if cfg.estimator == "ml":
             take = corrected is not None
         else:
-            take = corrected is not None and not motion.deterministic
-            take = take and significant(extra, cfg.auto_alpha)
+            take = auto_takes_ml(corrected is not None, motion, extra, cfg.auto_alpha)
             extra["fuzzy_auto_reason"] = _reason(corrected, motion, take, extra)
         if take:
             # the fit scores of the model now in use (the held-out ones stay the
@@ -265,6 +264,15 @@ def motion_test(frame: pd.DataFrame, cfg: FuzzyFitConfig):  # noqa: ANN202
         alpha=cfg.auto_deterministic_alpha,
         max_cv=cfg.auto_deterministic_max_cv,
     )
+
+
+def auto_takes_ml(
+    computed: bool, motion: Determinism, scalars: Mapping[str, Any], alpha: float
+) -> bool:
+    """``auto``'s rule: ml where the correction was computed and used (``computed``), the
+    motion is not deterministic (``motion``: :func:`motion_test`), and the Wald test of
+    the correction in ``scalars`` rejects at ``alpha``; least squares elsewhere."""
+    return computed and not motion.deterministic and significant(scalars, alpha)
 
 
 def _reason(corrected, motion, take: bool, extra: Mapping[str, Any]) -> str:  # noqa: ANN001
