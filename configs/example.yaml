@@ -185,13 +185,18 @@ stages:
     # windows restarted from the measured state and over the whole run; test the rig
     # candidates (bearing friction, inertia error, balance-encoder skew) on the
     # balance-vs-inertia identity; extend the rig (or refit on the shifted balance)
-    # and keep the extension only if it cuts the replay error on held-out blocks.
+    # and keep the extension only if it scores better on held-out blocks: the window
+    # replay's error on deterministic motion, the filter's innovations likelihood where
+    # turbulence drives it.
     window_periods: 4.0          # replay window in dominant periods
     min_window_s: 1.0            #   but at least this long
     n_blocks: 5                  # held-out time blocks for the gain
     cutoff_factor: 3.0           # identity low-pass corner in dominant frequencies
     t_min: 4.0                   # identity t-statistic that makes a rig term a candidate
-    min_gain_pct: 5.0            # least held-out gain that accepts an extension
+    score: auto                  # replay | innovations | auto (replay where the envelope
+                                 #   test calls the motion deterministic, else innovations)
+    min_gain_pct: 5.0            # least held-out replay gain that accepts an extension
+    min_gain_nats: 10.0          # least held-out log-likelihood gain (innovations score)
     gain_alpha: 0.025            #   and beyond Student's t over the blocks at this
                                  #   one-sided level; two or more accepted: each must add
                                  #   to the others (drop-one), else confounded

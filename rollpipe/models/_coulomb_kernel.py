@@ -5,7 +5,8 @@ The same kernel carries a tabulated nonlinear aerodynamic moment ``T(phi, p)`` f
 :mod:`rollpipe.models.fuzzy_filter` (the extended Kalman filter of issue 12): a third
 operator in the split step, ``p += h ga (T + c0)`` with its Jacobian on the covariance,
 and ``T + c0`` with its gradient in the balance's prediction. ``ga = 0`` (:data:`NO_AERO`)
-is the linear filter, to the bit.
+is the linear filter, to the bit. A sample whose encoder or balance reads NaN is
+predicted through without an update or a likelihood term (the loop's held-out folds).
 """
 
 from __future__ import annotations
@@ -133,6 +134,15 @@ def _filter_py(  # pragma: no cover - compiled by numba (see _kernel)
             return 1e300
         v0 = y1[k] - m0
         v1 = y2[k] - m1
+        if not (v0 == v0 and v1 == v1):
+            # a missing sample (NaN): predict through it, no update, no likelihood term;
+            # unit covariances and zero innovations leave the scoring's sums untouched
+            out_v[k, 0] = 0.0
+            out_v[k, 1] = 0.0
+            out_s[k, 0] = 1.0
+            out_s[k, 1] = 0.0
+            out_s[k, 2] = 1.0
+            continue
         i00 = s11 / det
         i01 = -s01 / det
         i11 = s00 / det

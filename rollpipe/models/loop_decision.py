@@ -17,6 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rollpipe.models import loop as replay_loop
+from rollpipe.models.determinism import envelope_test
+from rollpipe.models.loop_innovations import InnovationLoop
 from rollpipe.models.replay import replay_run
 from rollpipe.physics.identity import IdentityFit
 from rollpipe.physics.motion import second_half_summary
@@ -42,6 +44,7 @@ class LoopDiagnosis:
     estimators: dict[str, Any] | None
     spectral: dict[str, Any]  #: the spectral check ({} where not applicable)
     rest_fraction: float  #: fraction of the run with the bearing at rest (|p| < 0.5 deg/s)
+    score: str  #: how candidates were scored: ``replay`` or ``innovations``
     window_error_deg: list[float]  #: baseline window replay RMS errors [deg]
     measured: dict[str, float]  #: second-half swing summary of the measured roll
     baseline: dict[str, float]  #: ... of the baseline's whole-run replay
@@ -81,7 +84,7 @@ def diagnose_run(
         Classify's damping of a stationary stable run (its maximum likelihood's, and the
         spectrum's), for the damping check.
     cfg : DiscrepancyConfig
-        ``t_min``, ``min_gain_pct``, ``gain_alpha``.
+        ``t_min``, ``score``, ``min_gain_pct``, ``min_gain_nats``, ``gain_alpha``.
     """
     # 1. show: baseline windows and the whole run
     err = np.full(loop.t.size, np.nan)
@@ -107,16 +110,30 @@ def diagnose_run(
     candidates = [
         c for c in causes if fit is not None and replay_loop.significant(fit, c, cfg.t_min)
     ]
-    # 3.-4. extend and score each candidate on held-out blocks
-    results = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
-    replays = {score["cause"]: replay for score, replay in results}
-    scored = [score for score, _ in results]
+    # 3.-4. extend and score each candidate on held-out blocks: the replay where the
+    # motion is deterministic, the filter's innovations where turbulence drives it
+    motion = envelope_test(loop.t, loop.phi)
+    kind = cfg.score
+    if kind == "auto":
+        kind = "replay" if motion.deterministic else "innovations"
+    inn = InnovationLoop(loop) if kind == "innovations" and candidates else None
+    replays: dict[str, Any] = {}
+    if inn is not None:
+        scored = [inn.gain(c) for c in candidates]
+    else:
+        results = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
+        replays = {score["cause"]: replay for score, replay in results}
+        scored = [{**score, "score": "replay"} for score, _ in results]
     scored.sort(key=lambda s: s["gain_pct"], reverse=True)
 
     def passes(s: dict[str, Any]) -> bool:
         # a mean over the blocks: Student's t with their number less one (issue 13)
         crit = replay_loop.critical_t(len(s["block_gains_pct"]), cfg.gain_alpha)
-        return s["gain_pct"] > cfg.min_gain_pct and s["gain_pct"] > crit * s["gain_se_pct"]
+        if s["gain_pct"] <= crit * s["gain_se_pct"]:
+            return False
+        if s.get("score") == "innovations":
+            return s["gain_nats"] > cfg.min_gain_nats
+        return s["gain_pct"] > cfg.min_gain_pct
 
     accepted = [s for s in scored if passes(s)]
     # drop-one: what each accepted candidate adds to the others, fitted jointly; an
@@ -126,9 +143,15 @@ def diagnose_run(
         names = [s["cause"] for s in accepted]
         for s in accepted:
             others = [n for n in names if n != s["cause"]]
-            added, _ = replay_loop.heldout_added_gain(loop, s["cause"], others)
+            if inn is not None:
+                added = inn.gain(s["cause"], others)
+            else:
+                added, _ = replay_loop.heldout_added_gain(loop, s["cause"], others)
+                added["score"] = "replay"
             s["added_gain_pct"] = added["gain_pct"]
             s["added_gain_se_pct"] = added["gain_se_pct"]
+            if "gain_nats" in added:
+                s["added_gain_nats"] = added["gain_nats"]
             s["added_passes"] = passes(added)
         needed = [s for s in accepted if s["added_passes"]]
     estimators = None
@@ -164,6 +187,7 @@ def diagnose_run(
         estimators=estimators,
         spectral=check,
         rest_fraction=float(np.mean(np.abs(loop.p) < np.deg2rad(0.5))),
+        score=kind,
         window_error_deg=win_err,
         measured=measured,
         baseline=simulated,
@@ -178,9 +202,10 @@ def diagnose_run(
         aero, rig = loop.extension(accepted[0]["cause"], fit.value)
         d.phi_extended_rad = replay_run(aero, rig, loop.t, loop.phi[0], loop.p[0])
         d.extended = second_half_summary(loop.t, np.rad2deg(d.phi_extended_rad))
-        held = replays[accepted[0]["cause"]]
-        d.phi_heldout_base_rad = _column(loop.t.size, held.base)
-        d.phi_heldout_ext_rad = _column(loop.t.size, held.ext)
+        held = replays.get(accepted[0]["cause"])
+        if held is not None:  # the replay score's windows (plot data)
+            d.phi_heldout_base_rad = _column(loop.t.size, held.base)
+            d.phi_heldout_ext_rad = _column(loop.t.size, held.ext)
     return d
 
 

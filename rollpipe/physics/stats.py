@@ -225,6 +225,18 @@ def mad_scale(x: ArrayLike) -> float:
     return MAD_TO_SD * float(np.median(np.abs(v - np.median(v))))
 
 
+def despike(x: np.ndarray, width: int = 7, z: float = 8.0) -> np.ndarray:
+    """Replace isolated spikes (robust z above ``z`` against a running median) by it."""
+    from scipy.ndimage import median_filter
+
+    med = median_filter(x, size=width, mode="nearest")
+    dev = x - med
+    mad = mad_scale(dev)
+    if mad <= 0:
+        return x
+    return np.where(np.abs(dev) > z * mad, med, x)
+
+
 def huber_fit(
     design: ArrayLike, y: ArrayLike, c: float = 1.345, n_iter: int = 20
 ) -> tuple[NDArray, NDArray, NDArray]:

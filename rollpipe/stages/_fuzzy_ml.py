@@ -32,7 +32,7 @@ from rollpipe.models.fuzzy_filter import FuzzyFilterML, _interp
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.local_correction import LocalCorrection
 from rollpipe.models.replay import TabulatedAero
-from rollpipe.stages._stationary_ml import despike
+from rollpipe.physics.stats import despike
 from rollpipe.stages.handoffs import BearingTorque
 
 META_KEYS = ("ixx_kgm2", "qbar_pa", "area_m2", "span_m", "velocity_mps", "theta_deg")

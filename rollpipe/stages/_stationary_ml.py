@@ -38,11 +38,10 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy.ndimage import median_filter
 
 from rollpipe.models.coulomb_filter import CoulombFilterML
 from rollpipe.models.linear_ml import RigConstants
-from rollpipe.physics.stats import mad_scale
+from rollpipe.physics.stats import despike
 from rollpipe.stages.handoffs import BearingTorque
 
 #: innovations whiteness p-value below which a fit is withheld as a misfit (decided
@@ -71,16 +70,6 @@ NAN_SCALARS = {
     "ml_binding_gap": math.nan,
     "ml_stiffness_log_se": math.nan,
 }
-
-
-def despike(x: np.ndarray, width: int = 7, z: float = 8.0) -> np.ndarray:
-    """Replace isolated spikes (robust z above ``z`` against a running median) by it."""
-    med = median_filter(x, size=width, mode="nearest")
-    dev = x - med
-    mad = mad_scale(dev)
-    if mad <= 0:
-        return x
-    return np.where(np.abs(dev) > z * mad, med, x)
 
 
 def stationary_ml(

@@ -78,8 +78,24 @@ class DiscrepancyConfig:
         3.0, lo=1.0, hi=50.0, doc="identity low-pass corner in dominant frequencies"
     )
     t_min: float = option(4.0, lo=0.0, doc="identity t-statistic for a rig term to be a candidate")
+    score: str = option(
+        "auto",
+        choices=("auto", "replay", "innovations"),
+        doc="held-out score of the candidates: window replays, the filter's innovations "
+        "likelihood, or auto (replay where the envelope test calls the motion "
+        "deterministic, innovations elsewhere)",
+    )
     min_gain_pct: float = option(
-        5.0, lo=0.0, hi=100.0, doc="smallest held-out gain that accepts an extension [%]"
+        5.0,
+        lo=0.0,
+        hi=100.0,
+        doc="smallest held-out replay gain that accepts an extension [%] (replay score)",
+    )
+    min_gain_nats: float = option(
+        10.0,
+        lo=0.0,
+        doc="smallest held-out log-likelihood gain that accepts an extension [nats] "
+        "(innovations score)",
     )
     gain_alpha: float = option(
         0.025,
@@ -146,6 +162,7 @@ def run(
         "identity_se": fit.se if fit else None,
         "identity_t": fit.t_stat if fit else None,
         "identity_r2": fit.r2 if fit else None,
+        "loop_score": d.score,
         "replay_window_s": d.window_s,
         "replay_window_error_deg": d.window_error_deg,
         "replay_measured": d.measured,
@@ -155,8 +172,9 @@ def run(
     if d.phi_extended_rad is not None:
         out["phi_replay_ext_rad"] = d.phi_extended_rad
         # plot data: the held-out window replays the gain was computed on
-        out["phi_heldout_base_rad"] = d.phi_heldout_base_rad
-        out["phi_heldout_ext_rad"] = d.phi_heldout_ext_rad
+        if d.phi_heldout_ext_rad is not None:
+            out["phi_heldout_base_rad"] = d.phi_heldout_base_rad
+            out["phi_heldout_ext_rad"] = d.phi_heldout_ext_rad
         scalars["replay_extended"] = d.extended
     return StageResult(out, scalars, [])
 
@@ -171,18 +189,28 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
     )
     if d.accepted:
         best = d.accepted[0]
-        evidence = (
-            f"{best['cause']}: {d.parameter} = {d.value:.4g} +- {d.stderr:.2g}; held-out replay "
-            f"error {-d.gain_pct:+.1f} % (+- {best['gain_se_pct']:.1f}) over {d.n_windows} windows"
+        evidence = f"{best['cause']}: {d.parameter} = {d.value:.4g} +- {d.stderr:.2g}; " + (
+            _gain_words(best)
+            if d.score == "innovations"
+            else f"held-out replay error {-d.gain_pct:+.1f} % (+- {best['gain_se_pct']:.1f}) "
+            f"over {d.n_windows} windows"
         )
         if len(d.scored) > 1:
             evidence += "; also tried " + ", ".join(
-                f"{o['cause']} {-o['gain_pct']:+.1f} %" for o in d.scored if o is not best
+                f"{o['cause']} "
+                + (
+                    f"{o['gain_nats']:+.1f} nats"
+                    if d.score == "innovations"
+                    else f"{-o['gain_pct']:+.1f} %"
+                )
+                for o in d.scored
+                if o is not best
             )
         added = [o for o in d.accepted if "added_gain_pct" in o]
         if added:
             evidence += "; drop-one (what each adds to the others) " + ", ".join(
                 f"{o['cause']} {o['added_gain_pct']:+.1f} +- {o['added_gain_se_pct']:.1f} %"
+                + (f" ({o['added_gain_nats']:+.1f} nats)" if "added_gain_nats" in o else "")
                 for o in added
             )
         if d.cause == "confounded":
@@ -195,10 +223,16 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
     elif d.scored:
         s = d.scored[0]
         evidence = (
-            f"none: best candidate {s['cause']} gains {s['gain_pct']:.1f} +- "
-            f"{s['gain_se_pct']:.1f} % on held-out windows (needs > {cfg.min_gain_pct:g} % "
-            f"and a one-sided t test over the blocks at {cfg.gain_alpha:g})"
-        )
+            (
+                f"none: best candidate {s['cause']}: {_gain_words(s)} (needs > "
+                f"{cfg.min_gain_nats:g} nats"
+            )
+            if d.score == "innovations"
+            else (
+                f"none: best candidate {s['cause']} gains {s['gain_pct']:.1f} +- "
+                f"{s['gain_se_pct']:.1f} % on held-out windows (needs > {cfg.min_gain_pct:g} %"
+            )
+        ) + f" and a one-sided t test over the blocks at {cfg.gain_alpha:g})"
     elif fit is None:
         evidence = "none: the rig candidates could not be tested"
     else:
@@ -226,6 +260,15 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
     if d.extended is not None:
         evidence += f" ({d.extended['amplitude_deg']:.1f} extended)"
     return evidence
+
+
+def _gain_words(s: dict[str, Any]) -> str:
+    """An innovations score in words: the held-out log-likelihood gained and the cut in
+    the innovations' generalised standard deviation (models.innovation_gain)."""
+    return (
+        f"held-out innovations log-likelihood {s['gain_nats']:+.1f} nats (generalised "
+        f"innovation sd {-s['gain_pct']:+.2f} % +- {s['gain_se_pct']:.2f})"
+    )
 
 
 SPEC = StageSpec(

@@ -1,0 +1,235 @@
+"""Held-out innovations likelihood: the loop's score where turbulence drives the motion.
+
+A replay from the measured state cannot score a turbulence-driven run: the forcing it
+cannot reproduce is most of the motion, and a model damped too little replays the
+amplitude best (docs/LOOP.md). The state-space model's one-step predictions can: the
+extended Kalman filter of :mod:`rollpipe.models.fuzzy_filter` (the tabulated model, a
+uniform stiffness/damping/trim correction, a Gauss-Markov forcing of order 1, encoder and
+balance noises, the balance's line) in the rig of a candidate. Its innovations
+log-likelihood on a block of samples is the log predictive density of the block under the
+model, the proper score of the motion the model claims to explain; the bearing, the
+inertia and the skew enter through the rig's equation of motion (the balance reads the
+aerodynamic moment, the encoder the motion it drives), so the score sees what the
+balance-vs-inertia identity sees, through the whole model.
+
+Held out: for block ``b`` the model's free parameters (the correction and the noises) are
+fitted on the other blocks only, the filter predicting through block ``b`` without an
+update (its samples NaN; the kernel's missing samples) where ``b`` is inside the record,
+and the record cut where ``b`` is at an end; the table is refitted on the other blocks'
+points by the caller. The fitted filter then runs over the whole record and the
+block's one-step terms are summed: ``nll_b = sum 0.5 (log det S_k + v_k' S_k^-1 v_k)``.
+Each fit starts from the all-data fit of the baseline (a warm start; the benchmark
+measures what it saves against the cold start of :meth:`FuzzyFilterML._start`).
+
+The gain of an extension over block ``b`` is given as a percentage like the replay's:
+``100 (1 - exp(-(nll_base - nll_ext) / n_b))``, the cut in the geometric mean over
+samples of ``det(S)^(1/2)`` at equal standardised fit, i.e. the innovations' generalised
+standard deviation per channel (2 channels).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rollpipe.models._coulomb_kernel import _kernel
+from rollpipe.models.balance_line import vibration_line
+from rollpipe.models.coulomb_filter import discretise
+from rollpipe.models.fuzzy_filter import (
+    D_SCALE,
+    FuzzyFilterML,
+    _initial_covariance,
+    _interp,
+    gradient_tables,
+)
+from rollpipe.models.innovation_scoring import scoring
+from rollpipe.models.linear_ml import RigConstants
+from rollpipe.models.replay import TabulatedAero
+
+#: the correction's parameters (dK, dD, c0) in ``z``
+NA = 3
+
+
+@dataclass(frozen=True)
+class FilterModel:
+    """One candidate's filter model: the table, the rig and the balance it reads.
+
+    ``rig.alpha = qbar S b / I`` [1/s^2] with the candidate's inertia; ``fc`` the
+    bearing's Coulomb deceleration [rad/s^2], ``cv`` its viscous rate [1/s]; ``balance``
+    the balance coefficient (moved back by a skew candidate's delay, :func:`shifted`);
+    ``jacobian`` the per-sample nll the move adds back (:func:`shifted`)."""
+
+    aero: TabulatedAero
+    rig: RigConstants
+    fc: float
+    cv: float
+    balance: NDArray
+    jacobian: float = 0.0
+
+
+def shifted(time_s: NDArray, balance: NDArray, tau: float) -> tuple[NDArray, float]:
+    """The balance moved back by ``tau`` [s] (linear interpolation) and the per-sample
+    negative log-Jacobian of the move, ``-log max(f, 1 - f)`` with ``f`` the fraction of a
+    sample in ``tau``.
+
+    The likelihood of the moved balance is not the likelihood of the data: the
+    interpolation averages neighbouring samples and so shrinks the balance's noise (by
+    ``(1-f)^2 + f^2``, to half at ``f = 1/2``), which a filter reads as a better fit; on a
+    driven run with no skew a 2 ms candidate gained 27 % that way. The data's density is
+    the moved data's times the Jacobian of the map, a banded Toeplitz operator ``(1 - f) +
+    f e^{i w}`` whose log-determinant per sample is (Szego; Jensen's formula)
+    ``log max(f, 1 - f)``; the integer part of the move is a permutation."""
+    t = np.asarray(time_s, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    frac = abs(tau) / dt - math.floor(abs(tau) / dt)
+    moved = np.interp(t + tau, t, np.asarray(balance, dtype=float))
+    return moved, -math.log(max(frac, 1.0 - frac))
+
+
+class InnovationScore:
+    """The filter's held-out negative log-likelihood of a record (module doc).
+
+    Parameters
+    ----------
+    time_s, phi_rad, p_rad_s : ndarray
+        The record: time [s], roll angle [rad], rate [rad/s] (the rate starts the filter
+        and the table's scales; the filter reads the encoder and the balance only).
+    labels : ndarray of int
+        Each sample's time block (:func:`rollpipe.models.blocks.block_labels`).
+    """
+
+    def __init__(
+        self,
+        time_s: NDArray,
+        phi_rad: NDArray,
+        p_rad_s: NDArray,
+        labels: NDArray,
+        step_s: float = 1e-3,
+        skip_s: float = 0.2,
+    ) -> None:
+        self.t = np.asarray(time_s, dtype=float)
+        self.phi = np.ascontiguousarray(phi_rad, dtype=float)
+        self.p = np.asarray(p_rad_s, dtype=float)
+        self.labels = np.asarray(labels)
+        self.dt = float(np.median(np.diff(self.t)))
+        self.nsub = max(1, int(math.ceil(self.dt / step_s - 1e-9)))
+        self.h = self.dt / self.nsub
+        self.nskip = int(round(skip_s / self.dt))
+        self.kern = _kernel()
+        #: filter passes made, per purpose (``fit``, ``score``): the benchmark reads them
+        self.passes = {"fit": 0, "score": 0}
+
+    # -- the filter -------------------------------------------------------------------
+    def _objective(self, m: FilterModel, sl: slice, hole: NDArray | None, scales: NDArray, vib):
+        """``run(z) -> (nll, v, S)`` on the samples ``sl`` with ``hole`` (a mask in the
+        slice) predicted through."""
+        phi = self.phi[sl].copy()
+        y = np.ascontiguousarray(m.balance[sl], dtype=float).copy()
+        if hole is not None:
+            phi[hole] = np.nan
+            y[hole] = np.nan
+        p0, var_dp = float(self.p[sl][0]), float(np.var(np.diff(self.p[sl])))
+        aero = m.aero
+        tab = np.ascontiguousarray(aero.table, dtype=float)
+        t_phi, t_p = gradient_tables(aero)
+        grid = np.array(
+            [
+                aero.phi_grid[0],
+                aero.phi_grid[1] - aero.phi_grid[0],
+                aero.p_grid[0],
+                aero.p_grid[1] - aero.p_grid[0],
+            ]
+        )
+        phi0 = float(self.phi[sl][0])
+
+        def run(z: NDArray) -> tuple[float, NDArray, NDArray]:
+            v = np.zeros((y.size, 2))
+            sv = np.ones((y.size, 3))
+            if not np.all(np.abs(z[NA:]) < 60) or not np.all(np.abs(z[:NA]) < 1e3):
+                return 1e300, v, sv
+            A, Qc, H, r = FuzzyFilterML._system(z, scales, 1, vib, m.rig, m.cv, NA)
+            Phi, Q = discretise(A, Qc, self.h)
+            x0 = np.zeros(A.shape[0])
+            x0[0], x0[1] = phi0, p0
+            P0 = _initial_covariance(A, Qc, r[0], var_dp)
+            value = self.kern(
+                phi, y, Phi, Q, H, r[0], r[1], x0, P0, self.nsub, self.h, 1, m.fc,
+                self.nskip, v, sv, tab, t_phi, t_p, grid, m.rig.alpha, z[2] * scales[2],
+            )  # fmt: skip
+            return (value if math.isfinite(value) else 1e300), v, sv
+
+        return run
+
+    def setup(self, m: FilterModel) -> tuple[NDArray, NDArray, bool]:
+        """The parameters' scales, the balance line's presence and the cold start
+        (:meth:`FuzzyFilterML._start`, order 1) of the model ``m`` on the whole record."""
+        pts = np.column_stack([self.phi, self.p])
+        t_rec = _interp(m.aero, np.asarray(m.aero.table, dtype=float), pts)
+        k_path = -_interp(m.aero, gradient_tables(m.aero)[0], pts)
+        k_scale = max(abs(float(np.median(k_path))), 1e-3)
+        resid = m.balance - t_rec
+        c_scale = max(float(np.std(resid)), 1e-9)
+        line = vibration_line(self.dt, resid, 15.0)
+        z0 = FuzzyFilterML._start(resid, self.phi, self.dt, line, NA)
+        return np.array([k_scale, D_SCALE, c_scale]), z0, line is not None
+
+    def fit(
+        self, m: FilterModel, z0: NDArray, scales: NDArray, vib: bool, block: int = -1
+    ) -> NDArray:
+        """The parameters fitted without block ``block`` (-1: on every sample), from ``z0``."""
+        sl, hole = self._fold(block)
+        run = self._counted(self._objective(m, sl, hole, scales, vib), "fit")
+        z, _, _, _ = scoring(run, z0)
+        return z
+
+    def block_nll(
+        self, m: FilterModel, z: NDArray, scales: NDArray, vib: bool
+    ) -> tuple[NDArray, NDArray]:
+        """Per block: the summed one-step negative log-likelihood (constants dropped) of
+        the filter at ``z`` run over the whole record, and the samples it sums."""
+        run = self._counted(self._objective(m, slice(None), None, scales, vib), "score")
+        _, v, sv = run(z)
+        det = sv[:, 0] * sv[:, 2] - sv[:, 1] ** 2
+        quad = sv[:, 2] * v[:, 0] ** 2 - 2 * sv[:, 1] * v[:, 0] * v[:, 1] + sv[:, 0] * v[:, 1] ** 2
+        term = 0.5 * (np.log(np.maximum(det, 1e-300)) + quad / np.maximum(det, 1e-300))
+        term += m.jacobian
+        term[: self.nskip] = 0.0
+        counted = np.ones(term.size, dtype=bool)
+        counted[: self.nskip] = False
+        nb = int(self.labels.max()) + 1
+        nll = np.array([term[self.labels == b].sum() for b in range(nb)])
+        n = np.array([int(np.sum(counted & (self.labels == b))) for b in range(nb)])
+        return nll, n
+
+    def _fold(self, block: int) -> tuple[slice, NDArray | None]:
+        """The training samples of a fold: the record cut where ``block`` is at an end,
+        else the whole record with the block's samples a hole."""
+        if block < 0:
+            return slice(None), None
+        idx = np.flatnonzero(self.labels == block)
+        lo, hi = int(idx[0]), int(idx[-1]) + 1
+        if lo == 0:
+            return slice(hi, None), None
+        if hi == self.labels.size:
+            return slice(0, lo), None
+        hole = np.zeros(self.labels.size, dtype=bool)
+        hole[lo:hi] = True
+        return slice(None), hole
+
+    def _counted(self, run, purpose: str):
+        def counted(z: NDArray):
+            self.passes[purpose] += 1
+            return run(z)
+
+        return counted
+
+
+def block_gains(nll_base: NDArray, nll_ext: NDArray, n: NDArray) -> tuple[float, NDArray]:
+    """``(gain, per-block gains)`` as fractions: ``1 - exp(-(nll_base - nll_ext) / n)``
+    over all blocks and per block (module doc)."""
+    total = 1.0 - math.exp(-float(np.sum(nll_base - nll_ext)) / max(int(np.sum(n)), 1))
+    per = 1.0 - np.exp(-(nll_base - nll_ext) / np.maximum(n, 1))
+    return total, per

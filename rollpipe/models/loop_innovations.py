@@ -1,0 +1,138 @@
+"""The loop's held-out innovations score of the rig candidates (issue 13).
+
+:mod:`rollpipe.models.innovation_gain` on a :class:`~rollpipe.models.loop.ReplayLoop`:
+for each held-out block ``b`` the table is refitted (same nodes) on the other blocks'
+kept points, each cause's parameter comes from the balance-vs-inertia identity on the
+other blocks (as for the replay score), and the filter of the baseline and of the
+extension are both fitted on the other blocks and scored on ``b``. The scores have the
+keys of :func:`rollpipe.models.loop.heldout_score` (``gain_pct`` from the likelihood,
+module doc of innovation_gain) plus ``score`` (``innovations``) and ``gain_nats`` (the
+held-out log-likelihood gained over every block, in nats).
+
+Warm starts: the baseline's all-data fit starts every fold's baseline, and a fold's
+baseline starts the fold's extensions (``warm=False``: every fit from the cold start,
+the benchmark's comparison).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from rollpipe.models.fuzzy_fitting import fit_fixed
+from rollpipe.models.innovation_gain import FilterModel, InnovationScore, block_gains, shifted
+from rollpipe.models.linear_ml import RigConstants
+from rollpipe.models.loop import CAUSES, ReplayLoop
+from rollpipe.physics.stats import despike
+
+
+class InnovationLoop:
+    """The innovations score of one run's candidates (module doc)."""
+
+    def __init__(self, loop: ReplayLoop, warm: bool = True) -> None:
+        self.loop = loop
+        self.warm = warm
+        self.balance = despike(loop.y)
+        self.score = InnovationScore(loop.t, loop.phi, loop.p, loop.labels)
+        self.rig = RigConstants.from_meta(dict(loop.meta))
+        load = loop.load
+        self.load_n = float(np.nanmedian(np.abs(load))) if load is not None else 0.0
+        self.ixx = float(loop.meta["ixx_kgm2"])
+        self._tables: dict[int, Any] = {}
+        self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
+        base = self.model((), {}, -1)
+        self.scales, self.z_cold, self.vib = self.score.setup(base)
+        self.z_all = self.score.fit(base, self.z_cold, self.scales, self.vib)
+
+    def table(self, b: int):  # noqa: ANN201
+        """The model's table refitted without block ``b`` (-1: the baseline's own)."""
+        if b not in self._tables:
+            lp = self.loop
+            if b < 0:
+                self._tables[b] = lp.base_aero
+            else:
+                train = lp.kept & (lp.labels != b)
+                refit = fit_fixed(lp.x[train], lp.y[train], lp.names, lp.nodes)
+                self._tables[b] = lp.tabulate(refit)
+        return self._tables[b]
+
+    def model(self, causes: Sequence[str], value: dict[str, float], b: int) -> FilterModel:
+        """The filter model of the baseline extended by ``causes`` at the identity's
+        ``value``, its table (and a skew's refit) without block ``b``."""
+        lp = self.loop
+        train = lp.labels != b if b >= 0 else None
+        aero, balance, jac = self.table(b), self.balance, 0.0
+        if "time_skew" in causes:
+            aero = lp.skew_aero(value["skew"], train)
+            balance, jac = shifted(lp.t, self.balance, value["skew"])
+        rig, fc, cv = self.rig, 0.0, 0.0
+        if "inertia_error" in causes:
+            rig = replace(rig, alpha=rig.alpha / max(value["inertia"], 1e-3))
+        if "bearing_friction" in causes:
+            # the friction rig's torque at the run's median radial load, per the inertia
+            fc = max(value["coulomb"], 0.0) * self.load_n / (self.ixx * _ratio(causes, value))
+            cv = max(value["viscous"], 0.0) / (self.ixx * _ratio(causes, value))
+        return FilterModel(aero, rig, fc, cv, balance, jac)
+
+    def fold(self, b: int) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
+        """Block ``b``'s identity on the other blocks, the baseline's fitted parameters
+        and its per-block nll and sample counts."""
+        if b not in self._folds:
+            fit = self.loop.identity(use=self.loop.labels != b)
+            m = self.model((), fit.value, b)
+            z0 = self.z_all if self.warm else self.z_cold
+            z = self.score.fit(m, z0, self.scales, self.vib, b)
+            nll, n = self.score.block_nll(m, z, self.scales, self.vib)
+            self._folds[b] = (fit, z, nll, n)
+        return self._folds[b]
+
+    def gain(self, cause: str, others: Sequence[str] = ()) -> dict[str, Any]:
+        """What ``cause`` adds to ``others`` (none: to the baseline) on held-out blocks."""
+        both = (*others, cause)
+        base_nll, ext_nll, counts, values = [], [], [], []
+        for b in range(self.loop.cfg.n_blocks):
+            if not np.any(self.loop.labels == b):
+                continue
+            fit, z_b, nll_b, n = self.fold(b)
+            if others:
+                m0 = self.model(others, fit.value, b)
+                z0 = self.score.fit(m0, z_b if self.warm else self.z_cold, self.scales, self.vib, b)
+                nll_b, _ = self.score.block_nll(m0, z0, self.scales, self.vib)
+            else:
+                z0 = z_b
+            m1 = self.model(both, fit.value, b)
+            z1 = self.score.fit(m1, z0 if self.warm else self.z_cold, self.scales, self.vib, b)
+            nll_e, _ = self.score.block_nll(m1, z1, self.scales, self.vib)
+            base_nll.append(nll_b[b])
+            ext_nll.append(nll_e[b])
+            counts.append(n[b])
+            values.append(fit.value[CAUSES[cause][2]])
+        nb, ne, nn = (np.asarray(x, dtype=float) for x in (base_nll, ext_nll, counts))
+        total, per = block_gains(nb, ne, nn)
+        se = float(np.std(per, ddof=1) / math.sqrt(per.size)) if per.size > 1 else math.inf
+        v = np.asarray(values)
+        jack = (
+            float(np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2)))
+            if v.size > 1
+            else math.nan
+        )
+        return {
+            "cause": cause,
+            "score": "innovations",
+            "gain_pct": 100.0 * total,
+            "gain_se_pct": 100.0 * se,
+            "gain_nats": float(np.sum(nb - ne)),
+            "block_gains_pct": [round(100.0 * x, 3) for x in per],
+            "block_values": [float(x) for x in values],
+            "value_se": jack,
+        }
+
+
+def _ratio(causes: Sequence[str], value: dict[str, float]) -> float:
+    """The inertia ratio the friction torque is divided by (1 without the inertia cause:
+    the stated inertia)."""
+    return max(value["inertia"], 1e-3) if "inertia_error" in causes else 1.0
