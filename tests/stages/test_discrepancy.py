@@ -28,6 +28,8 @@ ROOT = Path(__file__).resolve().parents[2]
 HIDDEN = ROOT / "configs" / "synth" / "hidden_effects.yaml"
 #: the simulator model's argument order (rates in rad/s)
 NAMES = ("phi_rad", "p_rad_s", "alpha_rad", "beta_rad", "alphadot_rad_s", "betadot_rad_s")
+#: how the loop scores the hidden rig-effect runs (the envelope test's call on each)
+SCORE = {"hid_friction": "innovations", "hid_inertia": "replay", "hid_skew": "replay"}
 
 
 @cache
@@ -68,9 +70,16 @@ def test_hidden_rig_effect_is_named_and_recovered(run_id, cause, truth_value, re
     assert s["cause"] == cause, s["cause_evidence"]
     assert abs(s["cause_value"] / truth_value - 1) < rel_tol, (s["cause_value"], truth_value)
     assert abs(s["cause_value"] - truth_value) < 4 * s["cause_stderr"] + 0.02 * truth_value
-    # the extension is worth it on windows the fit did not see, beyond its spread
+    # the extension is worth it on data the fit did not see, beyond its spread: the
+    # replay's windows on a limit cycle; the filter's innovations on the stick-slip cycle
+    # the envelope test does not call deterministic (its envelope is modulated)
     (best,) = [c for c in s["candidates"] if c["cause"] == cause]
-    assert s["gain_pct"] > 50 and s["gain_pct"] > 5 * best["gain_se_pct"], best
+    assert s["loop_score"] == best["score"] == SCORE[run_id]
+    if best["score"] == "replay":
+        assert s["gain_pct"] > 50, best
+    else:
+        assert best["gain_nats"] > 100 * discrepancy.DiscrepancyConfig().min_gain_nats, best
+    assert s["gain_pct"] > 5 * best["gain_se_pct"], best
     assert all(g > 0 for g in best["block_gains_pct"])
     for key in ("cause", "cause_parameter", "cause_value", "cause_stderr", "gain_pct"):
         assert s[key] is not None
@@ -228,7 +237,7 @@ def test_the_damping_check_takes_the_likelihood_where_there_is_one(model_d, ref,
     assert spectral_check(_StubLoop(model_d), "ls", DampingReference()) == {}
 
 
-@pytest.mark.parametrize("which", ["hid_friction", "hid_skew"])
+@pytest.mark.parametrize("which", ["hid_inertia", "hid_skew"])
 def test_the_heldout_replay_columns_are_what_the_gain_was_computed_on(which):
     """The report draws the accepted extension's held-out window replays: their SSE
     against the measurement gives the gain, and the baseline's are its windows."""
