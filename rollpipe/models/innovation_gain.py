@@ -78,10 +78,12 @@ def shifted(time_s: NDArray, balance: NDArray, tau: float) -> tuple[NDArray, flo
     The likelihood of the moved balance is not the likelihood of the data: the
     interpolation averages neighbouring samples and so shrinks the balance's noise (by
     ``(1-f)^2 + f^2``, to half at ``f = 1/2``), which a filter reads as a better fit; on a
-    driven run with no skew a 2 ms candidate gained 27 % that way. The data's density is
-    the moved data's times the Jacobian of the map, a banded Toeplitz operator ``(1 - f) +
-    f e^{i w}`` whose log-determinant per sample is (Szego; Jensen's formula)
-    ``log max(f, 1 - f)``; the integer part of the move is a permutation."""
+    driven run with no skew a 2 ms candidate gained 27 % that way. The move is the filter
+    ``(1 - f) + f e^{i w}`` (its integer part a relabelling); by Kolmogorov's formula the
+    one-step prediction variance of a stationary series moved so is the original's times
+    ``exp((1/2 pi) int log |1 - f + f e^{i w}|^2 dw) = max(f, 1 - f)^2`` (Jensen's
+    formula), so the moved series' innovations likelihood per sample exceeds the
+    original's by ``-log max(f, 1 - f)``, which is added back."""
     t = np.asarray(time_s, dtype=float)
     dt = float(np.median(np.diff(t)))
     frac = abs(tau) / dt - math.floor(abs(tau) / dt)
@@ -131,7 +133,10 @@ class InnovationScore:
         if hole is not None:
             phi[hole] = np.nan
             y[hole] = np.nan
-        p0, var_dp = float(self.p[sl][0]), float(np.var(np.diff(self.p[sl])))
+        dp = np.diff(self.p[sl])
+        if hole is not None:  # the rate's spread from the training samples only
+            dp = dp[~(hole[1:] | hole[:-1])]
+        p0, var_dp = float(self.p[sl][0]), float(np.var(dp))
         aero = m.aero
         tab = np.ascontiguousarray(aero.table, dtype=float)
         t_phi, t_p = gradient_tables(aero)

@@ -1,0 +1,162 @@
+"""The loop's held-out innovations score (rollpipe.models.innovation_gain, issue 13).
+
+Known truth: the kernel's missing samples (predicted through, no term), the skew's
+interpolation Jacobian against Kolmogorov's formula on white noise, a fold's fit that
+cannot see its block, and the block sums against the kernel's own likelihood.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rollpipe.models._coulomb_kernel import NO_AERO, _kernel
+from rollpipe.models.blocks import block_labels
+from rollpipe.models.coulomb_filter import discretise, state_space
+from rollpipe.models.innovation_gain import FilterModel, InnovationScore, block_gains, shifted
+from rollpipe.models.linear_ml import RigConstants
+from rollpipe.models.replay import TabulatedAero
+
+RIG = RigConstants(alpha=20939.47, beta=0.0025954)
+K, D = 0.01254, -0.25
+DT = 0.005
+
+
+def _linear_run(n=4000, seed=0):
+    """A linear rig driven by an AR(1) moment: ``phi'' = alpha (-K phi + D beta p + w)``,
+    Euler at 1 ms, sampled at 200 Hz, with encoder and balance noise."""
+    rng = np.random.default_rng(seed)
+    sub, h = 5, DT / 5
+    a = 8.0
+    phi = p = w = 0.0
+    out = np.zeros((n, 3))
+    for k in range(n):
+        for _ in range(sub):
+            w += -a * w * h + 3e-4 * math.sqrt(2 * a * h) * rng.standard_normal()
+            acc = RIG.alpha * (-K * phi + D * RIG.beta * p + w)
+            phi, p = phi + h * p, p + h * acc
+        out[k] = phi, p, -K * phi + D * RIG.beta * p + w
+    t = np.arange(n) * DT
+    enc = out[:, 0] + 2e-5 * rng.standard_normal(n)
+    bal = out[:, 2] + 2e-5 * rng.standard_normal(n)
+    return t, enc, out[:, 1], bal
+
+
+def _linear_table(phi, p):
+    pg = np.linspace(phi.min() * 1.5, phi.max() * 1.5, 41)
+    qg = np.linspace(-abs(p).max() * 1.5, abs(p).max() * 1.5, 41)
+    P, Q = np.meshgrid(pg, qg, indexing="ij")
+    return TabulatedAero(pg, qg, -K * P + D * RIG.beta * Q)
+
+
+def _kernel_run(phi, cl):
+    z = np.array([math.log(math.sqrt(K * RIG.alpha)), 0.0, math.log(8.0), math.log(3e-4)])
+    z = np.concatenate([z, [math.log(4e-10), math.log(4e-10)]])
+    z[1] = math.log(-D * RIG.alpha * RIG.beta / (2 * math.exp(z[0])))
+    A, Qc, H, r, *_ = state_space(z, 1, False, RIG, 0.0)
+    Phi, Qd = discretise(A, Qc, DT / 5)
+    v, sv = np.zeros((phi.size, 2)), np.ones((phi.size, 3))
+    nll = _kernel()(
+        phi, cl, Phi, Qd, H, r[0], r[1], np.zeros(3), np.diag([1e-6, 1e-4, 1e-8]), 5,
+        DT / 5, 1, 0.0, 10, v, sv, *NO_AERO,
+    )  # fmt: skip
+    return nll, v, sv
+
+
+def test_a_missing_sample_is_predicted_through_without_a_term():
+    """NaN samples: the filter before them is untouched, they carry zero innovations and
+    unit covariances (no term in the likelihood or the scoring's sums), and the first
+    sample after a hole is predicted with more uncertainty than without the hole."""
+    _, phi, _, cl = _linear_run(2000)
+    full, v0, s0 = _kernel_run(np.ascontiguousarray(phi), np.ascontiguousarray(cl))
+    ph, c = phi.copy(), cl.copy()
+    ph[800:1000] = np.nan
+    c[800:1000] = np.nan
+    holed, v1, s1 = _kernel_run(ph, c)
+    np.testing.assert_array_equal(v1[:800], v0[:800])
+    np.testing.assert_array_equal(s1[:800], s0[:800])
+    assert np.all(v1[800:1000] == 0) and np.all(s1[800:1000] == [1.0, 0.0, 1.0])
+    assert s1[1000, 0] > 10 * s0[1000, 0]  # the encoder's prediction after 1 s blind
+    det = s1[:, 0] * s1[:, 2] - s1[:, 1] ** 2
+    quad = s1[:, 2] * v1[:, 0] ** 2 - 2 * s1[:, 1] * v1[:, 0] * v1[:, 1] + s1[:, 0] * v1[:, 1] ** 2
+    terms = 0.5 * (np.log(det) + quad / det)
+    assert holed == pytest.approx(float(np.sum(terms[10:])), rel=1e-10)
+    assert math.isfinite(full) and holed != full
+
+
+@pytest.mark.parametrize("frac", [0.2, 0.35, 0.7, 0.9])
+def test_the_skew_jacobian_is_kolmogorovs_innovation_variance(frac):
+    """White noise moved by a fraction of a sample: its one-step prediction variance (a
+    long autoregression's residual variance) is the original's times ``max(f, 1-f)^2``,
+    so the per-sample log-likelihood it gains is the Jacobian ``shifted`` adds back."""
+    rng = np.random.default_rng(int(frac * 100))
+    n, order = 40000, 40
+    t = np.arange(n) * DT
+    x = rng.standard_normal(n)
+    y, jac = shifted(t, x, (3 + frac) * DT)
+    y = y[: n - 10]  # the end clamps
+    lags = np.column_stack([y[order - j - 1 : y.size - j - 1] for j in range(order)])
+    coef, *_ = np.linalg.lstsq(lags, y[order:], rcond=None)
+    resid_var = float(np.var(y[order:] - lags @ coef))
+    gained = -0.5 * math.log(resid_var / float(np.var(x)))  # per sample, in nats
+    assert jac == pytest.approx(-math.log(max(frac, 1 - frac)), rel=1e-9)
+    # both variances come from the same draws, so their log ratio's sampling error is far
+    # below a lone log variance's sqrt(2 / n) = 0.007 (seen: < 1e-3); the AR(40)
+    # truncation of the MA(1), its root at max/min = 1.5-9 from the unit circle: < 1e-3.
+    # The noise-variance ratio (1-f)^2 + f^2 in place of Kolmogorov's would miss by
+    # 0.006-0.13 (0.03 at f = 0.2)
+    assert gained == pytest.approx(jac, abs=0.005)
+
+
+@pytest.fixture(scope="module")
+def scored():
+    t, phi, p, cl = _linear_run()
+    labels = block_labels(t.size, 5)
+    sc = InnovationScore(t, phi, p, labels)
+    m = FilterModel(_linear_table(phi, p), RIG, 0.0, 0.0, cl)
+    scales, z0, vib = sc.setup(m)
+    z = sc.fit(m, z0, scales, vib)
+    return t, phi, p, cl, labels, sc, m, scales, vib, z
+
+
+@pytest.mark.parametrize("block", [0, 2, 4])
+def test_a_folds_fit_never_sees_its_block(scored, block):
+    """Issue 13: held out. Whatever block ``b`` holds, the fold's fitted parameters are
+    the same (an end block cut off, an inner one predicted through)."""
+    t, phi, p, cl, labels, sc, m, scales, vib, z = scored
+    z_b = sc.fit(m, z, scales, vib, block)
+    rng = np.random.default_rng(block)
+    inside = labels == block
+    phi2, cl2 = phi.copy(), cl.copy()
+    phi2[inside] += 0.05 * rng.standard_normal(inside.sum())
+    cl2[inside] += 1e-3 * rng.standard_normal(inside.sum())
+    sc2 = InnovationScore(t, phi2, p, labels)
+    m2 = FilterModel(m.aero, RIG, 0.0, 0.0, cl2)
+    np.testing.assert_array_equal(sc2.fit(m2, z, scales, vib, block), z_b)
+    # and scored on the block, the spoiled data are far less likely
+    nll, _ = sc.block_nll(m, z_b, scales, vib)
+    nll2, _ = sc2.block_nll(m2, z_b, scales, vib)
+    assert nll2[block] > nll[block] + 1000
+
+
+def test_the_block_sums_are_the_kernels_likelihood(scored):
+    t, phi, p, cl, labels, sc, m, scales, vib, z = scored
+    nll, n = sc.block_nll(m, z, scales, vib)
+    run = sc._objective(m, slice(None), None, scales, vib)
+    assert float(np.sum(nll)) == pytest.approx(run(z)[0], rel=1e-10)
+    assert int(np.sum(n)) == t.size - sc.nskip
+    # the skew's Jacobian adds its per-sample constant to every counted sample
+    m_j = FilterModel(m.aero, RIG, 0.0, 0.0, cl, jacobian=0.1)
+    nll_j, _ = sc.block_nll(m_j, z, scales, vib)
+    np.testing.assert_allclose(nll_j - nll, 0.1 * n, rtol=1e-9)
+
+
+def test_block_gains_are_the_generalised_sd_cut():
+    base = np.array([100.0, 200.0])
+    ext = np.array([90.0, 200.0])
+    n = np.array([1000, 1000])
+    total, per = block_gains(base, ext, n)
+    assert per[0] == pytest.approx(1 - math.exp(-0.01)) and per[1] == 0.0
+    assert total == pytest.approx(1 - math.exp(-10 / 2000))
