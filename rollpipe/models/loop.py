@@ -220,6 +220,20 @@ class ReplayLoop:
         refit = fit_fixed(self.x[train], shifted[train], self.names, self.nodes)
         return self.tabulate(refit)
 
+    def fold_aero(self, use: np.ndarray | None = None) -> TabulatedAero:
+        """The baseline's table refitted (same nodes) on the kept points within ``use``
+        (default: the baseline itself): a held-out fold's baseline never sees its block."""
+        if use is None:
+            return self.base_aero
+        key = np.packbits(np.asarray(use, dtype=bool)).tobytes()
+        cache = self.__dict__.setdefault("_fold_aero", {})
+        if key not in cache:
+            train = self.kept & np.asarray(use, dtype=bool)
+            cache[key] = self.tabulate(
+                fit_fixed(self.x[train], self.y[train], self.names, self.nodes)
+            )
+        return cache[key]
+
     def fold_models(self, b: int) -> tuple[Any, Any]:
         """Least-squares and IV models (same nodes) fitted without block ``b`` (-1: none)."""
         train = self.kept & (self.labels != b) if b >= 0 else self.kept
@@ -255,8 +269,9 @@ class ReplayLoop:
     ) -> tuple[TabulatedAero, RigParams]:
         """The baseline extended by every rig cause in ``causes`` at once (the identity
         estimates ``value`` are joint already): the skew's refit (on the points ``use``),
-        the inertia ratio and the friction torque composed; no cause gives the baseline."""
-        aero = self.skew_aero(value["skew"], use) if "time_skew" in causes else self.base_aero
+        the inertia ratio and the friction torque composed; no cause gives the baseline
+        (refitted on ``use``: :meth:`fold_aero`)."""
+        aero = self.skew_aero(value["skew"], use) if "time_skew" in causes else self.fold_aero(use)
         rig = self.base_rig
         if "bearing_friction" in causes:
             rig = candidate_rig(self.meta, "bearing_friction", value, self.cn)
@@ -345,13 +360,15 @@ def heldout_score(
 
 
 def heldout_rig_gain(loop: ReplayLoop, cause: str) -> tuple[dict[str, Any], HeldoutReplay]:
-    """A rig candidate: parameter from the identity on the other blocks, same baseline."""
+    """A rig candidate: parameter from the identity on the other blocks, the baseline's
+    table refitted on them (issue 13: until session 15 the baseline fitted on every block
+    served every fold)."""
 
     def fold(b: int, which: list[int]) -> tuple[float, list[Window], list[Window]]:
         train = loop.labels != b
         fit = loop.identity(use=train)
         aero, rig = loop.extension(cause, fit.value, train)
-        base = [loop.base_windows[i] for i in which]
+        base = loop.windows(loop.fold_aero(train), loop.base_rig, which)
         return fit.value[CAUSES[cause][2]], base, loop.windows(aero, rig, which)
 
     return heldout_score(loop, cause, fold)

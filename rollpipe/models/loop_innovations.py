@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 
-from rollpipe.models.fuzzy_fitting import fit_fixed
 from rollpipe.models.innovation_gain import FilterModel, InnovationScore, block_gains, shifted
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.loop import CAUSES, ReplayLoop
@@ -42,7 +41,6 @@ class InnovationLoop:
         load = loop.load
         self.load_n = float(np.nanmedian(np.abs(load))) if load is not None else 0.0
         self.ixx = float(loop.meta["ixx_kgm2"])
-        self._tables: dict[int, Any] = {}
         self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
         base = self.model((), {}, -1)
         self.scales, self.z_cold, self.vib = self.score.setup(base)
@@ -50,15 +48,7 @@ class InnovationLoop:
 
     def table(self, b: int):  # noqa: ANN201
         """The model's table refitted without block ``b`` (-1: the baseline's own)."""
-        if b not in self._tables:
-            lp = self.loop
-            if b < 0:
-                self._tables[b] = lp.base_aero
-            else:
-                train = lp.kept & (lp.labels != b)
-                refit = fit_fixed(lp.x[train], lp.y[train], lp.names, lp.nodes)
-                self._tables[b] = lp.tabulate(refit)
-        return self._tables[b]
+        return self.loop.fold_aero(self.loop.labels != b if b >= 0 else None)
 
     def model(self, causes: Sequence[str], value: dict[str, float], b: int) -> FilterModel:
         """The filter model of the baseline extended by ``causes`` at the identity's

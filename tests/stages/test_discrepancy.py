@@ -240,7 +240,8 @@ def test_the_damping_check_takes_the_likelihood_where_there_is_one(model_d, ref,
 @pytest.mark.parametrize("which", ["hid_inertia", "hid_skew"])
 def test_the_heldout_replay_columns_are_what_the_gain_was_computed_on(which):
     """The report draws the accepted extension's held-out window replays: their SSE
-    against the measurement gives the gain, and the baseline's are its windows."""
+    against the measurement gives the gain; the baseline's are its windows' replays by
+    each fold's refit (close to the all-data baseline's, never the same fit)."""
     result = _loop(which)[0]
     f, s = result.frame, result.scalars
     phi = f["phi_rad"].to_numpy()
@@ -249,7 +250,9 @@ def test_the_heldout_replay_columns_are_what_the_gain_was_computed_on(which):
     assert held.mean() > 0.8 and np.array_equal(held, np.isfinite(base))
     gain = 100 * (1 - np.sum((ext - phi)[held] ** 2) / np.sum((base - phi)[held] ** 2))
     assert gain == pytest.approx(s["gain_pct"], rel=1e-9, abs=1e-9)
-    np.testing.assert_array_equal(base[held], f["phi_window_rad"].to_numpy()[held])
+    whole = f["phi_window_rad"].to_numpy()[held]
+    assert not np.array_equal(base[held], whole)
+    assert np.sqrt(np.mean((base[held] - whole) ** 2)) < 0.2 * np.sqrt(np.mean(whole**2))
 
 
 def test_with_the_default_estimator_the_damping_check_agrees_on_the_stable_run():
@@ -313,3 +316,28 @@ def test_the_skew_refit_of_a_fold_never_sees_its_block(monkeypatch):
     for b, use in enumerate(seen):
         assert use is not None and not use[loop.labels == b].any() and use[loop.labels != b].all()
     assert score["gain_pct"] > 50  # still the skew's gain, now honestly held out
+
+
+def test_a_rig_candidates_fold_baseline_never_sees_its_block(monkeypatch):
+    """Issue 13: for rig candidates too, each fold's baseline (and extension) is the
+    table refitted on the other blocks' points only."""
+    from rollpipe.models import loop as replay_loop
+
+    frame, meta, _, up = _chain("hid_inertia")
+    fz = up.get(FittedFuzzy)
+    cfg = discrepancy.DiscrepancyConfig()
+    loop = replay_loop.ReplayLoop(
+        frame, meta, cfg, fz.model_for(frame), fz.kept(frame), fz.nodes, 0.0
+    )
+    seen = []
+    real = replay_loop.fit_fixed
+
+    def spy(x, y, names, nodes, cv_blocks=0):
+        seen.append(x.shape[0])
+        return real(x, y, names, nodes, cv_blocks)
+
+    monkeypatch.setattr(replay_loop, "fit_fixed", spy)
+    score, _ = replay_loop.heldout_rig_gain(loop, "inertia_error")
+    sizes = [int(np.sum(loop.kept & (loop.labels != b))) for b in range(cfg.n_blocks)]
+    assert seen == sizes  # one refit per fold, on exactly the other blocks' kept points
+    assert score["gain_pct"] > 50 and min(score["block_gains_pct"]) > 0
