@@ -192,7 +192,7 @@ stages:
     min_window_s: 1.0            #   but at least this long
     n_blocks: 5                  # held-out time blocks for the gain
     cutoff_factor: 3.0           # identity low-pass corner in dominant frequencies
-    t_min: 4.0                   # identity t-statistic that makes a rig term a candidate
+    t_min: 2.0                   # identity t-statistic that makes a rig term a candidate
     score: auto                  # replay | innovations | auto (replay where the envelope
                                  #   test calls the motion deterministic, else innovations)
     min_gain_pct: 5.0            # least held-out replay gain that accepts an extension
@@ -200,6 +200,10 @@ stages:
     gain_alpha: 0.025            #   and beyond Student's t over the blocks at this
                                  #   one-sided level; two or more accepted: each must add
                                  #   to the others (drop-one), else confounded
+    max_value_se: 0.3            # named cause's parameter SE above this (relative): not_identifiable
+    adequacy_alpha: 0.01         # the accepted model's innovation whiteness below this:
+    adequacy_lags: 20            #   unexplained (Ljung-Box lags), unless the extension
+    adequacy_explained: 0.9      #   removes this much of the baseline's misfit
     iv_delay_s: 0.15             # the estimators' check (evidence, not a cause): IV refit's instrument delay
 
   frequency_response:

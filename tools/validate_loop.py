@@ -141,7 +141,9 @@ def one(task: tuple[Case, int]) -> dict:
     res = analyze(frame, meta, load_config(CONFIG))
     v = res.verdict
     fz = res.scalars.get("fuzzy_fit", {})
-    cands = res.scalars.get("discrepancy", {}).get("candidates") or []
+    disc = res.scalars.get("discrepancy", {})
+    cands = disc.get("candidates") or []
+    ident_t = disc.get("identity_t") or {}
     row = {
         "case": case.name,
         "run_type": case.run_type,
@@ -157,8 +159,14 @@ def one(task: tuple[Case, int]) -> dict:
         "gain_pct": v.get("gain_pct"),
         "estimator": fz.get("fuzzy_estimator"),
         "candidates": ", ".join(
-            f"{c['cause']} {c['gain_pct']:.1f}+-{c['gain_se_pct']:.1f}" for c in cands
+            f"{c['cause']} {c['gain_pct']:.2f}+-{c['gain_se_pct']:.2f}"
+            + (f" ({c['gain_nats']:.0f} nats)" if "gain_nats" in c else "")
+            for c in cands
         ),
+        "loop_score": disc.get("loop_score"),
+        "adequacy_p": (disc.get("loop_adequacy") or {}).get("p"),
+        "identity_t": ", ".join(f"{k} {v:.1f}" for k, v in ident_t.items()),
+        "relative_se": next((c.get("relative_se") for c in cands if "relative_se" in c), None),
         "seconds": time.perf_counter() - t0,
         "error": v.get("error"),
     }

@@ -53,10 +53,9 @@ from rollpipe.models.coulomb_filter import (
     state_space,
     two_poles,
 )
-from rollpipe.models.innovation_scoring import scoring
+from rollpipe.models.innovation_scoring import scoring, standardised, whiteness_p
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.replay import TabulatedAero
-from rollpipe.physics.stats import ljung_box
 
 #: the correction's scales (parameters are dK / K_scale, dD / D_SCALE, c0 / c0_scale)
 D_SCALE = 0.05
@@ -227,12 +226,8 @@ class FuzzyFilterML:
         self.damping_ = self.table_damping_ + self.dD_
         self.forcing_order_, self.z_, self.nll_, self.converged_ = order, z, nll, converged
         _, v, sv = objective(order, y)(z)
-        l00 = np.sqrt(sv[:, 0])
-        l10 = sv[:, 1] / l00
-        l11 = np.sqrt(np.maximum(sv[:, 2] - l10 * l10, 1e-300))
-        inn = np.column_stack([v[:, 0] / l00, (v[:, 1] - l10 * v[:, 0] / l00) / l11])
-        ps = [stats.chi2.sf(ljung_box(inn[:, c], 20), 20) for c in range(2)]
-        self.whiteness_p_ = float(min(1.0, 2.0 * min(ps)))
+        inn = standardised(v, sv)
+        self.whiteness_p_, _ = whiteness_p(inn, 20)
         self.innovations_ = inn
         return self
 

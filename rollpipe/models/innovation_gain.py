@@ -48,6 +48,7 @@ from rollpipe.models.fuzzy_filter import (
 from rollpipe.models.innovation_scoring import scoring
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.replay import TabulatedAero
+from rollpipe.physics.stats import fourier_shift
 
 #: the correction's parameters (dK, dD, c0) in ``z``
 NA = 3
@@ -59,36 +60,30 @@ class FilterModel:
 
     ``rig.alpha = qbar S b / I`` [1/s^2] with the candidate's inertia; ``fc`` the
     bearing's Coulomb deceleration [rad/s^2], ``cv`` its viscous rate [1/s]; ``balance``
-    the balance coefficient (moved back by a skew candidate's delay, :func:`shifted`);
-    ``jacobian`` the per-sample nll the move adds back (:func:`shifted`)."""
+    the balance coefficient (moved back by a skew candidate's delay, :func:`shifted`)."""
 
     aero: TabulatedAero
     rig: RigConstants
     fc: float
     cv: float
     balance: NDArray
-    jacobian: float = 0.0
 
 
-def shifted(time_s: NDArray, balance: NDArray, tau: float) -> tuple[NDArray, float]:
-    """The balance moved back by ``tau`` [s] (linear interpolation) and the per-sample
-    negative log-Jacobian of the move, ``-log max(f, 1 - f)`` with ``f`` the fraction of a
-    sample in ``tau``.
+def shifted(time_s: NDArray, balance: NDArray, tau: float) -> NDArray:
+    """The balance moved back by ``tau`` [s], ``b(t + tau)``, by an all-pass Fourier
+    move (:func:`rollpipe.physics.stats.fourier_shift`).
 
-    The likelihood of the moved balance is not the likelihood of the data: the
-    interpolation averages neighbouring samples and so shrinks the balance's noise (by
-    ``(1-f)^2 + f^2``, to half at ``f = 1/2``), which a filter reads as a better fit; on a
-    driven run with no skew a 2 ms candidate gained 27 % that way. The move is the filter
-    ``(1 - f) + f e^{i w}`` (its integer part a relabelling); by Kolmogorov's formula the
-    one-step prediction variance of a stationary series moved so is the original's times
-    ``exp((1/2 pi) int log |1 - f + f e^{i w}|^2 dw) = max(f, 1 - f)^2`` (Jensen's
-    formula), so the moved series' innovations likelihood per sample exceeds the
-    original's by ``-log max(f, 1 - f)``, which is added back."""
-    t = np.asarray(time_s, dtype=float)
-    dt = float(np.median(np.diff(t)))
-    frac = abs(tau) / dt - math.floor(abs(tau) / dt)
-    moved = np.interp(t + tau, t, np.asarray(balance, dtype=float))
-    return moved, -math.log(max(frac, 1.0 - frac))
+    Why not interpolation: linear interpolation averages neighbouring samples and so
+    colours and shrinks the balance's noise (by ``(1-f)^2 + f^2``, ``f`` the fraction of
+    a sample), which the filter reads as a better fit (on a driven run with no skew a 2
+    ms candidate gained 27 %) and a whiteness test as structure (a 29.7 ms skew's model
+    failed the adequacy test at p 1e-13 on its balance channel). By Kolmogorov's formula
+    the one-step prediction variance of a series moved by a filter ``H`` is the
+    original's times ``exp((1/2 pi) int log |H|^2 dw)``: ``max(f, 1 - f)^2`` for the
+    interpolation (Jensen's formula), exactly 1 for the all-pass move, so the moved
+    balance's likelihood needs no Jacobian."""
+    dt = float(np.median(np.diff(np.asarray(time_s, dtype=float))))
+    return fourier_shift(np.asarray(balance, dtype=float), tau / dt)
 
 
 class InnovationScore:
@@ -200,7 +195,6 @@ class InnovationScore:
         det = sv[:, 0] * sv[:, 2] - sv[:, 1] ** 2
         quad = sv[:, 2] * v[:, 0] ** 2 - 2 * sv[:, 1] * v[:, 0] * v[:, 1] + sv[:, 0] * v[:, 1] ** 2
         term = 0.5 * (np.log(np.maximum(det, 1e-300)) + quad / np.maximum(det, 1e-300))
-        term += m.jacobian
         term[: self.nskip] = 0.0
         counted = np.ones(term.size, dtype=bool)
         counted[: self.nskip] = False

@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import stats
+
+from rollpipe.physics.stats import ljung_box
 
 
 def scoring(
@@ -132,3 +135,19 @@ def information(
     m2 = m1[:, [0, 2, 1, 3]]
     info = dv.reshape(p, -1) @ su.reshape(p, -1).T + 0.5 * (m1.reshape(p, -1) @ m2.reshape(p, -1).T)
     return grad, 0.5 * (info + info.T)
+
+
+def standardised(v: NDArray, sv: NDArray) -> NDArray:
+    """The innovations ``v`` (n, 2) whitened by the Cholesky factor of their covariances
+    ``(S00, S01, S11)``: (n, 2), unit variance and uncorrelated where the model holds."""
+    l00 = np.sqrt(sv[:, 0])
+    l10 = sv[:, 1] / l00
+    l11 = np.sqrt(np.maximum(sv[:, 2] - l10 * l10, 1e-300))
+    return np.column_stack([v[:, 0] / l00, (v[:, 1] - l10 * v[:, 0] / l00) / l11])
+
+
+def whiteness_p(inn: NDArray, lags: int = 20) -> tuple[float, list[float]]:
+    """Ljung-Box over ``lags`` lags on each standardised channel, Bonferroni over the
+    two: ``(p, per-channel p)``."""
+    ps = [float(stats.chi2.sf(ljung_box(inn[:, c], lags), lags)) for c in range(inn.shape[1])]
+    return float(min(1.0, inn.shape[1] * min(ps))), ps

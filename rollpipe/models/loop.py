@@ -33,8 +33,9 @@ from rollpipe.models.model_derivatives import directional_derivative
 from rollpipe.models.replay import TabulatedAero, Window, replay_windows, window_starts
 from rollpipe.physics import motion
 from rollpipe.physics.derivatives import path_directions
-from rollpipe.physics.identity import IdentityFit, identity_regression
+from rollpipe.physics.identity import IdentityFit, identity_at_skew
 from rollpipe.physics.rig import RigParams, normal_force_coefficients, rig_from_metadata
+from rollpipe.physics.stats import fourier_shift
 
 #: cause -> (identity terms it needs significant, parameter name, identity term of it)
 CAUSES = {
@@ -188,14 +189,15 @@ class ReplayLoop:
         )
 
     def identity(self, use: np.ndarray | None = None) -> IdentityFit:
-        """The balance-vs-inertia identity on the samples ``use`` (default all).
+        """The balance-vs-inertia identity on the samples ``use`` (default all), its skew
+        taken to its end (:func:`rollpipe.physics.identity.identity_at_skew`).
 
         Raises
         ------
         ValueError
             Too few moving samples (e.g. a bearing stuck most of the run).
         """
-        return identity_regression(
+        return identity_at_skew(
             self.t,
             self.phi,
             self.y,
@@ -215,7 +217,7 @@ class ReplayLoop:
         """The model refitted (same nodes) on the balance moved back by ``tau`` [s], on
         the kept points within ``use`` (default all: a held-out block's fold passes its
         training blocks, so the refit never sees the block it is scored on)."""
-        shifted = np.interp(self.t + tau, self.t, self.y)
+        shifted = fourier_shift(self.y, tau / self.dt)
         train = self.kept if use is None else self.kept & np.asarray(use, dtype=bool)
         refit = fit_fixed(self.x[train], shifted[train], self.names, self.nodes)
         return self.tabulate(refit)

@@ -45,6 +45,9 @@ class LoopDiagnosis:
     spectral: dict[str, Any]  #: the spectral check ({} where not applicable)
     rest_fraction: float  #: fraction of the run with the bearing at rest (|p| < 0.5 deg/s)
     score: str  #: how candidates were scored: ``replay`` or ``innovations``
+    #: the accepted model's adequacy: ``model`` (its causes, or ``baseline``), ``p``
+    #: (innovation whiteness, both channels), ``encoder_p``, ``balance_p``; or ``error``
+    adequacy: dict[str, Any]
     window_error_deg: list[float]  #: baseline window replay RMS errors [deg]
     measured: dict[str, float]  #: second-half swing summary of the measured roll
     baseline: dict[str, float]  #: ... of the baseline's whole-run replay
@@ -116,9 +119,15 @@ def diagnose_run(
     kind = cfg.score
     if kind == "auto":
         kind = "replay" if motion.deterministic else "innovations"
-    inn = InnovationLoop(loop) if kind == "innovations" and candidates else None
+    try:  # the filter's baseline: the innovations score and the adequacy test
+        inn: InnovationLoop | None = InnovationLoop(loop)
+        inn_error = ""
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+        inn, inn_error = None, str(exc)
+    if inn is None and kind == "innovations":
+        kind = "replay"  # the filter could not be fitted: the replay's score stands in
     replays: dict[str, Any] = {}
-    if inn is not None:
+    if kind == "innovations":
         scored = [inn.gain(c) for c in candidates]
     else:
         results = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
@@ -143,7 +152,7 @@ def diagnose_run(
         names = [s["cause"] for s in accepted]
         for s in accepted:
             others = [n for n in names if n != s["cause"]]
-            if inn is not None:
+            if kind == "innovations":
                 added = inn.gain(s["cause"], others)
             else:
                 added, _ = replay_loop.heldout_added_gain(loop, s["cause"], others)
@@ -173,6 +182,38 @@ def diagnose_run(
         gain = best["gain_pct"]
         _, param, term = causes[best["cause"]]
         value, stderr = fit.value[term], fit.se[term]
+        if cause != "confounded":
+            rel = relative_se(best, fit)
+            best["relative_se"] = rel
+            if not rel <= cfg.max_value_se:
+                cause = "not_identifiable"
+    # 5. adequacy: the accepted model (the baseline where nothing is accepted) against
+    # its own innovations; a model that still misses is unexplained, never a wrong name
+    final = (
+        tuple(s["cause"] for s in accepted)
+        if cause == "confounded"
+        else (accepted[0]["cause"],)
+        if accepted and cause != "none"
+        else ()
+    )
+    adequacy = _adequacy(loop, inn, final, fit, cfg)
+    if final and adequacy.get("p") is not None and adequacy["p"] < cfg.adequacy_alpha:
+        # an extension that fails too stands where it explains most of what the
+        # baseline missed (its excess whiteness statistic): a test of this power on 1e4
+        # samples rejects any estimated extension of a strong signal (docs/LOOP.md)
+        base = _adequacy(loop, inn, (), fit, cfg)
+        adequacy["baseline_p"] = base.get("p")
+        adequacy["baseline_excess"] = base.get("excess")
+        explained = (
+            1.0 - max(adequacy["excess"], 0.0) / base["excess"]
+            if base.get("excess", 0.0) > 0
+            else 0.0
+        )
+        adequacy["explained"] = explained
+        if explained < cfg.adequacy_explained:
+            cause = "unexplained"
+    elif adequacy.get("p") is not None and adequacy["p"] < cfg.adequacy_alpha:
+        cause = "unexplained"
     check = replay_loop.spectral_check(loop, model, reference)
     d = LoopDiagnosis(
         cause=cause,
@@ -188,6 +229,7 @@ def diagnose_run(
         spectral=check,
         rest_fraction=float(np.mean(np.abs(loop.p) < np.deg2rad(0.5))),
         score=kind,
+        adequacy=adequacy if inn is not None else {"error": inn_error},
         window_error_deg=win_err,
         measured=measured,
         baseline=simulated,
@@ -207,6 +249,38 @@ def diagnose_run(
             d.phi_heldout_base_rad = _column(loop.t.size, held.base)
             d.phi_heldout_ext_rad = _column(loop.t.size, held.ext)
     return d
+
+
+def relative_se(best: dict[str, Any], fit: IdentityFit) -> float:
+    """A named cause's parameter's relative standard error: the larger of the identity's
+    and the jackknife's over the held-out blocks (``value_se``), over the value; for the
+    bearing the better identified of its two terms (Coulomb, viscous; the viscous one by
+    the identity's SE alone)."""
+    _, _, term = replay_loop.CAUSES[best["cause"]]
+    jack = best.get("value_se")
+    jack = float(jack) if jack is not None and math.isfinite(jack) else 0.0
+    v = abs(fit.value[term])
+    rel = max(fit.se[term], jack) / v if v > 0 else math.inf
+    if best["cause"] == "bearing_friction" and fit.value["viscous"] > 0:
+        rel = min(rel, fit.se["viscous"] / fit.value["viscous"])
+    return float(rel)
+
+
+def _adequacy(
+    loop: replay_loop.ReplayLoop,
+    inn: InnovationLoop | None,
+    causes: tuple[str, ...],
+    fit: IdentityFit | None,
+    cfg: Any,
+) -> dict[str, Any]:
+    """The filter's whiteness test of the model extended by ``causes`` (the identity's
+    all-data estimates) on the whole record (:meth:`InnovationLoop.adequacy`)."""
+    if inn is None:
+        return {}
+    try:
+        return inn.adequacy(causes, fit.value if fit is not None else {}, cfg.adequacy_lags)
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+        return {"error": str(exc)}
 
 
 def _column(n: int, windows: list) -> NDArray[np.float64]:

@@ -24,9 +24,10 @@ from typing import Any
 import numpy as np
 
 from rollpipe.models.innovation_gain import FilterModel, InnovationScore, block_gains, shifted
+from rollpipe.models.innovation_scoring import standardised, whiteness_p
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.loop import CAUSES, ReplayLoop
-from rollpipe.physics.stats import despike
+from rollpipe.physics.stats import despike, ljung_box
 
 
 class InnovationLoop:
@@ -55,10 +56,10 @@ class InnovationLoop:
         ``value``, its table (and a skew's refit) without block ``b``."""
         lp = self.loop
         train = lp.labels != b if b >= 0 else None
-        aero, balance, jac = self.table(b), self.balance, 0.0
+        aero, balance = self.table(b), self.balance
         if "time_skew" in causes:
             aero = lp.skew_aero(value["skew"], train)
-            balance, jac = shifted(lp.t, self.balance, value["skew"])
+            balance = shifted(lp.t, self.balance, value["skew"])
         rig, fc, cv = self.rig, 0.0, 0.0
         if "inertia_error" in causes:
             rig = replace(rig, alpha=rig.alpha / max(value["inertia"], 1e-3))
@@ -66,7 +67,7 @@ class InnovationLoop:
             # the friction rig's torque at the run's median radial load, per the inertia
             fc = max(value["coulomb"], 0.0) * self.load_n / (self.ixx * _ratio(causes, value))
             cv = max(value["viscous"], 0.0) / (self.ixx * _ratio(causes, value))
-        return FilterModel(aero, rig, fc, cv, balance, jac)
+        return FilterModel(aero, rig, fc, cv, balance)
 
     def fold(self, b: int) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
         """Block ``b``'s identity on the other blocks, the baseline's fitted parameters
@@ -119,6 +120,28 @@ class InnovationLoop:
             "block_gains_pct": [round(100.0 * x, 3) for x in per],
             "block_values": [float(x) for x in values],
             "value_se": jack,
+        }
+
+    def adequacy(self, causes: Sequence[str], value: dict[str, float], lags: int = 20):  # noqa: ANN201
+        """The whiteness of the filter's standardised innovations of the baseline extended
+        by ``causes`` at the identity's all-data ``value``, fitted on the whole record
+        (Ljung-Box over ``lags`` on each channel, Bonferroni over the two: a test of size
+        ``alpha`` rejects at ``p < alpha``)."""
+        m = self.model(tuple(causes), value, -1)
+        z = self.z_all if not causes else self.score.fit(m, self.z_all, self.scales, self.vib)
+        run = self.score._objective(m, slice(None), None, self.scales, self.vib)
+        _, v, sv = run(z)
+        k = self.score.nskip
+        inn = standardised(v[k:], sv[k:])
+        p, ps = whiteness_p(inn, lags)
+        return {
+            "model": "+".join(causes) or "baseline",
+            "p": p,
+            "encoder_p": ps[0],
+            "balance_p": ps[1],
+            "lags": lags,
+            #: the Ljung-Box statistics' excess over their white-noise mean, both channels
+            "excess": float(sum(ljung_box(inn[:, c], lags) - lags for c in range(2))),
         }
 
 

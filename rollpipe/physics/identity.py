@@ -35,14 +35,21 @@ torque balances the moment.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, sosfiltfilt
 
 from rollpipe.physics.differentiate import central_difference
-from rollpipe.physics.stats import acf_bandwidth, hac_covariance, huber_fit, r2_score
+from rollpipe.physics.stats import (
+    acf_bandwidth,
+    fourier_shift,
+    hac_covariance,
+    huber_fit,
+    r2_score,
+)
 
 TERMS = ("inertia", "coulomb", "viscous", "skew")
 
@@ -170,3 +177,43 @@ def identity_regression(
             value[name], err[name] = c, s
     y = resid_nm[ok]
     return IdentityFit(value, err, tstat, corr, r2_score(y, y - res, w), int(ok.sum()), resid_nm)
+
+
+def identity_at_skew(
+    t: NDArray[np.float64],
+    phi: NDArray[np.float64],
+    cl_balance: NDArray[np.float64],
+    *args: Any,
+    max_iter: int = 5,
+    t_stop: float = 2.0,
+    **kwargs: Any,
+) -> IdentityFit:
+    """:func:`identity_regression` with the skew taken to its end (issue 13).
+
+    The regression's skew term is the first-order one, ``M(t - tau) = M - tau M'``: a
+    large skew leaves its remainder (``tau^2 M'' / 2`` and on) to the other terms. On the
+    wing-rock run with a 30 ms skew the regression read 25.9 ms, and with it an inertia
+    ratio of 1.063 and a viscous term of 2.18 N m s/rad that the rig does not have. So
+    the regression is repeated on the balance moved back by the skew found so far
+    (:func:`rollpipe.physics.stats.fourier_shift`), the remainder added, until the remainder's t is below
+    ``t_stop`` (at most ``max_iter`` times); on that run: 25.9, 29.69, 29.74 ms, the
+    inertia 0.9995 and the viscous term 0.08. The skew's value is the total move plus
+    the last remainder, its SE and every other term the last regression's."""
+    fit = identity_regression(t, phi, cl_balance, *args, **kwargs)
+    if "skew" not in fit.value:
+        return fit
+    tau = 0.0
+    balance = np.asarray(cl_balance, dtype=float)
+    dt = float(np.median(np.diff(np.asarray(t, dtype=float))))
+    for _ in range(max_iter):
+        if not fit.t_stat["skew"] >= t_stop:
+            break
+        tau += fit.value["skew"]
+        moved = fourier_shift(balance, tau / dt)
+        fit = identity_regression(t, phi, moved, *args, **kwargs)
+    if tau == 0.0:
+        return fit
+    skew = tau + fit.value["skew"]
+    se = fit.se["skew"]
+    t_skew = abs(skew) / se if se > 0 else float("inf")
+    return replace(fit, value={**fit.value, "skew": skew}, t_stat={**fit.t_stat, "skew": t_skew})

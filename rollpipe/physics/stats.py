@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -223,6 +225,27 @@ def mad_scale(x: ArrayLike) -> float:
     median (the standard deviation for normal data; spikes barely move it)."""
     v = np.asarray(x, dtype=float)
     return MAD_TO_SD * float(np.median(np.abs(v - np.median(v))))
+
+
+def fourier_shift(x: ArrayLike, shift: float, pad: int = 256) -> NDArray:
+    """``x`` moved by ``shift`` samples, ``y[k] = x(k + shift)`` (a positive shift reads
+    later samples), by a phase ramp on its spectrum: an all-pass move, so white noise
+    stays white (linear interpolation averages two samples and colours it, which a
+    filter or a whiteness test then reads as structure). Both ends are padded by
+    reflection (``pad`` samples or more) so that the circular move wraps the mirror, not
+    the other end; the Nyquist bin keeps its real part."""
+    x = np.asarray(x, dtype=float)
+    if shift == 0.0 or x.size < 2:
+        return x.copy()
+    m = min(max(pad, int(math.ceil(4 * abs(shift))) + 16), x.size - 1)
+    ext = np.concatenate([x[m:0:-1], x, x[-2 : -m - 2 : -1]])
+    n = ext.size
+    spec = np.fft.rfft(ext)
+    ramp = np.exp(2j * np.pi * np.fft.rfftfreq(n) * shift)
+    if n % 2 == 0:
+        ramp[-1] = math.cos(math.pi * shift)
+    moved = np.fft.irfft(spec * ramp, n)
+    return moved[m : m + x.size]
 
 
 def despike(x: np.ndarray, width: int = 7, z: float = 8.0) -> np.ndarray:

@@ -77,7 +77,7 @@ class DiscrepancyConfig:
     cutoff_factor: float = option(
         3.0, lo=1.0, hi=50.0, doc="identity low-pass corner in dominant frequencies"
     )
-    t_min: float = option(4.0, lo=0.0, doc="identity t-statistic for a rig term to be a candidate")
+    t_min: float = option(2.0, lo=0.0, doc="identity t-statistic for a rig term to be a candidate")
     score: str = option(
         "auto",
         choices=("auto", "replay", "innovations"),
@@ -103,6 +103,28 @@ class DiscrepancyConfig:
         lo_open=True,
         hi=0.5,
         doc="one-sided level of the held-out gain's t test over the blocks",
+    )
+    max_value_se: float = option(
+        0.3,
+        lo=0.0,
+        lo_open=True,
+        doc="a named cause whose parameter's relative standard error exceeds this is "
+        "not_identifiable",
+    )
+    adequacy_alpha: float = option(
+        0.01,
+        lo=0.0,
+        hi=0.5,
+        doc="size of the adequacy test (the accepted model's innovation whiteness); a "
+        "model that fails it is unexplained (0: never)",
+    )
+    adequacy_lags: int = option(20, lo=1, hi=500, doc="Ljung-Box lags of the adequacy test")
+    adequacy_explained: float = option(
+        0.9,
+        lo=0.0,
+        hi=1.0,
+        doc="an accepted extension that fails the adequacy test is still named where it "
+        "removes at least this fraction of the baseline's excess Ljung-Box statistic",
     )
     iv_delay_s: float = option(
         0.15,
@@ -151,9 +173,9 @@ def run(
     fit = d.identity
     scalars: dict[str, Any] = {
         "cause": d.cause,
-        "cause_parameter": d.parameter if d.cause != "none" else None,
-        "cause_value": d.value,
-        "cause_stderr": d.stderr,
+        "cause_parameter": d.parameter if d.cause not in ("none", "unexplained") else None,
+        "cause_value": d.value if d.cause != "unexplained" else None,
+        "cause_stderr": d.stderr if d.cause != "unexplained" else None,
         "gain_pct": d.gain_pct,
         "cause_evidence": evidence_text(d, cfg),
         "candidates": d.scored,
@@ -163,6 +185,7 @@ def run(
         "identity_t": fit.t_stat if fit else None,
         "identity_r2": fit.r2 if fit else None,
         "loop_score": d.score,
+        "loop_adequacy": d.adequacy or None,
         "replay_window_s": d.window_s,
         "replay_window_error_deg": d.window_error_deg,
         "replay_measured": d.measured,
@@ -237,6 +260,34 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
         evidence = "none: the rig candidates could not be tested"
     else:
         evidence = "none: no rig term significant on the balance-vs-inertia identity"
+    if d.cause == "not_identifiable":
+        b = d.accepted[0]
+        evidence = (
+            f"not_identifiable: {b['cause']} gains held out but its parameter's relative "
+            f"standard error is {b['relative_se']:.0%} (identity or across blocks; more than "
+            f"{cfg.max_value_se:.0%}); " + evidence
+        )
+    a = d.adequacy or {}
+    if d.cause == "unexplained":
+        evidence = (
+            f"unexplained: the {a['model']} model's innovations are not white (Ljung-Box "
+            f"p {a['p']:.2g} < {cfg.adequacy_alpha:g}; encoder p {a['encoder_p']:.2g}, balance "
+            f"p {a['balance_p']:.2g}): something none of the candidates holds; " + evidence
+        )
+    elif a.get("p") is not None and a["p"] < cfg.adequacy_alpha:
+        evidence += (
+            f"; adequacy: the {a['model']} model's innovations are not white (p {a['p']:.2g}) "
+            f"but it removes {a['explained']:.0%} of the baseline's misfit (p "
+            f"{a['baseline_p']:.2g}); something smaller may still miss"
+        )
+    elif a.get("p") is not None:
+        evidence += f"; adequacy: the {a['model']} model's innovations white (p {a['p']:.2g})"
+    if d.cause in ("none", "unexplained") and fit is not None:
+        evidence += "; what the run cannot confirm (identity, 2 SE): " + ", ".join(
+            f"{c} {fit.value[term]:.3g} +- {2 * fit.se[term]:.2g}"
+            for c, (_, _, term) in replay_loop.CAUSES.items()
+            if c not in {x["cause"] for x in d.accepted}
+        )
     if d.estimators is not None and d.estimators["passed"]:
         e = d.estimators
         evidence += (

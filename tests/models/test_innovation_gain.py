@@ -1,7 +1,7 @@
 """The loop's held-out innovations score (rollpipe.models.innovation_gain, issue 13).
 
 Known truth: the kernel's missing samples (predicted through, no term), the skew's
-interpolation Jacobian against Kolmogorov's formula on white noise, a fold's fit that
+all-pass move against interpolation by Kolmogorov's formula on white noise, a fold's fit that
 cannot see its block, and the block sums against the kernel's own likelihood.
 """
 
@@ -86,28 +86,38 @@ def test_a_missing_sample_is_predicted_through_without_a_term():
     assert math.isfinite(full) and holed != full
 
 
-@pytest.mark.parametrize("frac", [0.2, 0.35, 0.7, 0.9])
-def test_the_skew_jacobian_is_kolmogorovs_innovation_variance(frac):
-    """White noise moved by a fraction of a sample: its one-step prediction variance (a
-    long autoregression's residual variance) is the original's times ``max(f, 1-f)^2``,
-    so the per-sample log-likelihood it gains is the Jacobian ``shifted`` adds back."""
-    rng = np.random.default_rng(int(frac * 100))
-    n, order = 40000, 40
-    t = np.arange(n) * DT
-    x = rng.standard_normal(n)
-    y, jac = shifted(t, x, (3 + frac) * DT)
-    y = y[: n - 10]  # the end clamps
+def _prediction_gain(y, x, order=40):
+    """Per-sample log-likelihood a long autoregression gains on ``y`` over white ``x``:
+    ``-log(sigma_y / sigma_x)``, ``sigma`` the one-step prediction standard deviation."""
     lags = np.column_stack([y[order - j - 1 : y.size - j - 1] for j in range(order)])
     coef, *_ = np.linalg.lstsq(lags, y[order:], rcond=None)
-    resid_var = float(np.var(y[order:] - lags @ coef))
-    gained = -0.5 * math.log(resid_var / float(np.var(x)))  # per sample, in nats
-    assert jac == pytest.approx(-math.log(max(frac, 1 - frac)), rel=1e-9)
+    return -0.5 * math.log(float(np.var(y[order:] - lags @ coef)) / float(np.var(x)))
+
+
+@pytest.mark.parametrize("frac", [0.2, 0.35, 0.7, 0.9])
+def test_the_skews_move_keeps_white_noise_white(frac):
+    """White noise moved by 3 + f samples: moved by interpolation, a long
+    autoregression predicts it better, by Kolmogorov's ``-log max(f, 1 - f)`` per sample
+    (the spurious gain a skew candidate got); moved by ``shifted`` (all-pass), by
+    nothing."""
+    rng = np.random.default_rng(int(frac * 100))
+    n = 40000
+    t = np.arange(n) * DT
+    x = rng.standard_normal(n)
+    interp = np.interp(t + (3 + frac) * DT, t, x)[: n - 10]  # the end clamps
+    moved = shifted(t, x, (3 + frac) * DT)[300 : n - 300]  # the padded ends
     # both variances come from the same draws, so their log ratio's sampling error is far
     # below a lone log variance's sqrt(2 / n) = 0.007 (seen: < 1e-3); the AR(40)
     # truncation of the MA(1), its root at max/min = 1.5-9 from the unit circle: < 1e-3.
     # The noise-variance ratio (1-f)^2 + f^2 in place of Kolmogorov's would miss by
     # 0.006-0.13 (0.03 at f = 0.2)
-    assert gained == pytest.approx(jac, abs=0.005)
+    assert _prediction_gain(interp, x) == pytest.approx(-math.log(max(frac, 1 - frac)), abs=0.005)
+    assert abs(_prediction_gain(moved, x)) < 0.005
+    # and the move is the delay: a band-limited signal comes back at t + tau
+    sig = np.sin(2 * math.pi * 1.3 * t) + 0.3 * np.cos(2 * math.pi * 7.0 * t)
+    tau = (3 + frac) * DT
+    want = np.sin(2 * math.pi * 1.3 * (t + tau)) + 0.3 * np.cos(2 * math.pi * 7.0 * (t + tau))
+    assert np.max(np.abs(shifted(t, sig, tau) - want)[20:-20]) < 2e-3
 
 
 @pytest.fixture(scope="module")
@@ -147,10 +157,6 @@ def test_the_block_sums_are_the_kernels_likelihood(scored):
     run = sc._objective(m, slice(None), None, scales, vib)
     assert float(np.sum(nll)) == pytest.approx(run(z)[0], rel=1e-10)
     assert int(np.sum(n)) == t.size - sc.nskip
-    # the skew's Jacobian adds its per-sample constant to every counted sample
-    m_j = FilterModel(m.aero, RIG, 0.0, 0.0, cl, jacobian=0.1)
-    nll_j, _ = sc.block_nll(m_j, z, scales, vib)
-    np.testing.assert_allclose(nll_j - nll, 0.1 * n, rtol=1e-9)
 
 
 def test_block_gains_are_the_generalised_sd_cut():

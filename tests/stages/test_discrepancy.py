@@ -183,10 +183,15 @@ def test_the_iv_refit_of_the_single_drop_run():
     rates right the refit has the truth's sign (-0.011 against -0.027; least squares
     +0.042) and replays better: reported as the estimators' disagreement, not as a cause."""
     result, truth = _sample_loop("ftr_wingdrop_a7p85")
-    e = result.scalars["estimator_disagreement"]
+    s = result.scalars
+    e = s["estimator_disagreement"]
     assert e["gain_pct"] > 0
-    assert result.scalars["cause"] in ("none", "bearing_friction", "inertia_error", "time_skew")
     assert e["iv_damping"] < 0 < truth["totals"]["damping_total_median"] + 0.05
+    # no rig cause is named for it; least squares' model (the damping's sign wrong) fails
+    # the filter's adequacy test, which says so instead of naming anything (session 15)
+    assert s["cause"] in ("none", "unexplained"), s["cause_evidence"]
+    if s["cause"] == "unexplained":
+        assert s["loop_adequacy"]["p"] < 0.01 and s["loop_adequacy"].get("explained", 0) < 0.9
 
 
 def test_the_damping_check_flags_the_biased_damping_of_a_turbulence_driven_run():
@@ -269,12 +274,13 @@ def test_with_the_default_estimator_the_damping_check_agrees_on_the_stable_run()
     assert "likelihood check" in result.scalars["cause_evidence"]
 
 
-def test_a_candidate_that_gains_only_beside_another_is_not_named():
+def test_a_large_skew_no_longer_makes_friction_and_inertia_candidates():
     """Issue 13's baseline (docs/LOOP.md): a 30 ms skew on the wing-rock run made the
-    friction extension gain 13-33 % alone (the skew's error partly looks like a
-    dissipation), and the loop said ``confounded`` by the identity's correlation. Fitted
-    jointly, the bearing adds nothing to the skew, the skew adds most of the gain to the
-    bearing: the skew is named, with its value."""
+    friction extension gain 13-33 % alone and the loop said ``confounded``; session 14's
+    drop-one fits named the skew at 0.86 of the truth. The identity's skew term is first
+    order (``M(t - tau) = M - tau M'``), its remainder went to the inertia (1.06) and the
+    viscous term (2.2 N m s/rad). Taken to its end (``identity_at_skew``), the skew reads
+    within 2 % and neither the bearing nor the inertia is a candidate any more."""
     from tools.validate_loop import Case, cases, spec_of
 
     (case,) = [c for c in cases() if c == Case("wing rock", "time_skew", 0.030)]
@@ -283,12 +289,10 @@ def test_a_candidate_that_gains_only_beside_another_is_not_named():
     fitted, results = through_fuzzy_fit(frame, meta)
     s = discrepancy.run(fitted, meta, discrepancy.DiscrepancyConfig(), after(**results)).scalars
     assert s["cause"] == "time_skew", s["cause_evidence"]
-    assert abs(s["cause_value"] / 0.030 - 1) < 0.25, s["cause_value"]
-    scored = {c["cause"]: c for c in s["candidates"]}
-    assert "drop-one" in s["cause_evidence"]
-    assert scored["time_skew"]["added_passes"]
-    others = [c for c in s["candidates"] if "added_passes" in c and c["cause"] != "time_skew"]
-    assert others and not any(c["added_passes"] for c in others), others
+    assert abs(s["cause_value"] / 0.030 - 1) < 0.02, s["cause_value"]
+    t = s["identity_t"]
+    assert t["skew"] > 50 and max(t["inertia"], t["coulomb"], t["viscous"]) < 2.0, t
+    assert [c["cause"] for c in s["candidates"]] == ["time_skew"]
 
 
 def test_the_skew_refit_of_a_fold_never_sees_its_block(monkeypatch):
