@@ -217,10 +217,13 @@ class ReplayLoop:
         """The model refitted (same nodes) on the balance moved back by ``tau`` [s], on
         the kept points within ``use`` (default all: a held-out block's fold passes its
         training blocks, so the refit never sees the block it is scored on)."""
+        return self.tabulate(self.skew_model(tau, use))
+
+    def skew_model(self, tau: float, use: np.ndarray | None = None) -> Any:
+        """The fuzzy model of :meth:`skew_aero` (before it is tabulated)."""
         shifted = fourier_shift(self.y, tau / self.dt)
         train = self.kept if use is None else self.kept & np.asarray(use, dtype=bool)
-        refit = fit_fixed(self.x[train], shifted[train], self.names, self.nodes)
-        return self.tabulate(refit)
+        return fit_fixed(self.x[train], shifted[train], self.names, self.nodes)
 
     def fold_aero(self, use: np.ndarray | None = None) -> TabulatedAero:
         """The baseline's table refitted (same nodes) on the kept points within ``use``
@@ -250,12 +253,19 @@ class ReplayLoop:
 
     def damping_median(self, model: Any) -> float:
         """Median ``damping_total`` [-] of a model over the kept points."""
+        return self.slopes_median(model)[1]
+
+    def slopes_median(self, model: Any) -> tuple[float, float]:
+        """Medians over the kept points of a model's path stiffness ``K =
+        -dcl_dphi_total`` [1/rad] and ``damping_total`` [-] (the derivatives stage's
+        totals)."""
         x = self.x[self.kept]
         phi = self.phi[self.kept]
         theta = self.frame["theta_rad"].to_numpy(dtype=float)[self.kept]
-        _, damp_dir = path_directions(self.names, phi, theta)
+        stiff_dir, damp_dir = path_directions(self.names, phi, theta)
         widths = model.local_cell_widths(x)
-        return float(np.median(directional_derivative(model, x, damp_dir, widths)))
+        k = -float(np.median(directional_derivative(model, x, stiff_dir, widths)))
+        return k, float(np.median(directional_derivative(model, x, damp_dir, widths)))
 
     def extension(
         self, cause: str, value: Mapping[str, float], use: np.ndarray | None = None

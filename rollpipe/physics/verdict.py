@@ -42,6 +42,23 @@ class Thresholds(Protocol):
     merge_s: float
 
 
+#: the names of :class:`Thresholds` (what classify writes as ``verdict_thresholds``)
+THRESHOLD_NAMES = tuple(Thresholds.__annotations__)
+
+
+@dataclass(frozen=True)
+class SavedThresholds:
+    """:class:`Thresholds` from their saved values (classify's ``verdict_thresholds``)."""
+
+    values: Mapping[str, Any]
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            return self.values[name]
+        except KeyError as exc:
+            raise AttributeError(name) from exc
+
+
 @dataclass
 class Diagnosis:
     """What a run did, what that makes it, and the numbers behind it."""

@@ -62,7 +62,7 @@ import pandas as pd
 
 from rollpipe.errors import RunDataError
 from rollpipe.options import option
-from rollpipe.physics.verdict import Diagnosis, diagnose
+from rollpipe.physics.verdict import THRESHOLD_NAMES, Diagnosis, diagnose
 from rollpipe.stages._stationary_ml import evidence as ml_evidence
 from rollpipe.stages._stationary_ml import stationary_ml
 from rollpipe.stages.base import Contract, StageResult, StageSpec
@@ -194,7 +194,10 @@ def run(
     out = frame.copy()
     out["wing_drop_event"] = d.event
     out["wing_drop_event_paper"] = d.paper
-    return StageResult(out, {**d.scalars(), **ml, "verdict_evidence": evidence_text(d, ml)}, [])
+    scalars = {**d.scalars(), **ml, "verdict_evidence": evidence_text(d, ml)}
+    # the rules' settings, for a later stage that applies them to a simulated run
+    scalars["verdict_thresholds"] = {k: getattr(cfg, k) for k in THRESHOLD_NAMES}
+    return StageResult(out, scalars, [])
 
 
 def evidence_text(d: Diagnosis, ml: Mapping[str, Any] | None = None) -> str:

@@ -17,17 +17,26 @@ DOMAIN.md, "Simulation, discrepancy and extension". Needs ``fuzzy_fit`` (target
    corrected inertia, or the model refitted on the balance shifted by the skew).
 4. **Measure the gain** on data the fit did not see: the run is cut into ``n_blocks``
    contiguous time blocks; for each block the candidate's parameter comes from the
-   identity on the other blocks, and the baseline and the extension are replayed
-   over the block's windows. ``gain_pct = 100 (1 - SSE_ext / SSE_base)`` over all
-   held-out windows, its standard error from the spread over blocks. A candidate is
-   accepted if the gain exceeds ``min_gain_pct`` and the one-sided critical value of
-   Student's t (the blocks less one degrees of freedom, level ``gain_alpha``) times its
-   standard error. Where two or more are accepted, each is also scored by what it adds
-   to the others (the joint extension against the one without it: a drop-one gain,
-   same test); the cause is the accepted candidate with the largest gain among those
-   that add, ``confounded`` where none adds to the others (each stands in for the
-   other), ``none`` where nothing is accepted. (Until session 14: a fixed 2 SE, and
-   ``confounded`` by the identity estimates' correlation.)
+   identity on the other blocks, the aerodynamic model is refitted on their points, and
+   the baseline and the extension are scored on the block. The score (``score``):
+   window replays where the envelope test calls the motion deterministic, ``gain_pct =
+   100 (1 - SSE_ext / SSE_base)`` over all held-out windows; elsewhere the extended
+   Kalman filter's innovations log-likelihood of the block, the filter fitted on the
+   other blocks (:mod:`rollpipe.models.loop_innovations`), ``gain_nats`` and ``gain_pct
+   = 100 (1 - exp(-gain_nats / n))``. A candidate is accepted if the gain exceeds the
+   one-sided critical value of Student's t (the blocks less one degrees of freedom,
+   level ``gain_alpha``) times its standard error over the blocks, and
+   ``min_gain_pct`` (replay) or ``min_gain_nats`` (innovations). Where two or more are
+   accepted, each is also scored by what it adds to the others (the joint extension
+   against the one without it: a drop-one gain, same test); the cause is the accepted
+   candidate with the largest gain among those that add, ``confounded`` where none adds
+   to the others, ``none`` where nothing is accepted.
+5. **Label what it cannot name.** A named cause whose parameter's relative standard
+   error exceeds ``max_value_se`` is ``not_identifiable``. The accepted model (the
+   baseline where nothing is accepted) is tested for adequacy, the whiteness of its
+   filter innovations over the whole record at size ``adequacy_alpha``: a baseline that
+   fails is ``unexplained``, and so is an accepted extension that fails unless it
+   removes ``adequacy_explained`` of the baseline's misfit.
 
 The machinery (the replayed baseline, the candidate rigs, the held-out scoring, the
 spectral check) is :mod:`rollpipe.models.loop`; this stage checks its inputs, runs it
@@ -51,6 +60,7 @@ from rollpipe.errors import RunDataError
 from rollpipe.models import loop as replay_loop
 from rollpipe.models.loop_decision import LoopDiagnosis, diagnose_run
 from rollpipe.options import option
+from rollpipe.physics.verdict import SavedThresholds, diagnose
 from rollpipe.stages.base import Contract, StageResult, StageSpec
 from rollpipe.stages.handoffs import ClassifyOutcome, FittedFuzzy, IngestSummary, Upstream
 
@@ -199,6 +209,16 @@ def run(
             out["phi_heldout_base_rad"] = d.phi_heldout_base_rad
             out["phi_heldout_ext_rad"] = d.phi_heldout_ext_rad
         scalars["replay_extended"] = d.extended
+    fb = scalars["fed_back"] = fed_back(d, loop, model, meta, verdict)
+    if fb is not None:
+        scalars["cause_evidence"] += (
+            f"; fed back ({fb['extension']}): replayed verdict {fb['verdict_replay_baseline']}"
+            f" -> {fb['verdict_replay_extended']} (measured {fb['verdict_measured']}), "
+            f"damping_total {fb['damping_total_baseline']:+.4f} -> "
+            f"{fb['damping_total_extended']:+.4f}, K {fb['stiffness_baseline']:.4g} -> "
+            f"{fb['stiffness_extended']:.4g}"
+            + ("" if fb["aero_model_refitted"] else " (a rig cause: the aerodynamic model stands)")
+        )
     return StageResult(out, scalars, [])
 
 
@@ -311,6 +331,49 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
     if d.extended is not None:
         evidence += f" ({d.extended['amplitude_deg']:.1f} extended)"
     return evidence
+
+
+def fed_back(
+    d: LoopDiagnosis,
+    loop: replay_loop.ReplayLoop,
+    model: Any,
+    meta: dict[str, Any],
+    measured: ClassifyOutcome | None,
+) -> dict[str, Any] | None:
+    """The accepted extension fed back (issue 13): the verdict and the derivatives the
+    extended model gives, beside the baseline's (None where nothing is accepted).
+
+    The verdicts are classify's rules (the settings it used; no verdicts without
+    classify upstream) on the two whole-run replays, the baseline's in the stated ideal
+    rig and the extension's in the rig it identified, beside classify's verdict of the
+    measurement; the derivatives are the
+    path stiffness ``K`` [1/rad] and ``damping_total`` [-] medians over the kept points
+    of the aerodynamic model: a skew refits it on the moved balance, a rig cause (the
+    bearing, the inertia) leaves it as it is (the balance measures the aerodynamic
+    moment; the cause is in the rig, and only the replay's verdict moves)."""
+    if d.phi_extended_rad is None or not d.accepted:
+        return None
+    v_base = v_ext = None
+    if measured is not None and measured.thresholds:
+        cfg = SavedThresholds(measured.thresholds)
+        rig_meta = {**meta, "qbar_pa": loop.meta["qbar_pa"]}
+        v_base = diagnose(loop.t, d.phi_replay_rad, rig_meta, cfg).verdict
+        v_ext = diagnose(loop.t, d.phi_extended_rad, rig_meta, cfg).verdict
+    cause = d.accepted[0]["cause"]
+    ext_model = loop.skew_model(d.identity.value["skew"]) if cause == "time_skew" else model
+    k0, d0 = loop.slopes_median(model)
+    k1, d1 = loop.slopes_median(ext_model)
+    return {
+        "extension": cause,
+        "verdict_measured": measured.verdict if measured else None,
+        "verdict_replay_baseline": v_base,
+        "verdict_replay_extended": v_ext,
+        "stiffness_baseline": k0,
+        "stiffness_extended": k1,
+        "damping_total_baseline": d0,
+        "damping_total_extended": d1,
+        "aero_model_refitted": cause == "time_skew",
+    }
 
 
 def _gain_words(s: dict[str, Any]) -> str:

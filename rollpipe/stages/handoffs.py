@@ -215,6 +215,9 @@ class ClassifyOutcome:
     #: where ml_status is not ok)
     damping_ml: float | None = None
     damping_ml_se: float | None = None
+    #: the verdict rules' settings classify used (``verdict_thresholds``; None in
+    #: artifacts written before session 15)
+    thresholds: Mapping[str, Any] | None = field(default=None, compare=False)
 
     @classmethod
     def from_outputs(cls, scalars: Mapping[str, Any], models: Mapping[str, Any]) -> ClassifyOutcome:
@@ -225,6 +228,7 @@ class ClassifyOutcome:
             spectral_stiffness_k=scalars.get("spectral_stiffness_k"),
             damping_ml=_finite(scalars.get("damping_ml")) if ok else None,
             damping_ml_se=_finite(scalars.get("damping_ml_se")) if ok else None,
+            thresholds=scalars.get("verdict_thresholds"),
         )
 
 

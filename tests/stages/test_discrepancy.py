@@ -345,3 +345,53 @@ def test_a_rig_candidates_fold_baseline_never_sees_its_block(monkeypatch):
     sizes = [int(np.sum(loop.kept & (loop.labels != b))) for b in range(cfg.n_blocks)]
     assert seen == sizes  # one refit per fold, on exactly the other blocks' kept points
     assert score["gain_pct"] > 50 and min(score["block_gains_pct"]) > 0
+
+
+def test_a_skew_fed_back_gives_the_damping_its_sign():
+    """Issue 13: accepted extensions are fed back. A 10 ms skew makes least squares'
+    damping destabilising (the balance lags the motion it answers); the skew's extension,
+    the model refitted on the balance moved back, has the truth's sign and size."""
+    result, truth = _loop("hid_skew")
+    fb = result.scalars["fed_back"]
+    true_d = truth["totals"]["damping_total_median"]  # -0.030
+    assert result.scalars["cause"] == "time_skew" and fb["aero_model_refitted"]
+    assert fb["damping_total_baseline"] > 0 > fb["damping_total_extended"], fb
+    # the model's own accuracy on the same rig without a skew (hid_inertia): -0.027
+    assert abs(fb["damping_total_extended"] / true_d - 1) < 0.25, (fb, true_d)
+
+
+def test_an_inertia_error_fed_back_replays_the_measured_verdict():
+    """With classify upstream the extension's whole-run replay is diagnosed by classify's
+    own rules: in the identified rig it is the wing rock that was measured; a rig cause
+    leaves the aerodynamic derivatives as they are."""
+    (run,) = [r for r in load_spec(HIDDEN) if r.run_id == "hid_inertia"]
+    frame, meta, _ = simulate_run(run)
+    fitted, results = through_fuzzy_fit(frame, meta)
+    cl = classify.run(fitted, meta, classify.ClassifyConfig(), after(**results))
+    up = after(**results, classify=cl)
+    s = discrepancy.run(fitted, meta, discrepancy.DiscrepancyConfig(), up).scalars
+    fb = s["fed_back"]
+    assert s["cause"] == "inertia_error" and not fb["aero_model_refitted"]
+    assert fb["verdict_measured"] == fb["verdict_replay_extended"] == "wing_rock", fb
+    assert fb["damping_total_extended"] == fb["damping_total_baseline"]
+    assert "fed back (inertia_error)" in s["cause_evidence"]
+
+
+def test_a_forcing_the_model_lacks_is_unexplained():
+    """Issue 13's ``unexplained``: the stable run driven by a narrow-band tunnel
+    disturbance (second-order turbulence, damping ratio 0.05 at 4 Hz) that the filter's
+    first-order forcing cannot hold and no rig candidate explains: the baseline's
+    innovations fail the whiteness test at 1 %, and the loop says so rather than name."""
+    from tools.validate_loop import Case, _merge, spec_of
+
+    spec = spec_of(Case("stable", "none"), 0)
+    turb = {"shape": "second_order", "damping_ratio": 0.05, "bandwidth_hz": 4.0}
+    _merge(spec["runs"][0], {"effects": {"turbulence": turb}, "duration_s": 40.0})
+    (run,) = parse_spec(spec, "test")
+    frame, meta, _ = simulate_run(run)
+    fitted, results = through_fuzzy_fit(frame, meta)
+    s = discrepancy.run(fitted, meta, discrepancy.DiscrepancyConfig(), after(**results)).scalars
+    a = s["loop_adequacy"]
+    assert s["cause"] == "unexplained", s["cause_evidence"]
+    assert a["model"] == "baseline" and a["p"] < 0.01 and s["cause_value"] is None
+    assert s["cause_evidence"].startswith("unexplained: the baseline model's innovations")
