@@ -395,3 +395,22 @@ def test_a_forcing_the_model_lacks_is_unexplained():
     assert s["cause"] == "unexplained", s["cause_evidence"]
     assert a["model"] == "baseline" and a["p"] < 0.01 and s["cause_value"] is None
     assert s["cause_evidence"].startswith("unexplained: the baseline model's innovations")
+
+
+def test_a_bearing_the_likelihood_sees_but_cannot_size_is_not_identifiable():
+    """Issue 13's ``not_identifiable``: a bearing of mu r 4e-5 m on the turbulence-driven
+    stable run. The held-out innovations see it (15 nats over five blocks, t 3.7), the
+    identity cannot size it (t 2.8: a relative SE of 36 %, above the 30 % the label
+    draws); the parameter and its SE are reported, the truth within them."""
+    from tools.validate_loop import Case, _effect_over, spec_of
+
+    case = Case("stable", "bearing_friction", 4e-5, _effect_over("bearing_friction", 4e-5))
+    (run,) = parse_spec(spec_of(case, 0), "test")
+    frame, meta, _ = simulate_run(run)
+    fitted, results = through_fuzzy_fit(frame, meta)
+    s = discrepancy.run(fitted, meta, discrepancy.DiscrepancyConfig(), after(**results)).scalars
+    (best,) = [c for c in s["candidates"] if c["cause"] == "bearing_friction"]
+    assert s["cause"] == "not_identifiable", s["cause_evidence"]
+    assert s["cause_parameter"] == "friction_coulomb_m" and best["relative_se"] > 0.3
+    assert abs(s["cause_value"] - 4e-5) < 2 * s["cause_stderr"], s["cause_value"]
+    assert best["gain_nats"] > discrepancy.DiscrepancyConfig().min_gain_nats
