@@ -50,7 +50,7 @@ class LoopSettings(Protocol):
 
     The discrepancy stage's config has them (their meaning and units are documented
     there): ``window_periods``, ``min_window_s`` [s], ``n_blocks``, ``cutoff_factor``,
-    ``iv_delay_s`` [s].
+    ``iv_delay_s`` [s], ``t_min`` (a fold's gate).
     """
 
     window_periods: float
@@ -58,6 +58,7 @@ class LoopSettings(Protocol):
     n_blocks: int
     cutoff_factor: float
     iv_delay_s: float
+    t_min: float
 
 
 def candidate_rig(
@@ -374,16 +375,29 @@ def heldout_score(
 def heldout_rig_gain(loop: ReplayLoop, cause: str) -> tuple[dict[str, Any], HeldoutReplay]:
     """A rig candidate: parameter from the identity on the other blocks, the baseline's
     table refitted on them (issue 13: until session 15 the baseline fitted on every block
-    served every fold)."""
+    served every fold); where that identity does not make it a candidate (``t_min``), the
+    fold's extension is the baseline (its block gains nothing)."""
+
+    opened = []
 
     def fold(b: int, which: list[int]) -> tuple[float, list[Window], list[Window]]:
         train = loop.labels != b
-        fit = loop.identity(use=train)
-        aero, rig = loop.extension(cause, fit.value, train)
         base = loop.windows(loop.fold_aero(train), loop.base_rig, which)
+        try:
+            fit = loop.identity(use=train)
+        except ValueError:  # too few moving samples outside the block
+            opened.append(False)
+            return math.nan, base, base
+        opened.append(significant(fit, cause, loop.cfg.t_min))
+        if not opened[-1]:
+            # gated by the identity on the other blocks only: no candidate in this fold
+            return fit.value[CAUSES[cause][2]], base, base
+        aero, rig = loop.extension(cause, fit.value, train)
         return fit.value[CAUSES[cause][2]], base, loop.windows(aero, rig, which)
 
-    return heldout_score(loop, cause, fold)
+    score, replay = heldout_score(loop, cause, fold)
+    score["folds_open"] = int(sum(opened))
+    return score, replay
 
 
 def heldout_added_gain(

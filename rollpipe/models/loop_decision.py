@@ -110,9 +110,9 @@ def diagnose_run(
         fit = None
         why = str(exc)
     causes = replay_loop.CAUSES
-    candidates = [
-        c for c in causes if fit is not None and replay_loop.significant(fit, c, cfg.t_min)
-    ]
+    # every cause is a candidate of every fold whose training blocks' identity makes it
+    # one (t_min): the gate never sees the block it scores (issue 13)
+    candidates = list(causes) if fit is not None else []
     # 3.-4. extend and score each candidate on held-out blocks: the replay where the
     # motion is deterministic, the filter's innovations where turbulence drives it
     motion = envelope_test(loop.t, loop.phi)
@@ -133,6 +133,8 @@ def diagnose_run(
         results = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
         replays = {score["cause"]: replay for score, replay in results}
         scored = [{**score, "score": "replay"} for score, _ in results]
+    # a cause no fold's identity made a candidate was not tried
+    scored = [s for s in scored if s["folds_open"] > 0]
     scored.sort(key=lambda s: s["gain_pct"], reverse=True)
 
     def passes(s: dict[str, Any]) -> bool:

@@ -26,7 +26,7 @@ import numpy as np
 from rollpipe.models.innovation_gain import FilterModel, InnovationScore, block_gains, shifted
 from rollpipe.models.innovation_scoring import standardised, whiteness_p
 from rollpipe.models.linear_ml import RigConstants
-from rollpipe.models.loop import CAUSES, ReplayLoop
+from rollpipe.models.loop import CAUSES, ReplayLoop, significant
 from rollpipe.physics.stats import despike, ljung_box
 
 
@@ -43,6 +43,7 @@ class InnovationLoop:
         self.load_n = float(np.nanmedian(np.abs(load))) if load is not None else 0.0
         self.ixx = float(loop.meta["ixx_kgm2"])
         self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._identities: dict[int, Any] = {}
         base = self.model((), {}, -1)
         self.scales, self.z_cold, self.vib = self.score.setup(base)
         self.z_all = self.score.fit(base, self.z_cold, self.scales, self.vib)
@@ -69,11 +70,21 @@ class InnovationLoop:
             cv = max(value["viscous"], 0.0) / (self.ixx * _ratio(causes, value))
         return FilterModel(aero, rig, fc, cv, balance)
 
+    def identity(self, b: int) -> Any:
+        """The balance-vs-inertia identity on every block but ``b`` (None: too few moving
+        samples there)."""
+        if b not in self._identities:
+            try:
+                self._identities[b] = self.loop.identity(use=self.loop.labels != b)
+            except ValueError:  # too few moving samples outside the block
+                self._identities[b] = None
+        return self._identities[b]
+
     def fold(self, b: int) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
         """Block ``b``'s identity on the other blocks, the baseline's fitted parameters
         and its per-block nll and sample counts."""
         if b not in self._folds:
-            fit = self.loop.identity(use=self.loop.labels != b)
+            fit = self.identity(b)
             m = self.model((), fit.value, b)
             z0 = self.z_all if self.warm else self.z_cold
             z = self.score.fit(m, z0, self.scales, self.vib, b)
@@ -84,9 +95,21 @@ class InnovationLoop:
     def gain(self, cause: str, others: Sequence[str] = ()) -> dict[str, Any]:
         """What ``cause`` adds to ``others`` (none: to the baseline) on held-out blocks."""
         both = (*others, cause)
-        base_nll, ext_nll, counts, values = [], [], [], []
+        base_nll, ext_nll, counts, values, opened = [], [], [], [], 0
         for b in range(self.loop.cfg.n_blocks):
             if not np.any(self.loop.labels == b):
+                continue
+            fit = self.identity(b)
+            if fit is None or not significant(fit, cause, self.loop.cfg.t_min):
+                # gated by the identity on the other blocks: no candidate in this fold
+                n_b = int(
+                    np.sum(self.loop.labels == b)
+                    - np.sum(self.loop.labels[: self.score.nskip] == b)
+                )
+                base_nll.append(0.0)
+                ext_nll.append(0.0)
+                counts.append(n_b)
+                values.append(fit.value[CAUSES[cause][2]] if fit is not None else math.nan)
                 continue
             fit, z_b, nll_b, n = self.fold(b)
             if others:
@@ -95,6 +118,7 @@ class InnovationLoop:
                 nll_b, _ = self.score.block_nll(m0, z0, self.scales, self.vib)
             else:
                 z0 = z_b
+            opened += 1
             m1 = self.model(both, fit.value, b)
             z1 = self.score.fit(m1, z0 if self.warm else self.z_cold, self.scales, self.vib, b)
             nll_e, _ = self.score.block_nll(m1, z1, self.scales, self.vib)
@@ -120,6 +144,7 @@ class InnovationLoop:
             "block_gains_pct": [round(100.0 * x, 3) for x in per],
             "block_values": [float(x) for x in values],
             "value_se": jack,
+            "folds_open": opened,
         }
 
     def adequacy(self, causes: Sequence[str], value: dict[str, float], lags: int = 20):  # noqa: ANN201
