@@ -32,21 +32,23 @@ def effect_lines(rows: list[dict]) -> tuple[list[str], int, int]:
     """The effect table, and (groups passing, groups)."""
     lines = [
         "| run type | effect | truth | runs | right | wrong | none | other | within 25 % |"
-        " median value / truth | estimator ml |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        " median value / truth | estimator ml | scored by innovations |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     n_pass = n_groups = 0
     eff = [r for r in rows if r["effect"] != "none"]
     for (run_type, effect), grp in sorted(_group(eff, "run_type", "effect").items()):
         for (value,), sub in sorted(_group(grp, "truth_value").items()):
             c = Counter(outcome(r) for r in sub)
-            other = sum(v for k, v in c.items() if k not in ("right", "wrong", "none"))
+            labels = {k: v for k, v in c.items() if k not in ("right", "wrong", "none")}
+            other = ", ".join(f"{k} {v}" for k, v in sorted(labels.items())) or "0"
             ratios = [float(r["cause_value"]) / value for r in sub if outcome(r) == "right"]
             med = f"{np.median(ratios):.2f}" if ratios else "-"
             lines.append(
                 f"| {run_type} | {effect} | {value:.3g} | {len(sub)} | {c['right']} |"
                 f" {c['wrong']} | {c['none']} | {other} | {sum(within(r, TOL) for r in sub)} |"
                 f" {med} | {sum(r.get('estimator') == 'ml' for r in sub)} |"
+                f" {sum(r.get('loop_score') == 'innovations' for r in sub)} |"
             )
         right = sum(outcome(r) == "right" for r in grp)
         close = sum(within(r, TOL) for r in grp)
@@ -55,7 +57,7 @@ def effect_lines(rows: list[dict]) -> tuple[list[str], int, int]:
         n_groups += 1
         lines.append(
             f"| **{run_type}** | **{effect}, both** | | {len(grp)} | {right} |"
-            f" | | | {close} | | {'passes' if ok else '**fails**'} |"
+            f" | | | {close} | | {'passes' if ok else '**fails**'} | |"
         )
     return lines, n_pass, n_groups
 

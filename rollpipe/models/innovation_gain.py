@@ -180,10 +180,16 @@ class InnovationScore:
         self, m: FilterModel, z0: NDArray, scales: NDArray, vib: bool, block: int = -1
     ) -> NDArray:
         """The parameters fitted without block ``block`` (-1: on every sample), from ``z0``."""
+        return self.fit_nll(m, z0, scales, vib, block)[0]
+
+    def fit_nll(
+        self, m: FilterModel, z0: NDArray, scales: NDArray, vib: bool, block: int = -1
+    ) -> tuple[NDArray, float]:
+        """:meth:`fit` and the fitted negative log-likelihood on the training samples."""
         sl, hole = self._fold(block)
         run = self._counted(self._objective(m, sl, hole, scales, vib), "fit")
-        z, _, _, _ = scoring(run, z0)
-        return z
+        z, nll, _, _ = scoring(run, z0)
+        return z, float(nll)
 
     def block_nll(
         self, m: FilterModel, z: NDArray, scales: NDArray, vib: bool

@@ -9,9 +9,10 @@ keys of :func:`rollpipe.models.loop.heldout_score` (``gain_pct`` from the likeli
 module doc of innovation_gain) plus ``score`` (``innovations``) and ``gain_nats`` (the
 held-out log-likelihood gained over every block, in nats).
 
-Warm starts: the baseline's all-data fit starts every fold's baseline, and a fold's
-baseline starts the fold's extensions (``warm=False``: every fit from the cold start,
-the benchmark's comparison).
+Warm starts: each model (the baseline, or the baseline extended by a set of causes) is
+fitted once on the whole record (:meth:`InnovationLoop.start`), and that fit starts each
+of its folds (``warm=False``: every fold's fit from the model's own cold start, the
+benchmark's comparison).
 """
 
 from __future__ import annotations
@@ -44,9 +45,36 @@ class InnovationLoop:
         self.ixx = float(loop.meta["ixx_kgm2"])
         self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
         self._identities: dict[int, Any] = {}
+        self._starts: dict[tuple[str, ...], np.ndarray] = {}
         base = self.model((), {}, -1)
         self.scales, self.z_cold, self.vib = self.score.setup(base)
         self.z_all = self.score.fit(base, self.z_cold, self.scales, self.vib)
+        self._starts[()] = self.z_all
+
+    def start(self, causes: tuple[str, ...]) -> np.ndarray:
+        """The all-data fit of the baseline extended by ``causes`` (the identity's
+        all-data values): the better of two searches, from the model's own cold start
+        and from the baseline's fit. Every fold of the model starts from it (``warm``).
+
+        Why its own: a model far from the baseline has its optimum far from the
+        baseline's. On a wing-rock run with the inertia 25 % off, the right extension
+        searched from the baseline's fit (its forcing widened to white to absorb the
+        misfit) stopped 4,600 nll short of the search from its own start, its innovations
+        failing the whiteness test at p 0 where the other's gave p 1.0."""
+        causes = tuple(sorted(causes))
+        if causes not in self._starts:
+            fit = self.identity(-1)
+            m = self.model(causes, fit.value if fit is not None else {}, -1)
+            _, z_own, _ = self.score.setup(m)
+            tries = [self.score.fit_nll(m, z0, self.scales, self.vib) for z0 in (z_own, self.z_all)]
+            self._starts[causes] = min(tries, key=lambda f: f[1])[0]
+        return self._starts[causes]
+
+    def _z0(self, m: FilterModel, causes: tuple[str, ...]) -> np.ndarray:
+        """Where a fold's fit of ``m`` (the baseline extended by ``causes``) starts:
+        the model's all-data fit (:meth:`start`), or with ``warm=False`` its own cold
+        start (the benchmark's comparison)."""
+        return self.start(causes) if self.warm else self.score.setup(m)[1]
 
     def table(self, b: int):  # noqa: ANN201
         """The model's table refitted without block ``b`` (-1: the baseline's own)."""
@@ -86,8 +114,7 @@ class InnovationLoop:
         if b not in self._folds:
             fit = self.identity(b)
             m = self.model((), fit.value, b)
-            z0 = self.z_all if self.warm else self.z_cold
-            z = self.score.fit(m, z0, self.scales, self.vib, b)
+            z = self.score.fit(m, self._z0(m, ()), self.scales, self.vib, b)
             nll, n = self.score.block_nll(m, z, self.scales, self.vib)
             self._folds[b] = (fit, z, nll, n)
         return self._folds[b]
@@ -111,16 +138,14 @@ class InnovationLoop:
                 counts.append(n_b)
                 values.append(fit.value[CAUSES[cause][2]] if fit is not None else math.nan)
                 continue
-            fit, z_b, nll_b, n = self.fold(b)
+            fit, _, nll_b, n = self.fold(b)
             if others:
                 m0 = self.model(others, fit.value, b)
-                z0 = self.score.fit(m0, z_b if self.warm else self.z_cold, self.scales, self.vib, b)
+                z0 = self.score.fit(m0, self._z0(m0, tuple(others)), self.scales, self.vib, b)
                 nll_b, _ = self.score.block_nll(m0, z0, self.scales, self.vib)
-            else:
-                z0 = z_b
             opened += 1
             m1 = self.model(both, fit.value, b)
-            z1 = self.score.fit(m1, z0 if self.warm else self.z_cold, self.scales, self.vib, b)
+            z1 = self.score.fit(m1, self._z0(m1, both), self.scales, self.vib, b)
             nll_e, _ = self.score.block_nll(m1, z1, self.scales, self.vib)
             base_nll.append(nll_b[b])
             ext_nll.append(nll_e[b])
@@ -153,7 +178,7 @@ class InnovationLoop:
         (Ljung-Box over ``lags`` on each channel, Bonferroni over the two: a test of size
         ``alpha`` rejects at ``p < alpha``)."""
         m = self.model(tuple(causes), value, -1)
-        z = self.z_all if not causes else self.score.fit(m, self.z_all, self.scales, self.vib)
+        z = self.start(tuple(causes))
         run = self.score._objective(m, slice(None), None, self.scales, self.vib)
         _, v, sv = run(z)
         k = self.score.nskip

@@ -187,11 +187,10 @@ def test_the_iv_refit_of_the_single_drop_run():
     e = s["estimator_disagreement"]
     assert e["gain_pct"] > 0
     assert e["iv_damping"] < 0 < truth["totals"]["damping_total_median"] + 0.05
-    # no rig cause is named for it; least squares' model (the damping's sign wrong) fails
-    # the filter's adequacy test, which says so instead of naming anything (session 15)
-    assert s["cause"] in ("none", "unexplained"), s["cause_evidence"]
-    if s["cause"] == "unexplained":
-        assert s["loop_adequacy"]["p"] < 0.01 and s["loop_adequacy"].get("explained", 0) < 0.9
+    # the sample rig's bearing (mu 0.004 on the 0.04 m radius), which the replay could not
+    # see, is named by the held-out innovations since session 15, within 25 %
+    assert s["cause"] == "bearing_friction", s["cause_evidence"]
+    assert abs(s["cause_value"] / (0.004 * 0.04) - 1) < 0.25, s["cause_value"]
 
 
 def test_the_damping_check_flags_the_biased_damping_of_a_turbulence_driven_run():
