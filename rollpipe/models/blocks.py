@@ -9,7 +9,8 @@ samples together. Rows are assumed to be in time order (within a run).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import math
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -189,3 +190,26 @@ def moving_block_bootstrap(n: int, block_length: int, rng: np.random.Generator) 
     starts = rng.integers(0, n - block_length + 1, size=n_draw)
     idx = (starts[:, None] + np.arange(block_length)[None, :]).ravel()
     return idx[:n]
+
+
+def block_spread(per_block: Sequence[float], values: Sequence[float]) -> tuple[float, float]:
+    """``(SE of the mean block gain, jackknife SE of the parameter)`` over the blocks:
+    the block gains' spread over their number's root (inf below two), and
+    ``sqrt((m - 1) / m sum (v - mean)^2)`` of the per-block parameters (NaN below two)."""
+    g = np.asarray(per_block, dtype=float)
+    se = float(np.std(g, ddof=1) / math.sqrt(g.size)) if g.size > 1 else math.inf
+    v = np.asarray(values, dtype=float)
+    jack = (
+        float(np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2)))
+        if v.size > 1
+        else math.nan
+    )
+    return se, jack
+
+
+def critical_t(n_blocks: int, alpha: float) -> float:
+    """One-sided critical value of a mean over ``n_blocks`` block gains at level
+    ``alpha``: Student's t with ``n_blocks - 1`` degrees of freedom (inf below two)."""
+    from scipy import stats
+
+    return float(stats.t.ppf(1.0 - alpha, n_blocks - 1)) if n_blocks >= 2 else math.inf

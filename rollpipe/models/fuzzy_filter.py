@@ -75,6 +75,18 @@ def gradient_tables(aero: TabulatedAero) -> tuple[NDArray, NDArray]:
     return np.ascontiguousarray(d_phi), np.ascontiguousarray(d_p)
 
 
+def kernel_grid(aero: TabulatedAero) -> NDArray:
+    """The table's grid as the kernel reads it: ``(phi0, dphi, p0, dp)``."""
+    return np.array(
+        [
+            aero.phi_grid[0],
+            aero.phi_grid[1] - aero.phi_grid[0],
+            aero.p_grid[0],
+            aero.p_grid[1] - aero.p_grid[0],
+        ]
+    )
+
+
 class FuzzyFilterML:
     """``dK``, ``dD``, ``c0`` of a tabulated model on a record by filter error (module doc).
 
@@ -124,14 +136,7 @@ class FuzzyFilterML:
         nskip = int(round(self.skip_s / dt))
         tab = np.ascontiguousarray(aero.table, dtype=float)
         t_phi, t_p = gradient_tables(aero)
-        grid = np.array(
-            [
-                aero.phi_grid[0],
-                aero.phi_grid[1] - aero.phi_grid[0],
-                aero.p_grid[0],
-                aero.p_grid[1] - aero.p_grid[0],
-            ]
-        )
+        grid = kernel_grid(aero)
         # the table along the record: the equation-error model's own residual and slopes
         pts = np.column_stack([phi, p_meas])
         t_rec = _interp(aero, tab, pts)

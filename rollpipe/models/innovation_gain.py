@@ -44,6 +44,7 @@ from rollpipe.models.fuzzy_filter import (
     _initial_covariance,
     _interp,
     gradient_tables,
+    kernel_grid,
 )
 from rollpipe.models.innovation_scoring import scoring
 from rollpipe.models.linear_ml import RigConstants
@@ -135,14 +136,7 @@ class InnovationScore:
         aero = m.aero
         tab = np.ascontiguousarray(aero.table, dtype=float)
         t_phi, t_p = gradient_tables(aero)
-        grid = np.array(
-            [
-                aero.phi_grid[0],
-                aero.phi_grid[1] - aero.phi_grid[0],
-                aero.p_grid[0],
-                aero.p_grid[1] - aero.p_grid[0],
-            ]
-        )
+        grid = kernel_grid(aero)
         phi0 = float(self.phi[sl][0])
 
         def run(z: NDArray) -> tuple[float, NDArray, NDArray]:

@@ -27,7 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 import pandas as pd
 
-from rollpipe.models.blocks import block_labels
+from rollpipe.models.blocks import block_labels, block_spread
 from rollpipe.models.fuzzy_fitting import fit_fixed, iv_refit
 from rollpipe.models.model_derivatives import directional_derivative
 from rollpipe.models.replay import TabulatedAero, Window, replay_windows, window_starts
@@ -353,14 +353,7 @@ def heldout_score(
         ext_sse.append(se)
         per_block.append(1.0 - se / sb if sb > 0 else 0.0)
     gain = 1.0 - sum(ext_sse) / sum(base_sse) if sum(base_sse) > 0 else 0.0
-    g = np.asarray(per_block)
-    se = float(np.std(g, ddof=1) / math.sqrt(g.size)) if g.size > 1 else math.inf
-    v = np.asarray(values)
-    jack = (
-        float(np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2)))
-        if v.size > 1
-        else math.nan
-    )
+    se, jack = block_spread(per_block, values)
     score = {
         "cause": cause,
         "gain_pct": 100.0 * gain,
@@ -418,14 +411,6 @@ def heldout_added_gain(
         return fit.value[CAUSES[cause][2]], base, ext
 
     return heldout_score(loop, cause, fold)
-
-
-def critical_t(n_blocks: int, alpha: float) -> float:
-    """One-sided critical value of a mean over ``n_blocks`` block gains at level
-    ``alpha``: Student's t with ``n_blocks - 1`` degrees of freedom (inf below two)."""
-    from scipy import stats
-
-    return float(stats.t.ppf(1.0 - alpha, n_blocks - 1)) if n_blocks >= 2 else math.inf
 
 
 def heldout_turbulence_gain(loop: ReplayLoop) -> tuple[dict[str, Any], HeldoutReplay]:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rollpipe.models import loop as replay_loop
+from rollpipe.models.blocks import critical_t
 from rollpipe.models.determinism import envelope_test
 from rollpipe.models.loop_innovations import InnovationLoop
 from rollpipe.models.replay import replay_run
@@ -139,7 +140,7 @@ def diagnose_run(
 
     def passes(s: dict[str, Any]) -> bool:
         # a mean over the blocks: Student's t with their number less one (issue 13)
-        crit = replay_loop.critical_t(len(s["block_gains_pct"]), cfg.gain_alpha)
+        crit = critical_t(len(s["block_gains_pct"]), cfg.gain_alpha)
         if s["gain_pct"] <= crit * s["gain_se_pct"]:
             return False
         if s.get("score") == "innovations":
@@ -184,6 +185,12 @@ def diagnose_run(
         gain = best["gain_pct"]
         _, param, term = causes[best["cause"]]
         value, stderr = fit.value[term], fit.se[term]
+        if kind == "innovations" and best["cause"] == "bearing_friction":
+            # the bearing's size by the filter's likelihood (the identity splits it)
+            ml = inn.bearing_ml(fit.value, cfg.adequacy_lags)
+            best["bearing_ml"] = ml
+            if ml["converged"] and ml["coulomb"] > 0:
+                value, stderr = ml["coulomb"], ml["coulomb_se"]
         if cause != "confounded":
             rel = relative_se(best, fit)
             best["relative_se"] = rel
@@ -198,7 +205,11 @@ def diagnose_run(
         if accepted and cause != "none"
         else ()
     )
-    adequacy = _adequacy(loop, inn, final, fit, cfg)
+    ml = accepted[0].get("bearing_ml") if accepted else None
+    if final == ("bearing_friction",) and ml is not None and ml["converged"]:
+        adequacy = dict(ml["adequacy"])  # the extension as the likelihood sized it
+    else:
+        adequacy = _adequacy(loop, inn, final, fit, cfg)
     if final and adequacy.get("p") is not None and adequacy["p"] < cfg.adequacy_alpha:
         # an extension that fails too stands where it explains most of what the
         # baseline missed (its excess whiteness statistic): a test of this power on 1e4
@@ -257,7 +268,14 @@ def relative_se(best: dict[str, Any], fit: IdentityFit) -> float:
     """A named cause's parameter's relative standard error: the larger of the identity's
     and the jackknife's over the held-out blocks (``value_se``), over the value; for the
     bearing the better identified of its two terms (Coulomb, viscous; the viscous one by
-    the identity's SE alone)."""
+    the identity's SE alone), and where the filter sized it (``bearing_ml``) its
+    Cramer-Rao SEs."""
+    ml = best.get("bearing_ml")
+    if ml is not None and ml["converged"] and ml["coulomb"] > 0:
+        rels = [ml["coulomb_se"] / ml["coulomb"]]
+        if ml["viscous"] > 0:
+            rels.append(ml["viscous_se"] / ml["viscous"])
+        return float(min(rels))
     _, _, term = replay_loop.CAUSES[best["cause"]]
     jack = best.get("value_se")
     jack = float(jack) if jack is not None and math.isfinite(jack) else 0.0

@@ -24,8 +24,9 @@ from typing import Any
 
 import numpy as np
 
+from rollpipe.models.blocks import block_spread
 from rollpipe.models.innovation_gain import FilterModel, InnovationScore, block_gains, shifted
-from rollpipe.models.innovation_scoring import standardised, whiteness_p
+from rollpipe.models.innovation_scoring import scoring, standardised, whiteness_p
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.loop import CAUSES, ReplayLoop, significant
 from rollpipe.physics.stats import despike, ljung_box
@@ -153,13 +154,7 @@ class InnovationLoop:
             values.append(fit.value[CAUSES[cause][2]])
         nb, ne, nn = (np.asarray(x, dtype=float) for x in (base_nll, ext_nll, counts))
         total, per = block_gains(nb, ne, nn)
-        se = float(np.std(per, ddof=1) / math.sqrt(per.size)) if per.size > 1 else math.inf
-        v = np.asarray(values)
-        jack = (
-            float(np.sqrt((v.size - 1) / v.size * np.sum((v - v.mean()) ** 2)))
-            if v.size > 1
-            else math.nan
-        )
+        se, jack = block_spread(per, values)
         return {
             "cause": cause,
             "score": "innovations",
@@ -172,6 +167,63 @@ class InnovationLoop:
             "folds_open": opened,
         }
 
+    def bearing_ml(self, value: dict[str, float], lags: int = 20) -> dict[str, Any]:
+        """The bearing's Coulomb and viscous terms by maximum likelihood: the filter of the
+        friction extension fitted on the whole record with ``log f_c`` and ``log c_v``
+        free beside its other parameters, from the identity's ``value`` (floored at 1e-4
+        rad/s^2 and 1e-4 1/s) and the extension's fit.
+
+        Why: on a turbulence-driven run the identity splits a Coulomb bearing into a
+        Coulomb and a viscous part (mu r 6e-4 m read 2.7-3.4e-4 and a viscous 8.5 N m
+        s/rad, session 15's suite: the bearing sticks and slips, and the regression's
+        smoothed ``sign p`` is not the torque of a stuck bearing). The filter carries the
+        bearing's expected torque under the state's uncertainty, as the friction stage's
+        filter does. Returns ``coulomb`` (mu r [m], at the median radial load),
+        ``coulomb_se``, ``viscous`` [N m s/rad], ``viscous_se`` (Cramer-Rao),
+        ``converged`` and ``adequacy`` (the sized extension's, :meth:`adequacy`)."""
+        m = self.model(("bearing_friction",), value, -1)
+        z_base = self.start(("bearing_friction",))
+        na = z_base.size
+        load = self.load_n if self.load_n > 0 else 1.0
+
+        def run(z: np.ndarray):  # noqa: ANN202
+            if not np.all(np.abs(z[na:]) < 30):
+                n = self.loop.t.size
+                return 1e300, np.zeros((n, 2)), np.ones((n, 3))
+            mz = replace(m, fc=math.exp(z[na]), cv=math.exp(z[na + 1]))
+            return self.score._objective(mz, slice(None), None, self.scales, self.vib)(z[:na])
+
+        z0 = np.concatenate([z_base, [math.log(max(m.fc, 1e-4)), math.log(max(m.cv, 1e-4))]])
+        z, _, info, converged = scoring(run, z0)
+        cov = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
+        se_log = np.sqrt(np.maximum(np.diag(cov)[na:], 0.0))
+        coulomb = math.exp(z[na]) * self.ixx / load
+        viscous = math.exp(z[na + 1]) * self.ixx
+        _, v, sv = run(z)
+        return {
+            "coulomb": coulomb,
+            "coulomb_se": coulomb * float(se_log[0]),
+            "viscous": viscous,
+            "viscous_se": viscous * float(se_log[1]),
+            "converged": bool(converged),
+            # the sized extension's adequacy (:meth:`adequacy`'s keys)
+            "adequacy": self._whiteness("bearing_friction", v, sv, lags),
+        }
+
+    def _whiteness(self, model: str, v: np.ndarray, sv: np.ndarray, lags: int) -> dict[str, Any]:
+        k = self.score.nskip
+        inn = standardised(v[k:], sv[k:])
+        p, ps = whiteness_p(inn, lags)
+        return {
+            "model": model,
+            "p": p,
+            "encoder_p": ps[0],
+            "balance_p": ps[1],
+            "lags": lags,
+            #: the Ljung-Box statistics' excess over their white-noise mean, both channels
+            "excess": float(sum(ljung_box(inn[:, c], lags) - lags for c in range(2))),
+        }
+
     def adequacy(self, causes: Sequence[str], value: dict[str, float], lags: int = 20):  # noqa: ANN201
         """The whiteness of the filter's standardised innovations of the baseline extended
         by ``causes`` at the identity's all-data ``value``, fitted on the whole record
@@ -181,18 +233,7 @@ class InnovationLoop:
         z = self.start(tuple(causes))
         run = self.score._objective(m, slice(None), None, self.scales, self.vib)
         _, v, sv = run(z)
-        k = self.score.nskip
-        inn = standardised(v[k:], sv[k:])
-        p, ps = whiteness_p(inn, lags)
-        return {
-            "model": "+".join(causes) or "baseline",
-            "p": p,
-            "encoder_p": ps[0],
-            "balance_p": ps[1],
-            "lags": lags,
-            #: the Ljung-Box statistics' excess over their white-noise mean, both channels
-            "excess": float(sum(ljung_box(inn[:, c], lags) - lags for c in range(2))),
-        }
+        return self._whiteness("+".join(causes) or "baseline", v, sv, lags)
 
 
 def _ratio(causes: Sequence[str], value: dict[str, float]) -> float:

@@ -238,6 +238,15 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
             else f"held-out replay error {-d.gain_pct:+.1f} % (+- {best['gain_se_pct']:.1f}) "
             f"over {d.n_windows} windows"
         )
+        ml = best.get("bearing_ml")
+        if ml is not None:
+            evidence += (
+                f"; the bearing sized by the filter's likelihood: mu r {ml['coulomb']:.3g} +- "
+                f"{ml['coulomb_se']:.2g} m, viscous {ml['viscous']:.3g} +- "
+                f"{ml['viscous_se']:.2g} N m s/rad"
+                + ("" if ml["converged"] else " (not converged: the identity's value kept)")
+                + f" (the identity's {fit.value['coulomb']:.3g} m, {fit.value['viscous']:.3g})"
+            )
         if len(d.scored) > 1:
             evidence += "; also tried " + ", ".join(
                 f"{o['cause']} "

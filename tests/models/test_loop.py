@@ -40,7 +40,7 @@ def test_window_errors_add_up():
 
 
 def test_critical_values_are_students_t_over_the_blocks():
-    from rollpipe.models.loop import critical_t
+    from rollpipe.models.blocks import critical_t
 
     assert abs(critical_t(5, 0.025) - 2.776) < 1e-3  # 4 degrees of freedom
     assert abs(critical_t(30, 0.05) - 1.699) < 1e-3
