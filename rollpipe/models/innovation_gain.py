@@ -117,6 +117,8 @@ class InnovationScore:
         self.h = self.dt / self.nsub
         self.nskip = int(round(skip_s / self.dt))
         self.kern = _kernel()
+        #: per block, the samples its likelihood sums (those after the first ``nskip``)
+        self.counts = np.bincount(self.labels[self.nskip :], minlength=int(self.labels.max()) + 1)
         #: filter passes made, per purpose (``fit``, ``score``): the benchmark reads them
         self.passes = {"fit": 0, "score": 0}
 
@@ -196,12 +198,8 @@ class InnovationScore:
         quad = sv[:, 2] * v[:, 0] ** 2 - 2 * sv[:, 1] * v[:, 0] * v[:, 1] + sv[:, 0] * v[:, 1] ** 2
         term = 0.5 * (np.log(np.maximum(det, 1e-300)) + quad / np.maximum(det, 1e-300))
         term[: self.nskip] = 0.0
-        counted = np.ones(term.size, dtype=bool)
-        counted[: self.nskip] = False
-        nb = int(self.labels.max()) + 1
-        nll = np.array([term[self.labels == b].sum() for b in range(nb)])
-        n = np.array([int(np.sum(counted & (self.labels == b))) for b in range(nb)])
-        return nll, n
+        nll = np.array([term[self.labels == b].sum() for b in range(self.counts.size)])
+        return nll, self.counts
 
     def _fold(self, block: int) -> tuple[slice, NDArray | None]:
         """The training samples of a fold: the record cut where ``block`` is at an end,

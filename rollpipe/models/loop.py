@@ -196,18 +196,22 @@ class ReplayLoop:
         Raises
         ------
         ValueError
-            Too few moving samples (e.g. a bearing stuck most of the run).
+            Too few moving samples (e.g. a bearing stuck most of the run); kept per
+            ``use`` like the fit (the candidates' folds ask for the same few).
         """
-        return identity_at_skew(
-            self.t,
-            self.phi,
-            self.y,
-            self.scale,
-            float(self.meta["ixx_kgm2"]),
-            self.load,
-            self.cfg.cutoff_factor * self.f_dom,
-            use=use,
-        )
+        key = None if use is None else _mask_key(use)
+        cache = self.__dict__.setdefault("_identities", {})
+        if key not in cache:
+            ixx, corner = float(self.meta["ixx_kgm2"]), self.cfg.cutoff_factor * self.f_dom
+            args = (self.t, self.phi, self.y, self.scale, ixx, self.load, corner)
+            try:
+                cache[key] = identity_at_skew(*args, use=use)
+            except ValueError as exc:
+                cache[key] = exc
+        hit = cache[key]
+        if isinstance(hit, ValueError):
+            raise hit
+        return hit
 
     def windows(self, aero: TabulatedAero, rig: RigParams, which: Sequence[int]) -> list[Window]:
         """Replay of the windows ``which`` (indices into :attr:`starts`) in ``rig``."""
@@ -231,13 +235,11 @@ class ReplayLoop:
         (default: the baseline itself): a held-out fold's baseline never sees its block."""
         if use is None:
             return self.base_aero
-        key = np.packbits(np.asarray(use, dtype=bool)).tobytes()
-        cache = self.__dict__.setdefault("_fold_aero", {})
+        cache, key = self.__dict__.setdefault("_fold_aero", {}), _mask_key(use)
         if key not in cache:
             train = self.kept & np.asarray(use, dtype=bool)
-            cache[key] = self.tabulate(
-                fit_fixed(self.x[train], self.y[train], self.names, self.nodes)
-            )
+            refit = fit_fixed(self.x[train], self.y[train], self.names, self.nodes)
+            cache[key] = self.tabulate(refit)
         return cache[key]
 
     def fold_models(self, b: int) -> tuple[Any, Any]:
@@ -291,6 +293,10 @@ class ReplayLoop:
         if "inertia_error" in causes:
             rig = replace(rig, ixx_kgm2=rig.ixx_kgm2 * value["inertia"])
         return aero, rig
+
+
+def _mask_key(use: np.ndarray) -> bytes:  # a sample mask as a cache key
+    return np.packbits(np.asarray(use, dtype=bool)).tobytes()
 
 
 def significant(fit: IdentityFit, cause: str, t_min: float) -> bool:
@@ -367,9 +373,8 @@ def heldout_score(
 
 def heldout_rig_gain(loop: ReplayLoop, cause: str) -> tuple[dict[str, Any], HeldoutReplay]:
     """A rig candidate: parameter from the identity on the other blocks, the baseline's
-    table refitted on them (issue 13: until session 15 the baseline fitted on every block
-    served every fold); where that identity does not make it a candidate (``t_min``), the
-    fold's extension is the baseline (its block gains nothing)."""
+    table refitted on them (issue 13); where that identity does not make it a candidate
+    (``t_min``), the fold's extension is the baseline (its block gains nothing)."""
 
     opened = []
 

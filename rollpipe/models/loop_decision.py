@@ -210,7 +210,8 @@ def diagnose_run(
         adequacy = dict(ml["adequacy"])  # the extension as the likelihood sized it
     else:
         adequacy = _adequacy(loop, inn, final, fit, cfg)
-    if final and adequacy.get("p") is not None and adequacy["p"] < cfg.adequacy_alpha:
+    fails = adequacy.get("p") is not None and adequacy["p"] < cfg.adequacy_alpha
+    if fails and final:
         # an extension that fails too stands where it explains most of what the
         # baseline missed (its excess whiteness statistic): a test of this power on 1e4
         # samples rejects any estimated extension of a strong signal (docs/LOOP.md)
@@ -225,7 +226,7 @@ def diagnose_run(
         adequacy["explained"] = explained
         if explained < cfg.adequacy_explained:
             cause = "unexplained"
-    elif adequacy.get("p") is not None and adequacy["p"] < cfg.adequacy_alpha:
+    elif fails:
         cause = "unexplained"
     check = replay_loop.spectral_check(loop, model, reference)
     d = LoopDiagnosis(

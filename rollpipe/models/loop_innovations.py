@@ -45,11 +45,10 @@ class InnovationLoop:
         self.load_n = float(np.nanmedian(np.abs(load))) if load is not None else 0.0
         self.ixx = float(loop.meta["ixx_kgm2"])
         self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._identities: dict[int, Any] = {}
         self._starts: dict[tuple[str, ...], np.ndarray] = {}
         base = self.model((), {}, -1)
-        self.scales, self.z_cold, self.vib = self.score.setup(base)
-        self.z_all = self.score.fit(base, self.z_cold, self.scales, self.vib)
+        self.scales, z_cold, self.vib = self.score.setup(base)
+        self.z_all = self.score.fit(base, z_cold, self.scales, self.vib)
         self._starts[()] = self.z_all
 
     def start(self, causes: tuple[str, ...]) -> np.ndarray:
@@ -102,12 +101,10 @@ class InnovationLoop:
     def identity(self, b: int) -> Any:
         """The balance-vs-inertia identity on every block but ``b`` (None: too few moving
         samples there)."""
-        if b not in self._identities:
-            try:
-                self._identities[b] = self.loop.identity(use=self.loop.labels != b)
-            except ValueError:  # too few moving samples outside the block
-                self._identities[b] = None
-        return self._identities[b]
+        try:  # the loop keeps them
+            return self.loop.identity(use=self.loop.labels != b if b >= 0 else None)
+        except ValueError:  # too few moving samples outside the block
+            return None
 
     def fold(self, b: int) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
         """Block ``b``'s identity on the other blocks, the baseline's fitted parameters
@@ -130,13 +127,9 @@ class InnovationLoop:
             fit = self.identity(b)
             if fit is None or not significant(fit, cause, self.loop.cfg.t_min):
                 # gated by the identity on the other blocks: no candidate in this fold
-                n_b = int(
-                    np.sum(self.loop.labels == b)
-                    - np.sum(self.loop.labels[: self.score.nskip] == b)
-                )
                 base_nll.append(0.0)
                 ext_nll.append(0.0)
-                counts.append(n_b)
+                counts.append(self.score.counts[b])
                 values.append(fit.value[CAUSES[cause][2]] if fit is not None else math.nan)
                 continue
             fit, _, nll_b, n = self.fold(b)

@@ -296,18 +296,26 @@ def test_a_large_skew_no_longer_makes_friction_and_inertia_candidates():
     assert all(c["gain_pct"] < 5.0 for c in others), others
 
 
+def _replay_loop(run_id: str):
+    """The loop of a hidden-effect run as the stage builds it, and the stage's config."""
+    from rollpipe.models import loop as replay_loop
+
+    frame, meta, _, up = _chain(run_id)
+    fz = up.get(FittedFuzzy)
+    cfg = discrepancy.DiscrepancyConfig()
+    loop = replay_loop.ReplayLoop(
+        frame, meta, cfg, fz.model_for(frame), fz.kept(frame), fz.nodes, 0.0
+    )
+    return loop, cfg
+
+
 def test_the_skew_refit_of_a_fold_never_sees_its_block(monkeypatch):
     """Issue 13: held-out scoring that is held out. The skew candidate's model is
     refitted on the balance moved by the skew; in the fold that scores block b the refit
     gets the other blocks' points only."""
     from rollpipe.models import loop as replay_loop
 
-    frame, meta, _, up = _chain("hid_skew")
-    fz = up.get(FittedFuzzy)
-    cfg = discrepancy.DiscrepancyConfig()
-    loop = replay_loop.ReplayLoop(
-        frame, meta, cfg, fz.model_for(frame), fz.kept(frame), fz.nodes, 0.0
-    )
+    loop, cfg = _replay_loop("hid_skew")
     seen = []
     real = loop.skew_aero
 
@@ -328,12 +336,7 @@ def test_a_rig_candidates_fold_baseline_never_sees_its_block(monkeypatch):
     table refitted on the other blocks' points only."""
     from rollpipe.models import loop as replay_loop
 
-    frame, meta, _, up = _chain("hid_inertia")
-    fz = up.get(FittedFuzzy)
-    cfg = discrepancy.DiscrepancyConfig()
-    loop = replay_loop.ReplayLoop(
-        frame, meta, cfg, fz.model_for(frame), fz.kept(frame), fz.nodes, 0.0
-    )
+    loop, cfg = _replay_loop("hid_inertia")
     seen = []
     real = replay_loop.fit_fixed
 
