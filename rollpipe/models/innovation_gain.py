@@ -53,6 +53,12 @@ from rollpipe.physics.stats import fourier_shift
 
 #: the correction's parameters (dK, dD, c0) in ``z``
 NA = 3
+#: relative difference step of a bearing's log (x |log| ~ 7-9: 1.4-1.8 % of the torque).
+#: The likelihood of a stick-slip bearing is piecewise in its torque (each sample's stick
+#: or slip flips at some value), so the 1e-5 step of the other parameters read the flips'
+#: noise: the two-term search stopped short of its criterion and a Coulomb-only one
+#: ended 1.4 nll above a search from elsewhere (session 16, stable 1e-4 m seed 0)
+BEARING_STEP = 2e-3
 
 
 @dataclass(frozen=True)
@@ -68,6 +74,30 @@ class FilterModel:
     fc: float
     cv: float
     balance: NDArray
+    #: bearing terms fitted with the filter's parameters, their logs appended to ``z``
+    #: in this order: ``fc`` (log rad/s^2), ``cv`` (log 1/s, flat below -20: no torque)
+    free: tuple[str, ...] = ()
+
+    def bearing(self, z: NDArray) -> tuple[NDArray, float, float]:
+        """``(z without the bearing's logs, fc, cv)`` at parameters ``z``."""
+        fc, cv, k = self.fc, self.cv, z.size - len(self.free)
+        for name, value in zip(self.free, z[k:], strict=True):
+            if name == "fc":
+                fc = math.exp(value)
+            else:
+                cv = math.exp(max(value, -20.0))
+        return z[:k], fc, cv
+
+    def steps(self, z: NDArray) -> NDArray:
+        """The sensitivities' relative difference steps at ``z``: 1e-5, and
+        :data:`BEARING_STEP` on the bearing's logs."""
+        out = np.full(z.size, 1e-5)
+        out[z.size - len(self.free) :] = BEARING_STEP
+        return out
+
+    def start_logs(self) -> list[float]:
+        """The free bearing terms' starting logs (floored at 1e-4)."""
+        return [math.log(max(self.fc if n == "fc" else self.cv, 1e-4)) for n in self.free]
 
 
 def shifted(time_s: NDArray, balance: NDArray, tau: float) -> NDArray:
@@ -146,13 +176,14 @@ class InnovationScore:
             sv = np.ones((y.size, 3))
             if not np.all(np.abs(z[NA:]) < 60) or not np.all(np.abs(z[:NA]) < 1e3):
                 return 1e300, v, sv
-            A, Qc, H, r = FuzzyFilterML._system(z, scales, 1, vib, m.rig, m.cv, NA)
+            z, fc, cv = m.bearing(z)
+            A, Qc, H, r = FuzzyFilterML._system(z, scales, 1, vib, m.rig, cv, NA)
             Phi, Q = discretise(A, Qc, self.h)
             x0 = np.zeros(A.shape[0])
             x0[0], x0[1] = phi0, p0
             P0 = _initial_covariance(A, Qc, r[0], var_dp)
             value = self.kern(
-                phi, y, Phi, Q, H, r[0], r[1], x0, P0, self.nsub, self.h, 1, m.fc,
+                phi, y, Phi, Q, H, r[0], r[1], x0, P0, self.nsub, self.h, 1, fc,
                 self.nskip, v, sv, tab, t_phi, t_p, grid, m.rig.alpha, z[2] * scales[2],
             )  # fmt: skip
             return (value if math.isfinite(value) else 1e300), v, sv
@@ -170,6 +201,7 @@ class InnovationScore:
         c_scale = max(float(np.std(resid)), 1e-9)
         line = vibration_line(self.dt, resid, 15.0)
         z0 = FuzzyFilterML._start(resid, self.phi, self.dt, line, NA)
+        z0 = np.concatenate([z0, m.start_logs()])
         return np.array([k_scale, D_SCALE, c_scale]), z0, line is not None
 
     def fit(
@@ -180,12 +212,13 @@ class InnovationScore:
 
     def fit_nll(
         self, m: FilterModel, z0: NDArray, scales: NDArray, vib: bool, block: int = -1
-    ) -> tuple[NDArray, float]:
-        """:meth:`fit` and the fitted negative log-likelihood on the training samples."""
+    ) -> tuple[NDArray, float, bool, NDArray]:
+        """:meth:`fit`, the fitted negative log-likelihood on the training samples, whether
+        the search converged and the information of the parameters."""
         sl, hole = self._fold(block)
         run = self._counted(self._objective(m, sl, hole, scales, vib), "fit")
-        z, nll, _, _ = scoring(run, z0)
-        return z, float(nll)
+        z, nll, info, converged = scoring(run, z0, diff_step=m.steps(np.asarray(z0)))
+        return z, float(nll), bool(converged), info
 
     def block_nll(
         self, m: FilterModel, z: NDArray, scales: NDArray, vib: bool

@@ -24,6 +24,7 @@ def scoring(
     tol: float = 1e-3,
     fixed: tuple = (),
     stop_above: float | None = None,
+    diff_step: float | NDArray = 1e-5,
 ):
     """Fisher scoring on the innovations likelihood (Maine & Iliff's filter-error
     Gauss-Newton with the covariance terms): per iteration one filter pass per
@@ -40,13 +41,15 @@ def scoring(
     it, ``nll - 3 x decrement > stop_above`` (Gauss-Newton's tail here shrinks the
     decrement by ~0.3-0.7 per iteration, so what is left to gain is a few decrements):
     a point far outside a confidence bound need not be read to 0.001.
+    ``diff_step``: the sensitivities' relative difference step, one for all or one per
+    parameter (:func:`information`'s ``step``).
     Returns (z, nll, information of the free ones, converged)."""
     z = np.asarray(z0, dtype=float).copy()
     free = np.array([i for i in range(z.size) if i not in fixed])
     f, v, sv = run(z)
     lam = 1e-3
     converged = False
-    grad, info = information(run, z, v, sv, free)
+    grad, info = information(run, z, v, sv, free, diff_step)
     for _ in range(iterations):
         if not (np.all(np.isfinite(grad)) and np.all(np.isfinite(info))):
             break  # a sensitivity left the model's domain: not converged here
@@ -77,7 +80,7 @@ def scoring(
             break
         improvement = f - fc_
         z, f, v, sv = step, fc_, vc, sc
-        grad, info = information(run, z, v, sv, free)
+        grad, info = information(run, z, v, sv, free, diff_step)
         # a parameter at a boundary of its log scale (a noise or a damping going to 0):
         # the decrement there stays put while the gain left goes to 0, so a near-Newton
         # step (small damping) that gained less than tol also ends the search
@@ -94,7 +97,12 @@ def scoring(
 
 
 def information(
-    run, z: NDArray, v: NDArray, sv: NDArray, free: NDArray | None = None, step: float = 1e-5
+    run,
+    z: NDArray,
+    v: NDArray,
+    sv: NDArray,
+    free: NDArray | None = None,
+    step: float | NDArray = 1e-5,
 ):
     """Gradient and Fisher information of the nll at ``z`` (see :func:`scoring`)::
 
@@ -116,7 +124,7 @@ def information(
     grad = np.empty(p)
     for k, i in enumerate(free):
         zi = z.copy()
-        hi = step * max(1.0, abs(z[i]))
+        hi = float(np.broadcast_to(step, z.shape)[i]) * max(1.0, abs(z[i]))
         zi[i] += hi
         _, vi, si = run(zi)
         d0, d1 = (vi[:, 0] - v[:, 0]) / hi, (vi[:, 1] - v[:, 1]) / hi

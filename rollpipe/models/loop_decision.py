@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from rollpipe.models import loop as replay_loop
 from rollpipe.models.blocks import critical_t
 from rollpipe.models.determinism import envelope_test
+from rollpipe.models.loop_amplitude import AmplitudeScore
 from rollpipe.models.loop_innovations import InnovationLoop
 from rollpipe.models.replay import replay_run
 from rollpipe.physics.identity import IdentityFit
@@ -128,19 +129,32 @@ def diagnose_run(
     if inn is None and kind == "innovations":
         kind = "replay"  # the filter could not be fitted: the replay's score stands in
     replays: dict[str, Any] = {}
+    amp: AmplitudeScore | None = None
     if kind == "innovations":
         scored = [inn.gain(c) for c in candidates]
     else:
         results = [replay_loop.heldout_rig_gain(loop, c) for c in candidates]
         replays = {score["cause"]: replay for score, replay in results}
         scored = [{**score, "score": "replay"} for score, _ in results]
+        # the limit cycle's amplitude beside the windows' path (loop_amplitude's doc)
+        amp = AmplitudeScore(loop)
+        for s in scored:
+            s["amplitude"] = amp.gain(s["cause"])
     # a cause no fold's identity made a candidate was not tried
     scored = [s for s in scored if s["folds_open"] > 0]
     scored.sort(key=lambda s: s["gain_pct"], reverse=True)
 
     def passes(s: dict[str, Any]) -> bool:
+        # the replay's two scores (window error, amplitude) each at half the level
+        # (Bonferroni): a candidate passes on either
+        if "amplitude" in s:
+            half = cfg.gain_alpha / 2.0
+            return passes_at(s, half) or passes_at(s["amplitude"], half)
+        return passes_at(s, cfg.gain_alpha)
+
+    def passes_at(s: dict[str, Any], alpha: float) -> bool:
         # a mean over the blocks: Student's t with their number less one (issue 13)
-        crit = critical_t(len(s["block_gains_pct"]), cfg.gain_alpha)
+        crit = critical_t(len(s["block_gains_pct"]), alpha)
         if s["gain_pct"] <= crit * s["gain_se_pct"]:
             return False
         if s.get("score") == "innovations":
@@ -160,6 +174,8 @@ def diagnose_run(
             else:
                 added, _ = replay_loop.heldout_added_gain(loop, s["cause"], others)
                 added["score"] = "replay"
+                added["amplitude"] = amp.gain(s["cause"], others)
+                s["added_amplitude_gain_pct"] = added["amplitude"]["gain_pct"]
             s["added_gain_pct"] = added["gain_pct"]
             s["added_gain_se_pct"] = added["gain_se_pct"]
             if "gain_nats" in added:
@@ -189,7 +205,7 @@ def diagnose_run(
             # the bearing's size by the filter's likelihood (the identity splits it)
             ml = inn.bearing_ml(fit.value, cfg.adequacy_lags)
             best["bearing_ml"] = ml
-            if ml["converged"] and ml["coulomb"] > 0:
+            if ml["usable"]:
                 value, stderr = ml["coulomb"], ml["coulomb_se"]
         if cause != "confounded":
             rel = relative_se(best, fit)
@@ -206,7 +222,7 @@ def diagnose_run(
         else ()
     )
     ml = accepted[0].get("bearing_ml") if accepted else None
-    if final == ("bearing_friction",) and ml is not None and ml["converged"]:
+    if final == ("bearing_friction",) and ml is not None and ml["usable"]:
         adequacy = dict(ml["adequacy"])  # the extension as the likelihood sized it
     else:
         adequacy = _adequacy(loop, inn, final, fit, cfg)
@@ -272,7 +288,7 @@ def relative_se(best: dict[str, Any], fit: IdentityFit) -> float:
     the identity's SE alone), and where the filter sized it (``bearing_ml``) its
     Cramer-Rao SEs."""
     ml = best.get("bearing_ml")
-    if ml is not None and ml["converged"] and ml["coulomb"] > 0:
+    if ml is not None and ml["usable"]:
         rels = [ml["coulomb_se"] / ml["coulomb"]]
         if ml["viscous"] > 0:
             rels.append(ml["viscous_se"] / ml["viscous"])

@@ -26,7 +26,7 @@ import numpy as np
 
 from rollpipe.models.blocks import block_spread
 from rollpipe.models.innovation_gain import FilterModel, InnovationScore, block_gains, shifted
-from rollpipe.models.innovation_scoring import scoring, standardised, whiteness_p
+from rollpipe.models.innovation_scoring import information, scoring, standardised, whiteness_p
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.loop import CAUSES, ReplayLoop, significant
 from rollpipe.physics.stats import despike, ljung_box
@@ -46,6 +46,8 @@ class InnovationLoop:
         self.ixx = float(loop.meta["ixx_kgm2"])
         self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
         self._starts: dict[tuple[str, ...], np.ndarray] = {}
+        #: each model's all-data fit (z, nll, converged, information): :meth:`start`
+        self.start_fits: dict[tuple[str, ...], tuple[np.ndarray, float, bool, np.ndarray]] = {}
         base = self.model((), {}, -1)
         self.scales, z_cold, self.vib = self.score.setup(base)
         self.z_all = self.score.fit(base, z_cold, self.scales, self.vib)
@@ -67,7 +69,9 @@ class InnovationLoop:
             m = self.model(causes, fit.value if fit is not None else {}, -1)
             _, z_own, _ = self.score.setup(m)
             tries = [self.score.fit_nll(m, z0, self.scales, self.vib) for z0 in (z_own, self.z_all)]
-            self._starts[causes] = min(tries, key=lambda f: f[1])[0]
+            best = min(tries, key=lambda f: f[1])
+            self._starts[causes] = best[0]
+            self.start_fits[causes] = best
         return self._starts[causes]
 
     def _z0(self, m: FilterModel, causes: tuple[str, ...]) -> np.ndarray:
@@ -97,6 +101,11 @@ class InnovationLoop:
             fc = max(value["coulomb"], 0.0) * self.load_n / (self.ixx * _ratio(causes, value))
             cv = max(value["viscous"], 0.0) / (self.ixx * _ratio(causes, value))
         return FilterModel(aero, rig, fc, cv, balance)
+
+    def coulomb_m(self, m: FilterModel, z: np.ndarray, causes: Sequence[str], value) -> float:
+        """The bearing's mu r [m] of model ``m`` fitted at ``z`` (at the median load)."""
+        _, fc, _ = m.bearing(z)
+        return fc * self.ixx * _ratio(causes, value) / (self.load_n if self.load_n > 0 else 1.0)
 
     def identity(self, b: int) -> Any:
         """The balance-vs-inertia identity on every block but ``b`` (None: too few moving
@@ -161,44 +170,70 @@ class InnovationLoop:
         }
 
     def bearing_ml(self, value: dict[str, float], lags: int = 20) -> dict[str, Any]:
-        """The bearing's Coulomb and viscous terms by maximum likelihood: the filter of the
-        friction extension fitted on the whole record with ``log f_c`` and ``log c_v``
-        free beside its other parameters, from the identity's ``value`` (floored at 1e-4
-        rad/s^2 and 1e-4 1/s) and the extension's fit.
+        """The bearing's Coulomb and viscous terms by maximum likelihood on the whole
+        record: the friction extension's all-data fit (:meth:`start`, ``log f_c`` free
+        beside the filter's other parameters, from the identity's ``value``), then the
+        same with the viscous ``log c_v`` free too, from it (and the identity's viscous
+        value, floored at 1e-4 1/s).
 
-        Why: on a turbulence-driven run the identity splits a Coulomb bearing into a
-        Coulomb and a viscous part (mu r 6e-4 m read 2.7-3.4e-4 and a viscous 8.5 N m
-        s/rad, session 15's suite: the bearing sticks and slips, and the regression's
-        smoothed ``sign p`` is not the torque of a stuck bearing). The filter carries the
-        bearing's expected torque under the state's uncertainty, as the friction stage's
-        filter does. Returns ``coulomb`` (mu r [m], at the median radial load),
-        ``coulomb_se``, ``viscous`` [N m s/rad], ``viscous_se`` (Cramer-Rao),
-        ``converged`` and ``adequacy`` (the sized extension's, :meth:`adequacy`)."""
-        m = self.model(("bearing_friction",), value, -1)
-        z_base = self.start(("bearing_friction",))
-        na = z_base.size
-        load = self.load_n if self.load_n > 0 else 1.0
+        The viscous term is kept where its likelihood ratio passes the boundary test
+        (``2 dnll > 2.71``: the chi-bar-squared law of a parameter on its boundary, 5 %);
+        else the Coulomb fit stands. Why nested: with no viscous torque in the bearing its
+        log runs flat towards minus infinity and a search with both free never met its
+        criterion (session 15: a 6e-4 m bearing read 6.09e-4 and was discarded as not
+        converged); the Coulomb-only fit is a regular problem.
 
-        def run(z: np.ndarray):  # noqa: ANN202
-            if not np.all(np.abs(z[na:]) < 30):
-                n = self.loop.t.size
-                return 1e300, np.zeros((n, 2)), np.ones((n, 3))
-            mz = replace(m, fc=math.exp(z[na]), cv=math.exp(z[na + 1]))
-            return self.score._objective(mz, slice(None), None, self.scales, self.vib)(z[:na])
+        Why the likelihood: on a turbulence-driven run the identity splits a Coulomb
+        bearing into a Coulomb and a viscous part (mu r 6e-4 m read 2.7-3.4e-4 and a
+        viscous 8.5 N m s/rad, session 15's suite: the bearing sticks and slips, and the
+        regression's smoothed ``sign p`` is not the torque of a stuck bearing). The
+        filter carries the bearing's expected torque under the state's uncertainty, as
+        the friction stage's filter does.
 
-        z0 = np.concatenate([z_base, [math.log(max(m.fc, 1e-4)), math.log(max(m.cv, 1e-4))]])
-        z, _, info, converged = scoring(run, z0)
-        cov = np.linalg.pinv(info, rcond=1e-12, hermitian=True)
-        se_log = np.sqrt(np.maximum(np.diag(cov)[na:], 0.0))
-        coulomb = math.exp(z[na]) * self.ixx / load
-        viscous = math.exp(z[na + 1]) * self.ixx
+        ``usable``: the sized bearing's likelihood is at least the identity's bearing's
+        (the friction extension as scored), so the value given is the better supported
+        one. Not the search's ``converged``: these searches end where no step lowers the
+        nll with a Newton decrement of ~2.5 left and the nll unchanged to 1e-3 over ten
+        more iterations (session 16: a noise parameter at the boundary of its log scale),
+        so the criterion reads False at the optimum; the profile over mu r of a 1e-4 m
+        bearing on the stable run (seed 0) was lowest at 1.10-1.15e-4, where the search
+        stopped (1.127e-4, CRB 7 %). Returns ``coulomb`` (mu r [m], at the median radial
+        load), ``coulomb_se``, ``viscous`` [N m s/rad] (0 where not kept),
+        ``viscous_se`` (Cramer-Rao; 0 where not kept), ``viscous_lr`` (``2 dnll``),
+        ``decrement`` (the Newton decrement left), ``converged``, ``usable`` and
+        ``adequacy`` (the sized extension's, :meth:`adequacy`)."""
+        causes = ("bearing_friction",)
+        m_id = self.model(causes, value, -1)  # the identity's bearing, as scored
+        m_c = replace(m_id, cv=0.0, free=("fc",))
+        zc0 = np.concatenate([self.start(causes), m_c.start_logs()])
+        z_c, nll_c, conv_c, info_c = self.score.fit_nll(m_c, zc0, self.scales, self.vib)
+        m_v = replace(m_c, free=("fc", "cv"), cv=m_id.cv)
+        run_v = self.score._objective(m_v, slice(None), None, self.scales, self.vib)
+        zv0 = np.concatenate([z_c, m_v.start_logs()[1:]])
+        z_v, nll_v, info_v, conv_v = scoring(run_v, zv0, diff_step=m_v.steps(zv0))
+        lr = 2.0 * (nll_c - nll_v)
+        keep_v = bool(conv_v and lr > 2.71)
+        m, z, info, converged, nll = (
+            (m_v, z_v, info_v, conv_v, nll_v) if keep_v else (m_c, z_c, info_c, conv_c, nll_c)
+        )
+        run = self.score._objective(m, slice(None), None, self.scales, self.vib)
         _, v, sv = run(z)
+        grad, _ = information(run, z, v, sv, step=m.steps(z))
+        decrement = 0.5 * float(grad @ np.linalg.pinv(info, hermitian=True) @ grad)
+        se_log = _tail_se(info, len(m.free))
+        coulomb = self.coulomb_m(m, z, causes, value)
+        viscous = m.bearing(z)[2] * self.ixx if keep_v else 0.0
         return {
             "coulomb": coulomb,
             "coulomb_se": coulomb * float(se_log[0]),
             "viscous": viscous,
-            "viscous_se": viscous * float(se_log[1]),
+            "viscous_se": viscous * float(se_log[1]) if keep_v else 0.0,
+            "viscous_lr": float(lr),
+            "decrement": decrement,
             "converged": bool(converged),
+            "usable": bool(
+                math.isfinite(coulomb) and coulomb > 0 and nll <= self.start_fits[causes][1]
+            ),
             # the sized extension's adequacy (:meth:`adequacy`'s keys)
             "adequacy": self._whiteness("bearing_friction", v, sv, lags),
         }
@@ -233,3 +268,17 @@ def _ratio(causes: Sequence[str], value: dict[str, float]) -> float:
     """The inertia ratio the friction torque is divided by (1 without the inertia cause:
     the stated inertia)."""
     return max(value["inertia"], 1e-3) if "inertia_error" in causes else 1.0
+
+
+def _tail_se(info: np.ndarray, k: int) -> np.ndarray:
+    """Cramer-Rao standard errors of the last ``k`` parameters from the information
+    ``info``: the inverse of their Schur complement, the others profiled out (inf where
+    it is not positive definite: the term is not identified, e.g. a Coulomb log run to
+    fc ~ 0, where a pseudo-inverse's truncation had given it a zero variance)."""
+    a, b, c = info[:-k, :-k], info[:-k, -k:], info[-k:, -k:]
+    schur = c - b.T @ np.linalg.pinv(a, hermitian=True) @ b
+    try:
+        np.linalg.cholesky(schur)
+    except np.linalg.LinAlgError:
+        return np.full(k, math.inf)
+    return np.sqrt(np.diag(np.linalg.inv(schur)))

@@ -236,15 +236,16 @@ def evidence_text(d: LoopDiagnosis, cfg: DiscrepancyConfig) -> str:
             _gain_words(best)
             if d.score == "innovations"
             else f"held-out replay error {-d.gain_pct:+.1f} % (+- {best['gain_se_pct']:.1f}) "
-            f"over {d.n_windows} windows"
+            f"over {d.n_windows} windows" + _amplitude_words(best.get("amplitude"))
         )
         ml = best.get("bearing_ml")
         if ml is not None:
             evidence += (
                 f"; the bearing sized by the filter's likelihood: mu r {ml['coulomb']:.3g} +- "
                 f"{ml['coulomb_se']:.2g} m, viscous {ml['viscous']:.3g} +- "
-                f"{ml['viscous_se']:.2g} N m s/rad"
-                + ("" if ml["converged"] else " (not converged: the identity's value kept)")
+                f"{ml['viscous_se']:.2g} N m s/rad (viscous term's 2 dnll "
+                f"{ml['viscous_lr']:.1f})"
+                + ("" if ml["usable"] else " (below the identity's likelihood: its value kept)")
                 + f" (the identity's {fit.value['coulomb']:.3g} m, {fit.value['viscous']:.3g})"
             )
         if len(d.scored) > 1:
@@ -383,6 +384,16 @@ def fed_back(
         "damping_total_extended": d1,
         "aero_model_refitted": cause == "time_skew",
     }
+
+
+def _amplitude_words(a: dict[str, Any] | None) -> str:
+    """The replay's amplitude score in words (models.loop_amplitude)."""
+    if a is None:
+        return ""
+    return (
+        f", held-out limit-cycle amplitude error {-a['gain_pct']:+.1f} % "
+        f"(+- {a['gain_se_pct']:.1f}; {a['gain_deg']:+.2f} deg per block)"
+    )
 
 
 def _gain_words(s: dict[str, Any]) -> str:

@@ -401,11 +401,13 @@ def test_a_forcing_the_model_lacks_is_unexplained():
     assert s["cause_evidence"].startswith("unexplained: the baseline model's innovations")
 
 
-def test_a_bearing_the_likelihood_sees_but_cannot_size_is_not_identifiable():
-    """Issue 13's ``not_identifiable``: a bearing of mu r 4e-5 m on the turbulence-driven
-    stable run. The held-out innovations see it (15 nats over five blocks, t 3.7), the
-    identity cannot size it (t 2.8: a relative SE of 36 %, above the 30 % the label
-    draws); the parameter and its SE are reported, the truth within them."""
+def test_a_bearing_the_identity_cannot_size_is_sized_by_the_likelihood():
+    """A bearing of mu r 4e-5 m on the turbulence-driven stable run (session 15's
+    ``not_identifiable`` run). The held-out innovations see it (15 nats over five
+    blocks); the identity cannot size it (t 2.8: a relative SE of 36 %, above the 30 %
+    of ``not_identifiable``), the filter's likelihood can (session 16: the Coulomb-only
+    fit, its Cramer-Rao SE ~16 %), so the bearing is named with the likelihood's value,
+    the truth within 2 of its SEs, and no viscous term kept (the truth has none)."""
     from tools.validate_loop import Case, _effect_over, spec_of
 
     case = Case("stable", "bearing_friction", 4e-5, _effect_over("bearing_friction", 4e-5))
@@ -414,7 +416,10 @@ def test_a_bearing_the_likelihood_sees_but_cannot_size_is_not_identifiable():
     fitted, results = through_fuzzy_fit(frame, meta)
     s = discrepancy.run(fitted, meta, discrepancy.DiscrepancyConfig(), after(**results)).scalars
     (best,) = [c for c in s["candidates"] if c["cause"] == "bearing_friction"]
-    assert s["cause"] == "not_identifiable", s["cause_evidence"]
-    assert s["cause_parameter"] == "friction_coulomb_m" and best["relative_se"] > 0.3
-    assert abs(s["cause_value"] - 4e-5) < 2 * s["cause_stderr"], s["cause_value"]
     assert best["gain_nats"] > discrepancy.DiscrepancyConfig().min_gain_nats
+    assert s["identity_se"]["coulomb"] / s["identity_value"]["coulomb"] > 0.3
+    ml = best["bearing_ml"]
+    assert ml["usable"] and ml["viscous"] == 0.0, ml
+    assert s["cause"] == "bearing_friction", s["cause_evidence"]
+    assert s["cause_value"] == ml["coulomb"] and best["relative_se"] < 0.3
+    assert abs(s["cause_value"] - 4e-5) < 2 * s["cause_stderr"], s["cause_value"]
