@@ -201,12 +201,18 @@ def diagnose_run(
         gain = best["gain_pct"]
         _, param, term = causes[best["cause"]]
         value, stderr = fit.value[term], fit.se[term]
-        if kind == "innovations" and best["cause"] == "bearing_friction":
-            # the bearing's size by the filter's likelihood (the identity splits it)
-            ml = inn.bearing_ml(fit.value, cfg.adequacy_lags)
-            best["bearing_ml"] = ml
-            if ml["usable"]:
-                value, stderr = ml["coulomb"], ml["coulomb_se"]
+        if inn is not None and best["cause"] == "bearing_friction":
+            # the bearing's size by the filter's likelihood, whichever score accepted it
+            # (the identity splits a stick-slip bearing; on a limit cycle its SE was 4x
+            # the likelihood's: 37 % against 9 % on wing rock at 1e-4 m, session 16)
+            try:
+                ml = inn.bearing_ml(fit.value, cfg.adequacy_lags)
+            except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+                ml = None  # the filter could not be fitted with it: the identity's value
+            if ml is not None:
+                best["bearing_ml"] = ml
+                if ml["usable"]:
+                    value, stderr = ml["coulomb"], ml["coulomb_se"]
         if cause != "confounded":
             rel = relative_se(best, fit)
             best["relative_se"] = rel
