@@ -206,7 +206,9 @@ def diagnose_run(
             # (the identity splits a stick-slip bearing; on a limit cycle its SE was 4x
             # the likelihood's: 37 % against 9 % on wing rock at 1e-4 m, session 16)
             try:
-                ml = inn.bearing_ml(fit.value, cfg.adequacy_lags)
+                # the viscous term fitted where the identity makes it a candidate
+                viscous = fit.value["viscous"] >= cfg.t_min * fit.se["viscous"]
+                ml = inn.bearing_ml(fit.value, cfg.adequacy_lags, viscous=bool(viscous))
             except (ValueError, np.linalg.LinAlgError, FloatingPointError):
                 ml = None  # the filter could not be fitted with it: the identity's value
             if ml is not None:

@@ -169,14 +169,18 @@ class InnovationLoop:
             "folds_open": opened,
         }
 
-    def bearing_ml(self, value: dict[str, float], lags: int = 20) -> dict[str, Any]:
+    def bearing_ml(
+        self, value: dict[str, float], lags: int = 20, viscous: bool = True
+    ) -> dict[str, Any]:
         """The bearing's Coulomb and viscous terms by maximum likelihood on the whole
         record: the friction extension's all-data fit (:meth:`start`, ``log f_c`` free
         beside the filter's other parameters, from the identity's ``value``), then the
         same with the viscous ``log c_v`` free too, from it (and the identity's viscous
         value, floored at 1e-4 1/s).
 
-        The viscous term is kept where its likelihood ratio passes the boundary test
+        The viscous fit is made only with ``viscous`` (the caller's: where the identity
+        makes the viscous term a candidate). It is kept where its likelihood ratio passes
+        the boundary test
         (``2 dnll > 2.71``: the chi-bar-squared law of a parameter on its boundary, 5 %);
         else the Coulomb fit stands. Why nested: with no viscous torque in the bearing its
         log runs flat towards minus infinity and a search with both free never met its
@@ -206,20 +210,30 @@ class InnovationLoop:
         m_id = self.model(causes, value, -1)  # the identity's bearing, as scored
         m_c = replace(m_id, cv=0.0, free=("fc",))
         zc0 = np.concatenate([self.start(causes), m_c.start_logs()])
-        z_c, nll_c, conv_c, info_c = self.score.fit_nll(m_c, zc0, self.scales, self.vib)
+        z_c, nll_c, conv_c, _ = self.score.fit_nll(m_c, zc0, self.scales, self.vib)
         m_v = replace(m_c, free=("fc", "cv"), cv=m_id.cv)
-        run_v = self.score._objective(m_v, slice(None), None, self.scales, self.vib)
-        zv0 = np.concatenate([z_c, m_v.start_logs()[1:]])
-        z_v, nll_v, info_v, conv_v = scoring(run_v, zv0, diff_step=m_v.steps(zv0))
+        z_v, nll_v, conv_v = z_c, nll_c, False
+        if viscous:
+            run_v = self.score._objective(m_v, slice(None), None, self.scales, self.vib)
+            zv0 = np.concatenate([z_c, m_v.start_logs()[1:]])
+            z_v, nll_v, _, conv_v = scoring(run_v, zv0, diff_step=m_v.steps(zv0))
+        if viscous and z_v[-1] <= -19.0 and nll_v < nll_c:
+            # the viscous log ran to its floor (no torque): the search found a better
+            # Coulomb-only point, not a viscous term (session 16, seed 10 at 6e-4: 2 dnll
+            # 24.8 with c_v 2e-9 N m s/rad, whose zero information made every SE inf)
+            z_c, nll_c, conv_c = z_v[:-1], nll_v, conv_v
         lr = 2.0 * (nll_c - nll_v)
         keep_v = bool(conv_v and lr > 2.71)
-        m, z, info, converged, nll = (
-            (m_v, z_v, info_v, conv_v, nll_v) if keep_v else (m_c, z_c, info_c, conv_c, nll_c)
-        )
+        m, z, converged, nll = (m_v, z_v, conv_v, nll_v) if keep_v else (m_c, z_c, conv_c, nll_c)
         run = self.score._objective(m, slice(None), None, self.scales, self.vib)
         _, v, sv = run(z)
-        grad, _ = information(run, z, v, sv, step=m.steps(z))
-        decrement = 0.5 * float(grad @ np.linalg.pinv(info, hermitian=True) @ grad)
+        # the information at the value given (the search's last may predate its last step)
+        grad, info = information(run, z, v, sv, step=m.steps(z))
+        decrement = (
+            0.5 * float(grad @ np.linalg.pinv(info, hermitian=True) @ grad)
+            if np.all(np.isfinite(info)) and np.all(np.isfinite(grad))
+            else math.inf
+        )
         se_log = _tail_se(info, len(m.free))
         coulomb = self.coulomb_m(m, z, causes, value)
         viscous = m.bearing(z)[2] * self.ixx if keep_v else 0.0
@@ -274,8 +288,18 @@ def _tail_se(info: np.ndarray, k: int) -> np.ndarray:
     """Cramer-Rao standard errors of the last ``k`` parameters from the information
     ``info``: the inverse of their Schur complement, the others profiled out (inf where
     it is not positive definite: the term is not identified, e.g. a Coulomb log run to
-    fc ~ 0, where a pseudo-inverse's truncation had given it a zero variance)."""
-    a, b, c = info[:-k, :-k], info[:-k, -k:], info[-k:, -k:]
+    fc ~ 0, where a pseudo-inverse's truncation had given it a zero variance; inf where
+    the term's own sensitivities are not finite)."""
+    # a nuisance parameter whose sensitivities left the model's domain (its row and
+    # column NaN: a difference step past a log scale's bound) is dropped, not the
+    # bearing's SE with it
+    n = info.shape[0]
+    keep = np.isfinite(np.diag(info))
+    keep[n - k :] = True
+    sub = info[np.ix_(keep, keep)]
+    if not np.all(np.isfinite(sub)):
+        return np.full(k, math.inf)
+    a, b, c = sub[:-k, :-k], sub[:-k, -k:], sub[-k:, -k:]
     schur = c - b.T @ np.linalg.pinv(a, hermitian=True) @ b
     try:
         np.linalg.cholesky(schur)

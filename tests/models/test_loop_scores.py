@@ -102,3 +102,14 @@ def test_the_amplitude_score_is_the_paired_cut_in_amplitude_error(monkeypatch):
     open_folds.discard(1)
     g = AmplitudeScore(lp).gain("bearing_friction")
     assert g["folds_open"] == 3 and g["block_gain_deg"][1] == 0.0
+
+
+def test_tail_se_drops_a_nuisance_parameter_whose_sensitivities_left_the_domain():
+    rng = np.random.default_rng(1)
+    a = rng.standard_normal((5, 5))
+    info = a @ a.T + 5 * np.eye(5)
+    want = np.sqrt(np.diag(np.linalg.inv(np.delete(np.delete(info, 1, 0), 1, 1)))[-1:])
+    info[1, :] = info[:, 1] = np.nan
+    np.testing.assert_allclose(_tail_se(info, 1), want, rtol=1e-10)
+    info[-1, -1] = np.nan  # the term's own: no error to give
+    assert math.isinf(_tail_se(info, 1)[0])
