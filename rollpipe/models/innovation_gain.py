@@ -55,9 +55,9 @@ from rollpipe.physics.stats import fourier_shift
 NA = 3
 #: relative difference step of a bearing's log (x |log| ~ 7-9: 1.4-1.8 % of the torque).
 #: The likelihood of a stick-slip bearing is piecewise in its torque (each sample's stick
-#: or slip flips at some value), so the 1e-5 step of the other parameters read the flips'
-#: noise: the two-term search stopped short of its criterion and a Coulomb-only one
-#: ended 1.4 nll above a search from elsewhere (session 16, stable 1e-4 m seed 0)
+#: or slip flips at some value), so a 1e-5 step reads the flips' noise. Session 16 (stable
+#: 1e-4 m, seed 0): the viscous search from the Coulomb-only fit ended 1.5 nll above that
+#: fit with the 1e-5 step, 0.7 with this one: better, not a cure (the nested fits are)
 BEARING_STEP = 2e-3
 
 

@@ -45,13 +45,11 @@ class InnovationLoop:
         self.load_n = float(np.nanmedian(np.abs(load))) if load is not None else 0.0
         self.ixx = float(loop.meta["ixx_kgm2"])
         self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._starts: dict[tuple[str, ...], np.ndarray] = {}
-        #: each model's all-data fit (z, nll, converged, information): :meth:`start`
-        self.start_fits: dict[tuple[str, ...], tuple[np.ndarray, float, bool, np.ndarray]] = {}
         base = self.model((), {}, -1)
         self.scales, z_cold, self.vib = self.score.setup(base)
-        self.z_all = self.score.fit(base, z_cold, self.scales, self.vib)
-        self._starts[()] = self.z_all
+        #: each model's all-data fit (z, nll, converged, information): :meth:`start`
+        self.start_fits = {(): self.score.fit_nll(base, z_cold, self.scales, self.vib)}
+        self.z_all = self.start_fits[()][0]
 
     def start(self, causes: tuple[str, ...]) -> np.ndarray:
         """The all-data fit of the baseline extended by ``causes`` (the identity's
@@ -64,15 +62,13 @@ class InnovationLoop:
         misfit) stopped 4,600 nll short of the search from its own start, its innovations
         failing the whiteness test at p 0 where the other's gave p 1.0."""
         causes = tuple(sorted(causes))
-        if causes not in self._starts:
+        if causes not in self.start_fits:
             fit = self.identity(-1)
             m = self.model(causes, fit.value if fit is not None else {}, -1)
             _, z_own, _ = self.score.setup(m)
             tries = [self.score.fit_nll(m, z0, self.scales, self.vib) for z0 in (z_own, self.z_all)]
-            best = min(tries, key=lambda f: f[1])
-            self._starts[causes] = best[0]
-            self.start_fits[causes] = best
-        return self._starts[causes]
+            self.start_fits[causes] = min(tries, key=lambda f: f[1])
+        return self.start_fits[causes][0]
 
     def _z0(self, m: FilterModel, causes: tuple[str, ...]) -> np.ndarray:
         """Where a fold's fit of ``m`` (the baseline extended by ``causes``) starts:
@@ -173,10 +169,10 @@ class InnovationLoop:
         self, value: dict[str, float], lags: int = 20, viscous: bool = True
     ) -> dict[str, Any]:
         """The bearing's Coulomb and viscous terms by maximum likelihood on the whole
-        record: the friction extension's all-data fit (:meth:`start`, ``log f_c`` free
-        beside the filter's other parameters, from the identity's ``value``), then the
-        same with the viscous ``log c_v`` free too, from it (and the identity's viscous
-        value, floored at 1e-4 1/s).
+        record: the filter with ``log f_c`` free beside its other parameters and no
+        viscous torque, from the friction extension's all-data fit (:meth:`start`, the
+        identity's ``value``), then the same with the viscous ``log c_v`` free too, from
+        it (and the identity's viscous value, floored at 1e-4 1/s).
 
         The viscous fit is made only with ``viscous`` (the caller's: where the identity
         makes the viscous term a candidate). It is kept where its likelihood ratio passes
@@ -227,7 +223,9 @@ class InnovationLoop:
         m, z, converged, nll = (m_v, z_v, conv_v, nll_v) if keep_v else (m_c, z_c, conv_c, nll_c)
         run = self.score._objective(m, slice(None), None, self.scales, self.vib)
         _, v, sv = run(z)
-        # the information at the value given (the search's last may predate its last step)
+        # the information and gradient of the model given at its value (where the viscous
+        # log ran to its floor, ``z`` came from the two-term search: the Coulomb-only
+        # model's information is not the search's)
         grad, info = information(run, z, v, sv, step=m.steps(z))
         decrement = (
             0.5 * float(grad @ np.linalg.pinv(info, hermitian=True) @ grad)
@@ -236,12 +234,12 @@ class InnovationLoop:
         )
         se_log = _tail_se(info, len(m.free))
         coulomb = self.coulomb_m(m, z, causes, value)
-        viscous = m.bearing(z)[2] * self.ixx if keep_v else 0.0
+        cv_nms = m.bearing(z)[2] * self.ixx if keep_v else 0.0
         return {
             "coulomb": coulomb,
             "coulomb_se": coulomb * float(se_log[0]),
-            "viscous": viscous,
-            "viscous_se": viscous * float(se_log[1]) if keep_v else 0.0,
+            "viscous": cv_nms,
+            "viscous_se": cv_nms * float(se_log[1]) if keep_v else 0.0,
             "viscous_lr": float(lr),
             "decrement": decrement,
             "converged": bool(converged),
