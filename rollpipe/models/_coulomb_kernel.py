@@ -5,8 +5,9 @@ The same kernel carries a tabulated nonlinear aerodynamic moment ``T(phi, p)`` f
 :mod:`rollpipe.models.fuzzy_filter` (the extended Kalman filter of issue 12): a third
 operator in the split step, ``p += h ga (T + c0)`` with its Jacobian on the covariance,
 and ``T + c0`` with its gradient in the balance's prediction. ``ga = 0`` (:data:`NO_AERO`)
-is the linear filter, to the bit. A sample whose encoder or balance reads NaN is
-predicted through without an update or a likelihood term (the loop's held-out folds).
+is the linear filter, to the bit. A sample whose encoder reads NaN is predicted through
+without an update or a likelihood term (the loop's held-out folds); one whose balance
+alone reads NaN (a spike the loop gated) is updated and scored by the encoder alone.
 """
 
 from __future__ import annotations
@@ -134,6 +135,26 @@ def _filter_py(  # pragma: no cover - compiled by numba (see _kernel)
             return 1e300
         v0 = y1[k] - m0
         v1 = y2[k] - m1
+        if v0 == v0 and not (v1 == v1):
+            # the balance alone missing (a gated spike): the encoder's scalar update and
+            # likelihood term; a zero balance innovation of unit variance, uncorrelated,
+            # leaves the scoring's sums of the balance untouched
+            if k >= nskip:
+                nll += 0.5 * (math.log(s00) + v0 * v0 / s00)
+            out_v[k, 0] = v0
+            out_v[k, 1] = 0.0
+            out_s[k, 0] = s00
+            out_s[k, 1] = 0.0
+            out_s[k, 2] = 1.0
+            for i in range(ns):
+                T[i, 0] = ph0[i] / s00
+                x[i] += T[i, 0] * v0
+            for i in range(ns):
+                for j in range(i, ns):
+                    val = P[i, j] - T[i, 0] * ph0[j]
+                    P[i, j] = val
+                    P[j, i] = val
+            continue
         if not (v0 == v0 and v1 == v1):
             # a missing sample (NaN): predict through it, no update, no likelihood term;
             # unit covariances and zero innovations leave the scoring's sums untouched

@@ -64,7 +64,7 @@ ORDER2_MAX_K_RATIO = 2.0
 #: a balance sample whose standardised innovation exceeds this is a spike (module doc)
 SPIKE_Z = 5.0
 #: the encoder's and balance's log noise variances in ``z``, and how far (in log) below
-#: its start one may fall before the fit is restarted with it put back (:func:`_fit`)
+#: its start one may fall before the fit is restarted with it put back (:func:`untrapped_fit`)
 NOISE = (5, 6)
 TRAP = math.log(1e4)
 
@@ -188,10 +188,10 @@ class FuzzyFilterML:
             return run
 
         z1 = self._start(resid, phi, dt, line, na)
-        fits = {1: _fit(objective(1), z1, z1, _noise(na, 1))}
+        fits = {1: untrapped_fit(objective(1), z1, z1, _noise(na, 1))}
         y, self.spikes_ = _despike_by_innovations(objective, fits[1][0], y, nskip)
         if self.spikes_:
-            fits[1] = _fit(objective(1, y), fits[1][0], z1, _noise(na, 1))
+            fits[1] = untrapped_fit(objective(1, y), fits[1][0], z1, _noise(na, 1))
         self.order_lr_ = math.nan
         order = 1
         # the stiffness correction the order test compares (local: the knots' mean)
@@ -202,7 +202,7 @@ class FuzzyFilterML:
         )
         if 2 in orders:
             z2 = two_poles(fits[1][0], na)
-            fit2 = _fit(objective(2, y), z2, two_poles(z1, na), _noise(na, 2))
+            fit2 = untrapped_fit(objective(2, y), z2, two_poles(z1, na), _noise(na, 2))
             self.order_lr_ = 2.0 * (fits[1][1] - fit2[1])
             k1 = self.table_stiffness_ + k_of(fits[1][0])
             k2 = self.table_stiffness_ + k_of(fit2[0])
@@ -325,7 +325,7 @@ def _noise(na: int, order: int) -> tuple[int, int]:
     return (na + order + 1, na + order + 2)
 
 
-def _fit(objective, z0: NDArray, ref: NDArray, noise: tuple[int, int] = NOISE):
+def untrapped_fit(objective, z0: NDArray, ref: NDArray, noise: tuple[int, int] = NOISE, **kw):
     """:func:`scoring` from ``z0``, restarted once where a noise variance ran away to zero.
 
     A measurement noise whose variance falls far below its start (by more than
@@ -334,13 +334,14 @@ def _fit(objective, z0: NDArray, ref: NDArray, noise: tuple[int, int] = NOISE):
     bench/bench_fuzzy_ml.py: balance noise to e^-56, D -0.19 against -0.25, innovations
     not white; restarted, 4.7 nll better, D -0.247, white). The restart puts such a noise
     back at its value in ``ref`` (the start), keeps the rest, and the better fit is kept.
+    ``kw`` go to :func:`scoring`.
     """
-    fit = scoring(objective, z0)
+    fit = scoring(objective, z0, **kw)
     low = [i for i in noise if fit[0][i] < ref[i] - TRAP]
     if low:
         z = fit[0].copy()
         z[low] = ref[low]
-        alt = scoring(objective, z)
+        alt = scoring(objective, z, **kw)
         if alt[1] < fit[1]:
             fit = alt
     return fit

@@ -43,10 +43,12 @@ from rollpipe.models.fuzzy_filter import (
     FuzzyFilterML,
     _initial_covariance,
     _interp,
+    _noise,
     gradient_tables,
     kernel_grid,
+    untrapped_fit,
 )
-from rollpipe.models.innovation_scoring import scoring
+from rollpipe.models.innovation_scoring import standardised
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.replay import TabulatedAero
 from rollpipe.physics.stats import fourier_shift
@@ -100,6 +102,14 @@ class FilterModel:
         return [math.log(max(self.fc if n == "fc" else self.cv, 1e-4)) for n in self.free]
 
 
+def trapped(vib: bool) -> tuple[int, ...]:
+    """The log variances in ``z`` whose run to zero traps the search: the encoder's and
+    the balance's noise, and with a vibration line its displacement input (after the
+    line's log frequency, damping and rms)."""
+    noise = _noise(NA, 1)
+    return noise + ((noise[1] + 4,) if vib else ())
+
+
 def shifted(time_s: NDArray, balance: NDArray, tau: float) -> NDArray:
     """The balance moved back by ``tau`` [s], ``b(t + tau)``, by an all-pass Fourier
     move (:func:`rollpipe.physics.stats.fourier_shift`).
@@ -151,6 +161,10 @@ class InnovationScore:
         self.counts = np.bincount(self.labels[self.nskip :], minlength=int(self.labels.max()) + 1)
         #: filter passes made, per purpose (``fit``, ``score``): the benchmark reads them
         self.passes = {"fit": 0, "score": 0}
+        #: balance samples every filter reads as missing (the loop's gated spikes), or None
+        self.gate: NDArray | None = None
+        #: the first cold start (:meth:`setup`): where a trapped noise restarts
+        self.noise_ref: NDArray | None = None
 
     # -- the filter -------------------------------------------------------------------
     def _objective(self, m: FilterModel, sl: slice, hole: NDArray | None, scales: NDArray, vib):
@@ -161,6 +175,8 @@ class InnovationScore:
         if hole is not None:
             phi[hole] = np.nan
             y[hole] = np.nan
+        if self.gate is not None:
+            y[self.gate[sl]] = np.nan
         dp = np.diff(self.p[sl])
         if hole is not None:  # the rate's spread from the training samples only
             dp = dp[~(hole[1:] | hole[:-1])]
@@ -202,6 +218,8 @@ class InnovationScore:
         line = vibration_line(self.dt, resid, 15.0)
         z0 = FuzzyFilterML._start(resid, self.phi, self.dt, line, NA)
         z0 = np.concatenate([z0, m.start_logs()])
+        if self.noise_ref is None:
+            self.noise_ref = z0
         return np.array([k_scale, D_SCALE, c_scale]), z0, line is not None
 
     def fit(
@@ -217,7 +235,16 @@ class InnovationScore:
         the search converged and the information of the parameters."""
         sl, hole = self._fold(block)
         run = self._counted(self._objective(m, sl, hole, scales, vib), "fit")
-        z, nll, info, converged = scoring(run, z0, diff_step=m.steps(np.asarray(z0)))
+        # a measurement noise run away to zero is restarted at its cold start (the
+        # trap of :func:`untrapped_fit`; measured here: clean runs whose balance noise
+        # ran to e^-46, their innovations failing the whiteness test at p 2e-10 with
+        # the lag-1 and -2 autocorrelations of a forcing that took the noise's part)
+        # and so is the vibration line's displacement input (stable seed 14: run to
+        # e^-33, p 6e-5; restarted, 38 nll better and p 0.9)
+        ref = self.noise_ref if self.noise_ref is not None else np.asarray(z0)
+        z, nll, info, converged = untrapped_fit(
+            run, z0, ref, trapped(vib), diff_step=m.steps(np.asarray(z0))
+        )
         return z, float(nll), bool(converged), info
 
     def block_nll(
@@ -233,6 +260,59 @@ class InnovationScore:
         term[: self.nskip] = 0.0
         nll = np.array([term[self.labels == b].sum() for b in range(self.counts.size)])
         return nll, self.counts
+
+    def gate_spikes(
+        self, m: FilterModel, z: NDArray, scales: NDArray, vib: bool,
+        level: float = 5.0, echo: float = 4.0, rounds: int = 3,
+    ) -> NDArray:  # fmt: skip
+        """Gate the balance's isolated spikes: the samples every later filter of this
+        score reads as missing in the balance (:attr:`gate`), found with the model ``m``
+        at ``z`` over the whole record. Returns the gate (a mask; all False: none).
+
+        A spike is a single sample whose standardised balance innovation exceeds
+        ``level`` (the first of a run of such samples) and after whose gating the next two
+        samples' innovations are below ``echo``: a filter that takes a spike in updates
+        its states by it, and the ringing of its vibration mode and the kicked rate
+        give innovations of 4-7 sd on the following samples of both channels (measured:
+        the 3 spikes of a clean stable run gave 7 balance samples beyond 5 sd, lag-1 and
+        -2 autocorrelations of -0.05 and +0.06, and its whiteness test p 2e-10). A
+        model's misfit is not a spike: its next innovations stay large, and it is not
+        gated. Under the model a Gaussian innovation beyond 5 sd has probability 6e-7 a
+        sample, so on 1e4 samples the gate takes a clean sample with probability 0.006.
+        """
+        n = self.t.size
+        gate = np.zeros(n, dtype=bool)
+        seen = np.zeros(n, dtype=bool)
+        e = self._balance_z(m, z, scales, vib, gate)
+        for _ in range(rounds):
+            big = e > level
+            prior = np.zeros(n, dtype=bool)
+            for lag in (1, 2, 3):
+                prior[lag:] |= big[:-lag]
+            heads = np.flatnonzero(big & ~prior & ~gate & ~seen)
+            if heads.size == 0:
+                break
+            seen[heads] = True
+            trial = gate.copy()
+            trial[heads] = True
+            e_t = self._balance_z(m, z, scales, vib, trial)
+            nxt = np.maximum(e_t[np.minimum(heads + 1, n - 1)], e_t[np.minimum(heads + 2, n - 1)])
+            gate[heads[nxt < echo]] = True
+            e = e_t if np.array_equal(gate, trial) else self._balance_z(m, z, scales, vib, gate)
+        self.gate = gate if gate.any() else None
+        return gate
+
+    def _balance_z(
+        self, m: FilterModel, z: NDArray, scales: NDArray, vib: bool, gate: NDArray
+    ) -> NDArray:
+        """|standardised balance innovation| of ``m`` at ``z`` with ``gate`` missing
+        (0 on the first ``nskip`` samples and on the gated ones)."""
+        self.gate = gate if gate.any() else None
+        _, v, sv = self._counted(self._objective(m, slice(None), None, scales, vib), "score")(z)
+        e = np.abs(standardised(v, sv)[:, 1])
+        e[: self.nskip] = 0.0
+        e[gate] = 0.0
+        return e
 
     def _fold(self, block: int) -> tuple[slice, NDArray | None]:
         """The training samples of a fold: the record cut where ``block`` is at an end,

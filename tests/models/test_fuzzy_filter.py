@@ -155,7 +155,7 @@ def test_spikes_are_found_by_their_innovations_and_replaced_by_the_prediction():
 
 
 def test_a_noise_variance_run_to_zero_is_restarted_and_the_better_fit_kept(monkeypatch):
-    """_fit's restart rule on a scripted search: the first search ends with the balance's
+    """untrapped_fit's restart rule on a scripted search: the first search ends with the balance's
     log variance 40 below its start (a trap); the restart begins from that solution with
     the balance noise put back at the start, and its better likelihood wins. A search that
     ends near its start is not restarted."""
@@ -166,25 +166,25 @@ def test_a_noise_variance_run_to_zero_is_restarted_and_the_better_fit_kept(monke
     good[1], good[6] = -6.1, -18.5
     calls = []
 
-    def scripted(objective, z0):
+    def scripted(objective, z0, **kw):
         calls.append(z0.copy())
         if len(calls) == 1:
             return trapped, -100.0, np.eye(7), True
         return good, -104.7, np.eye(7), True
 
     monkeypatch.setattr(fuzzy_filter, "scoring", scripted)
-    z, nll, _, _ = fuzzy_filter._fit(None, ref, ref)
+    z, nll, _, _ = fuzzy_filter.untrapped_fit(None, ref, ref)
     assert len(calls) == 2
     assert calls[1][6] == ref[6] and calls[1][1] == trapped[1]
     assert nll == -104.7 and z[6] == -18.5
     calls.clear()
 
-    def near(objective, z0):
+    def near(objective, z0, **kw):
         calls.append(z0.copy())
         return good, -1.0, np.eye(7), True
 
     monkeypatch.setattr(fuzzy_filter, "scoring", near)
-    fuzzy_filter._fit(None, ref, ref)
+    fuzzy_filter.untrapped_fit(None, ref, ref)
     assert len(calls) == 1
 
 

@@ -166,3 +166,101 @@ def test_block_gains_are_the_generalised_sd_cut():
     total, per = block_gains(base, ext, n)
     assert per[0] == pytest.approx(1 - math.exp(-0.01)) and per[1] == 0.0
     assert total == pytest.approx(1 - math.exp(-10 / 2000))
+
+
+def _reference_filter(phi, cl, miss):
+    """The linear filter of :func:`_kernel_run` in numpy, the balance's update skipped at
+    ``miss`` (the encoder's alone): ``(nll, v, S)`` with the kernel's conventions."""
+    z = np.array([math.log(math.sqrt(K * RIG.alpha)), 0.0, math.log(8.0), math.log(3e-4)])
+    z = np.concatenate([z, [math.log(4e-10), math.log(4e-10)]])
+    z[1] = math.log(-D * RIG.alpha * RIG.beta / (2 * math.exp(z[0])))
+    A, Qc, H, r, *_ = state_space(z, 1, False, RIG, 0.0)
+    Phi, Qd = discretise(A, Qc, DT / 5)
+    x, P = np.zeros(3), np.diag([1e-6, 1e-4, 1e-8])
+    v, sv, nll = np.zeros((phi.size, 2)), np.ones((phi.size, 3)), 0.0
+    for k in range(phi.size):
+        if k > 0:
+            for _ in range(5):
+                x, P = Phi @ x, Phi @ P @ Phi.T + Qd
+        rows = [0] if miss[k] else [0, 1]
+        Hk = H[rows]
+        S = Hk @ P @ Hk.T + np.diag(r[rows])
+        e = np.array([phi[k], cl[k]])[rows] - Hk @ x
+        if k >= 10:
+            nll += 0.5 * (math.log(np.linalg.det(S)) + e @ np.linalg.solve(S, e))
+        v[k, : len(rows)] = e
+        sv[k] = (S[0, 0], 0.0, 1.0) if miss[k] else (S[0, 0], S[0, 1], S[1, 1])
+        G = P @ Hk.T @ np.linalg.inv(S)
+        x, P = x + G @ e, P - G @ Hk @ P
+    return nll, v, sv
+
+
+def test_a_balance_read_missing_is_updated_by_the_encoder_alone():
+    """A NaN in the balance alone (a gated spike): the kernel makes the encoder's scalar
+    update and likelihood term there, a zero balance innovation of unit variance,
+    uncorrelated; against a numpy Kalman filter that drops the balance's row."""
+    _, phi, _, cl = _linear_run(1500)
+    miss = np.zeros(phi.size, dtype=bool)
+    miss[[200, 201, 640, 1333]] = True
+    c = cl.copy()
+    c[miss] = np.nan
+    nll, v, sv = _kernel_run(np.ascontiguousarray(phi), c)
+    ref_nll, ref_v, ref_s = _reference_filter(phi, cl, miss)
+    assert nll == pytest.approx(ref_nll, rel=1e-9)
+    np.testing.assert_allclose(v, ref_v, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(sv, ref_s, rtol=1e-6, atol=1e-20)
+    assert np.all(v[miss, 1] == 0) and np.all(sv[miss, 1:] == [0.0, 1.0])
+    # and nothing missing: the same reference with both rows everywhere
+    full, v0, _ = _kernel_run(np.ascontiguousarray(phi), np.ascontiguousarray(cl))
+    assert full == pytest.approx(_reference_filter(phi, cl, np.zeros_like(miss))[0], rel=1e-9)
+
+
+def test_the_balances_spikes_are_gated_and_a_misfit_is_not(scored):
+    """Three single-sample spikes of 40 balance-noise sd in a clean run are gated, exactly
+    those samples; the clean run gates none; a sustained offset (a misfit: its next
+    samples stay far off) is not gated."""
+    t, phi, p, cl, labels, sc, m, scales, vib, z = scored
+    clean = InnovationScore(t, phi, p, labels)
+    assert not clean.gate_spikes(m, z, scales, vib).any() and clean.gate is None
+    at = np.array([700, 1900, 3100])
+    spiky = cl.copy()
+    spiky[at] += np.array([1, -1, 1]) * 40 * 2e-5
+    sc2 = InnovationScore(t, phi, p, labels)
+    m2 = FilterModel(m.aero, RIG, 0.0, 0.0, spiky)
+    gate = sc2.gate_spikes(m2, z, scales, vib)
+    np.testing.assert_array_equal(np.flatnonzero(gate), at)
+    assert sc2.gate is gate
+    # a gated sample is read as missing in the balance by every later filter
+    run = sc2._objective(m2, slice(None), None, scales, vib)
+    _, v, sv = run(z)
+    assert np.all(v[at, 1] == 0) and np.all(sv[at, 2] == 1.0)
+    step = cl.copy()
+    step[2500:2700] += 40 * 2e-5
+    sc3 = InnovationScore(t, phi, p, labels)
+    m3 = FilterModel(m.aero, RIG, 0.0, 0.0, step)
+    assert sc3._balance_z(m3, z, scales, vib, np.zeros(t.size, dtype=bool))[2500] > 5
+    assert not sc3.gate_spikes(m3, z, scales, vib)[2495:2705].any()
+
+
+def test_the_trapped_log_variances_are_the_noises_and_the_lines_input():
+    """The indices :func:`trapped` restarts: the encoder's and the balance's noise
+    (``r``) and, with a vibration line, its displacement input (``Qc`` of the line's
+    displacement state), each moving that and nothing else in the state space."""
+    from rollpipe.models.innovation_gain import NA, trapped
+
+    z = np.array([0.1, -0.5, 4.0, -8.0, -15.0, -18.0, 5.6, -3.4, -7.6, -6.1])
+    lin = np.concatenate([[0.0, 0.0], z])  # the filter's layout: 3 corrections, then these
+    assert len(trapped(False)) == 2 and len(trapped(True)) == 3
+    base = state_space(lin, 1, True, RIG, 0.0)
+    for i, what in zip(trapped(True), ("r1", "r2", "line"), strict=True):
+        moved = lin.copy()
+        moved[i - NA + 2] += 1.0
+        A, Qc, H, r, *_ = state_space(moved, 1, True, RIG, 0.0)
+        np.testing.assert_array_equal(A, base[0])
+        if what == "line":
+            changed = np.argwhere(Qc != base[1])
+            np.testing.assert_array_equal(changed, [[3, 3]])  # the line's displacement
+            np.testing.assert_array_equal(r, base[3])
+        else:
+            np.testing.assert_array_equal(Qc, base[1])
+            assert (r != base[3]).tolist() == [what == "r1", what == "r2"]
