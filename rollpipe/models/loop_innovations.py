@@ -78,11 +78,30 @@ class InnovationLoop:
             self.start_fits[causes] = min(tries, key=lambda f: f[1])
         return self.start_fits[causes][0]
 
-    def _z0(self, m: FilterModel, causes: tuple[str, ...]) -> np.ndarray:
-        """Where a fold's fit of ``m`` (the baseline extended by ``causes``) starts:
-        the model's all-data fit (:meth:`start`), or with ``warm=False`` its own cold
-        start (the benchmark's comparison)."""
-        return self.start(causes) if self.warm else self.score.setup(m)[1]
+    def _z0(self, m: FilterModel, causes: tuple[str, ...], b: int = -1) -> np.ndarray:
+        """Where a fold's fit of ``m`` (the baseline extended by ``causes``) on every
+        block but ``b`` starts: the model's all-data fit (:meth:`start`) or the baseline's
+        fit of the fold, whichever the fold's likelihood prefers; with ``warm=False`` the
+        model's own cold start (the benchmark's comparison).
+
+        Why the baseline's fold: the fold's table is refitted without the block, and the
+        all-data fit's corrections can be far off on it. Measured: the driven 1e-4
+        bearing, seed 17, fold 1: the extension's all-data fit started the fold at nll
+        +188,808 and its search stopped at -66,658; from the baseline's fold fit
+        (-101,366 there) it reached -101,371. Three such folds had cost the candidate
+        20,682 held-out nats, and the run its name."""
+        if not self.warm:
+            return self.score.setup(m)[1]
+        own = self.start(causes)
+        if b < 0 or not causes:
+            return own
+        base_z = self.fold(b)[1]
+        if base_z.size != own.size:
+            return own
+        run = self.score._counted(
+            self.score._objective(m, *self.score._fold(b), self.scales, self.vib), "fit"
+        )
+        return min((own, base_z), key=lambda z: run(z)[0])
 
     def table(self, b: int):  # noqa: ANN201
         """The model's table refitted without block ``b`` (-1: the baseline's own)."""
@@ -148,11 +167,11 @@ class InnovationLoop:
             fit, _, nll_b, n = self.fold(b)
             if others:
                 m0 = self.model(others, fit.value, b)
-                z0 = self.score.fit(m0, self._z0(m0, tuple(others)), self.scales, self.vib, b)
+                z0 = self.score.fit(m0, self._z0(m0, tuple(others), b), self.scales, self.vib, b)
                 nll_b, _ = self.score.block_nll(m0, z0, self.scales, self.vib)
             opened += 1
             m1 = self.model(both, fit.value, b)
-            z1 = self.score.fit(m1, self._z0(m1, both), self.scales, self.vib, b)
+            z1 = self.score.fit(m1, self._z0(m1, both, b), self.scales, self.vib, b)
             nll_e, _ = self.score.block_nll(m1, z1, self.scales, self.vib)
             base_nll.append(nll_b[b])
             ext_nll.append(nll_e[b])
