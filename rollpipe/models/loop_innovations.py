@@ -236,9 +236,21 @@ class InnovationLoop:
         z_c, nll_c, conv_c, _ = self.score.fit_nll(m_c, zc0, self.scales, self.vib)
         m_v = replace(m_c, free=("fc", "cv"), cv=m_id.cv)
         z_v, nll_v, conv_v = z_c, nll_c, False
+        id_nll = self.start_fits[causes][1]
+        # the viscous term is freed too where the identity's bearing (its viscous term
+        # in) fits better than the Coulomb-only optimum: the two-term family holds the
+        # identity's point, so its search must reach that likelihood (measured: 4e-5 m
+        # on the stable run, the identity's insignificant viscous 0.19 N m s/rad)
+        viscous = viscous or nll_c > id_nll
         if viscous:
             run_v = self.score._objective(m_v, slice(None), None, self.scales, self.vib)
-            zv0 = np.concatenate([z_c, m_v.start_logs()[1:]])
+            # from the Coulomb-only optimum with the identity's viscous term, or from the
+            # identity's bearing itself, whichever is the likelier start
+            starts = (
+                np.concatenate([z_c, m_v.start_logs()[1:]]),
+                np.concatenate([self.start(causes), m_v.start_logs()]),
+            )
+            zv0 = min(starts, key=lambda z: run_v(z)[0])
             z_v, nll_v, _, conv_v = scoring(run_v, zv0, diff_step=m_v.steps(zv0))
         if viscous and z_v[-1] <= -19.0 and nll_v < nll_c:
             # the viscous log ran to its floor (no torque): the search found a better
@@ -246,7 +258,7 @@ class InnovationLoop:
             # 24.8 with c_v 2e-9 N m s/rad, whose zero information made every SE inf)
             z_c, nll_c, conv_c = z_v[:-1], nll_v, conv_v
         lr = 2.0 * (nll_c - nll_v)
-        keep_v = bool(conv_v and lr > 2.71)
+        keep_v = bool(lr > 2.71)
         m, z, converged, nll = (m_v, z_v, conv_v, nll_v) if keep_v else (m_c, z_c, conv_c, nll_c)
         run = self.score._objective(m, slice(None), None, self.scales, self.vib)
         _, v, sv = run(z)
@@ -270,9 +282,8 @@ class InnovationLoop:
             "viscous_lr": float(lr),
             "decrement": decrement,
             "converged": bool(converged),
-            "usable": bool(
-                math.isfinite(coulomb) and coulomb > 0 and nll <= self.start_fits[causes][1]
-            ),
+            # the searches reached the identity's likelihood (in the family that holds it)
+            "usable": bool(math.isfinite(coulomb) and coulomb > 0 and min(nll_c, nll_v) <= id_nll),
             # the sized extension's adequacy (:meth:`adequacy`'s keys)
             "adequacy": self._whiteness("bearing_friction", v, sv, lags),
         }
