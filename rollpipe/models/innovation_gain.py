@@ -161,7 +161,7 @@ class InnovationScore:
         self.counts = np.bincount(self.labels[self.nskip :], minlength=int(self.labels.max()) + 1)
         #: filter passes made, per purpose (``fit``, ``score``): the benchmark reads them
         self.passes = {"fit": 0, "score": 0}
-        #: balance samples every filter reads as missing (the loop's gated spikes), or None
+        #: balance samples the filters read as missing (while :meth:`spikes` looks), or None
         self.gate: NDArray | None = None
         #: the first cold start (:meth:`setup`): where a trapped noise restarts
         self.noise_ref: NDArray | None = None
@@ -261,24 +261,23 @@ class InnovationScore:
         nll = np.array([term[self.labels == b].sum() for b in range(self.counts.size)])
         return nll, self.counts
 
-    def gate_spikes(
+    def spikes(
         self, m: FilterModel, z: NDArray, scales: NDArray, vib: bool,
         level: float = 5.0, echo: float = 4.0, rounds: int = 3,
     ) -> NDArray:  # fmt: skip
-        """Gate the balance's isolated spikes: the samples every later filter of this
-        score reads as missing in the balance (:attr:`gate`), found with the model ``m``
-        at ``z`` over the whole record. Returns the gate (a mask; all False: none).
+        """The balance's isolated spikes (a mask), found by the model ``m`` at ``z`` over
+        the whole record. The score's filters are left as they were (:attr:`gate` None).
 
         A spike is a single sample whose standardised balance innovation exceeds
-        ``level`` (the first of a run of such samples) and after whose gating the next two
-        samples' innovations are below ``echo``: a filter that takes a spike in updates
-        its states by it, and the ringing of its vibration mode and the kicked rate
-        give innovations of 4-7 sd on the following samples of both channels (measured:
-        the 3 spikes of a clean stable run gave 7 balance samples beyond 5 sd, lag-1 and
-        -2 autocorrelations of -0.05 and +0.06, and its whiteness test p 2e-10). A
-        model's misfit is not a spike: its next innovations stay large, and it is not
-        gated. Under the model a Gaussian innovation beyond 5 sd has probability 6e-7 a
-        sample, so on 1e4 samples the gate takes a clean sample with probability 0.006.
+        ``level`` (the first of a run of such samples) and after whose gating (the
+        balance read as missing there) the next two samples' innovations are below
+        ``echo``: a filter that takes a spike in updates its states by it, and the
+        ringing of its vibration mode and the kicked rate give innovations of 4-7 sd on
+        the following samples of both channels (measured: the 3 spikes of a clean stable
+        run gave 7 balance samples beyond 5 sd and lag-1 and -2 autocorrelations of -0.05
+        and +0.06). A model's misfit is not a spike: its next innovations stay large.
+        Under the model a Gaussian innovation beyond 5 sd has probability 6e-7 a sample,
+        so on 1e4 samples a clean sample is taken with probability 0.006.
         """
         n = self.t.size
         gate = np.zeros(n, dtype=bool)
@@ -299,8 +298,29 @@ class InnovationScore:
             nxt = np.maximum(e_t[np.minimum(heads + 1, n - 1)], e_t[np.minimum(heads + 2, n - 1)])
             gate[heads[nxt < echo]] = True
             e = e_t if np.array_equal(gate, trial) else self._balance_z(m, z, scales, vib, gate)
-        self.gate = gate if gate.any() else None
+        self.gate = None
         return gate
+
+    def spike_free(
+        self, m: FilterModel, z: NDArray, scales: NDArray, vib: bool, gate: NDArray
+    ) -> NDArray:
+        """``m``'s balance with each sample of ``gate`` replaced by the filter's one-step
+        prediction there (``m`` at ``z``, the other gated samples read as missing).
+
+        Replaced in the balance itself, not read as missing by the scores' filters: a
+        skew candidate moves the balance by its delay, and a missing sample fixed on
+        the grid would leave the moved spike in (measured: the driven 5 ms skew went
+        0/5, unexplained, its held-out gains -76 to -514 nats, when the spikes were
+        gated as missing samples)."""
+        y = np.array(m.balance, dtype=float)
+        for k in np.flatnonzero(gate):
+            others = gate.copy()
+            others[k] = False
+            self.gate = others if others.any() else None
+            _, v, _ = self._counted(self._objective(m, slice(None), None, scales, vib), "score")(z)
+            y[k] = m.balance[k] - v[k, 1]
+        self.gate = None
+        return y
 
     def _balance_z(
         self, m: FilterModel, z: NDArray, scales: NDArray, vib: bool, gate: NDArray

@@ -49,14 +49,17 @@ class InnovationLoop:
         self.scales, z_cold, self.vib = self.score.setup(base)
         #: each model's all-data fit (z, nll, converged, information): :meth:`start`
         self.start_fits = {(): self.score.fit_nll(base, z_cold, self.scales, self.vib)}
-        # the balance's spikes gated for every filter that follows, found by the baseline
-        # (the same samples for every model and fold), and the baseline refitted so
-        gate = self.score.gate_spikes(base, self.start_fits[()][0], self.scales, self.vib)
-        #: the times [s] of the balance samples gated as spikes
+        # the balance's spikes, found by the baseline, replaced by its prediction for
+        # every model and fold that follows (a skew's moved balance too), and the
+        # baseline refitted so
+        z_spiky = self.start_fits[()][0]
+        gate = self.score.spikes(base, z_spiky, self.scales, self.vib)
+        #: the times [s] of the balance samples replaced as spikes
         self.spike_times = [float(t) for t in loop.t[gate]]
         if gate.any():
-            z_gated = self.start_fits[()][0]
-            self.start_fits[()] = self.score.fit_nll(base, z_gated, self.scales, self.vib)
+            self.balance = self.score.spike_free(base, z_spiky, self.scales, self.vib, gate)
+            base = self.model((), {}, -1)
+            self.start_fits[()] = self.score.fit_nll(base, z_spiky, self.scales, self.vib)
         self.z_all = self.start_fits[()][0]
 
     def start(self, causes: tuple[str, ...]) -> np.ndarray:
@@ -298,7 +301,7 @@ class InnovationLoop:
             "encoder_p": ps[0],
             "balance_p": ps[1],
             "lags": lags,
-            #: balance samples gated as spikes (read as missing by every filter)
+            #: balance samples replaced as spikes (by the baseline's prediction)
             "gated_spikes": len(self.spike_times),
             #: the Ljung-Box statistics' excess over their white-noise mean, both channels
             "excess": float(sum(ljung_box(inn[:, c], lags) - lags for c in range(2))),

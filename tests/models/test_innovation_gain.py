@@ -215,31 +215,33 @@ def test_a_balance_read_missing_is_updated_by_the_encoder_alone():
     assert full == pytest.approx(_reference_filter(phi, cl, np.zeros_like(miss))[0], rel=1e-9)
 
 
-def test_the_balances_spikes_are_gated_and_a_misfit_is_not(scored):
-    """Three single-sample spikes of 40 balance-noise sd in a clean run are gated, exactly
-    those samples; the clean run gates none; a sustained offset (a misfit: its next
-    samples stay far off) is not gated."""
+def test_the_balances_spikes_are_found_and_replaced_and_a_misfit_is_not(scored):
+    """Three single-sample spikes of 40 balance-noise sd (9.6 innovation sd) in a clean run are found, exactly
+    those samples, and replaced by the filter's prediction (within 4 of its innovation
+    sd of the clean balance; every other sample untouched); the clean run has none; a
+    sustained offset (a misfit: its next samples stay far off) is not a spike."""
     t, phi, p, cl, labels, sc, m, scales, vib, z = scored
     clean = InnovationScore(t, phi, p, labels)
-    assert not clean.gate_spikes(m, z, scales, vib).any() and clean.gate is None
+    assert not clean.spikes(m, z, scales, vib).any() and clean.gate is None
     at = np.array([700, 1900, 3100])
     spiky = cl.copy()
     spiky[at] += np.array([1, -1, 1]) * 40 * 2e-5
     sc2 = InnovationScore(t, phi, p, labels)
     m2 = FilterModel(m.aero, RIG, 0.0, 0.0, spiky)
-    gate = sc2.gate_spikes(m2, z, scales, vib)
+    gate = sc2.spikes(m2, z, scales, vib)
     np.testing.assert_array_equal(np.flatnonzero(gate), at)
-    assert sc2.gate is gate
-    # a gated sample is read as missing in the balance by every later filter
-    run = sc2._objective(m2, slice(None), None, scales, vib)
-    _, v, sv = run(z)
-    assert np.all(v[at, 1] == 0) and np.all(sv[at, 2] == 1.0)
+    assert sc2.gate is None  # the score's filters read every sample again
+    fixed = sc2.spike_free(m2, z, scales, vib, gate)
+    np.testing.assert_array_equal(np.delete(fixed, at), np.delete(spiky, at))
+    _, _, sv = sc._objective(m, slice(None), None, scales, vib)(z)
+    assert np.all(np.abs(fixed[at] - cl[at]) < 4 * np.sqrt(sv[at, 2]))
+    assert np.all(np.abs(spiky[at] - cl[at]) > 9 * np.sqrt(sv[at, 2]))  # 40 noise sd
     step = cl.copy()
     step[2500:2700] += 40 * 2e-5
     sc3 = InnovationScore(t, phi, p, labels)
     m3 = FilterModel(m.aero, RIG, 0.0, 0.0, step)
     assert sc3._balance_z(m3, z, scales, vib, np.zeros(t.size, dtype=bool))[2500] > 5
-    assert not sc3.gate_spikes(m3, z, scales, vib)[2495:2705].any()
+    assert not sc3.spikes(m3, z, scales, vib)[2495:2705].any()
 
 
 def test_the_trapped_log_variances_are_the_noises_and_the_lines_input():

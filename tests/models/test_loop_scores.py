@@ -16,7 +16,7 @@ import pytest
 from rollpipe.models import loop_amplitude
 from rollpipe.models.innovation_gain import BEARING_STEP, FilterModel
 from rollpipe.models.loop_amplitude import AmplitudeScore, block_amplitudes
-from rollpipe.models.loop_innovations import _tail_se
+from rollpipe.models.loop_innovations import InnovationLoop, _tail_se
 
 
 def test_tail_se_is_the_inverse_informations_and_inf_where_unidentified():
@@ -113,3 +113,45 @@ def test_tail_se_drops_a_nuisance_parameter_whose_sensitivities_left_the_domain(
     np.testing.assert_allclose(_tail_se(info, 1), want, rtol=1e-10)
     info[-1, -1] = np.nan  # the term's own: no error to give
     assert math.isinf(_tail_se(info, 1)[0])
+
+
+class _Score:
+    """A stand-in score whose fold likelihood is a quadratic bowl at ``best``."""
+
+    def __init__(self, best):
+        self.best = np.asarray(best, dtype=float)
+        self.passes = {"fit": 0, "score": 0}
+
+    def _fold(self, b):
+        return slice(None), None
+
+    def _objective(self, m, sl, hole, scales, vib):
+        return lambda z: (float(np.sum((np.asarray(z) - self.best) ** 2)), None, None)
+
+    def _counted(self, run, purpose):
+        self.passes[purpose] += 1
+        return run
+
+    def setup(self, m):
+        return None, np.full(self.best.size, -9.0), False
+
+
+def test_a_folds_extension_starts_where_the_folds_likelihood_is_higher():
+    """InnovationLoop._z0's rule: an extension's fold fit starts from its all-data fit or
+    from the baseline's fit of the same fold, the one the fold's likelihood prefers; the
+    baseline's own folds and the all-data fits start from the all-data fit; the cold
+    comparison (``warm=False``) from the model's own cold start."""
+    own, base_fold = np.array([0.0, 5.0]), np.array([1.0, 1.0])
+    inn = object.__new__(InnovationLoop)
+    inn.scales, inn.vib, inn.warm = None, False, True
+    inn.start = lambda causes: own
+    inn.fold = lambda b: (None, base_fold, None, None)
+    inn.score = _Score(best=[1.0, 1.2])  # nearer the baseline's fold fit
+    assert inn._z0(None, ("time_skew",), 2) is base_fold
+    inn.score = _Score(best=[0.0, 4.0])  # nearer the all-data fit
+    assert inn._z0(None, ("time_skew",), 2) is own
+    assert inn._z0(None, (), 2) is own and inn._z0(None, ("time_skew",)) is own
+    inn.fold = lambda b: (None, np.zeros(3), None, None)  # a free parameter more: own
+    assert inn._z0(None, ("time_skew",), 2) is own
+    inn.warm = False
+    np.testing.assert_array_equal(inn._z0(None, ("time_skew",), 2), [-9.0, -9.0])
