@@ -13,6 +13,11 @@ Warm starts: each model (the baseline, or the baseline extended by a set of caus
 fitted once on the whole record (:meth:`InnovationLoop.start`), and that fit starts each
 of its folds (``warm=False``: every fold's fit from the model's own cold start, the
 benchmark's comparison).
+
+Before any of it the balance's isolated spikes are found by the baseline's innovations
+and replaced by its one-step prediction (:meth:`InnovationScore.spikes`), and every fit
+restarts a measurement noise trapped at zero (:func:`innovation_gain.trapped`): the
+two reasons clean runs had failed the adequacy test (docs/LOOP.md, session 17).
 """
 
 from __future__ import annotations
@@ -204,9 +209,10 @@ class InnovationLoop:
         identity's ``value``), then the same with the viscous ``log c_v`` free too, from
         it (and the identity's viscous value, floored at 1e-4 1/s).
 
-        The viscous fit is made only with ``viscous`` (the caller's: where the identity
-        makes the viscous term a candidate). It is kept where its likelihood ratio passes
-        the boundary test
+        The viscous fit is made with ``viscous`` (the caller's: where the identity makes
+        the viscous term a candidate) and wherever the identity's bearing, its viscous
+        term in, fits better than the Coulomb-only optimum. It is kept where its
+        likelihood ratio passes the boundary test
         (``2 dnll > 2.71``: the chi-bar-squared law of a parameter on its boundary, 5 %);
         else the Coulomb fit stands. Why nested: with no viscous torque in the bearing its
         log runs flat towards minus infinity and a search with both free never met its
@@ -220,9 +226,9 @@ class InnovationLoop:
         filter carries the bearing's expected torque under the state's uncertainty, as
         the friction stage's filter does.
 
-        ``usable``: the sized bearing's likelihood is at least the identity's bearing's
-        (the friction extension as scored), so the value given is the better supported
-        one. Not the search's ``converged``: these searches end where no step lowers the
+        ``usable``: the searches reached at least the likelihood of the identity's bearing
+        (the friction extension as scored) in the family that holds it, so the value
+        given is the better supported one. Not the search's ``converged``: these searches end where no step lowers the
         nll with a Newton decrement of ~2.5 left and the nll unchanged to 1e-3 over ten
         more iterations (session 16: a noise parameter at the boundary of its log scale),
         so the criterion reads False at the optimum; the profile over mu r of a 1e-4 m
@@ -302,7 +308,7 @@ class InnovationLoop:
             "balance_p": ps[1],
             "lags": lags,
             #: balance samples replaced as spikes (by the baseline's prediction)
-            "gated_spikes": len(self.spike_times),
+            "balance_spikes": len(self.spike_times),
             #: the Ljung-Box statistics' excess over their white-noise mean, both channels
             "excess": float(sum(ljung_box(inn[:, c], lags) - lags for c in range(2))),
         }
