@@ -161,22 +161,24 @@ class InnovationScore:
         self.counts = np.bincount(self.labels[self.nskip :], minlength=int(self.labels.max()) + 1)
         #: filter passes made, per purpose (``fit``, ``score``): the benchmark reads them
         self.passes = {"fit": 0, "score": 0}
-        #: balance samples the filters read as missing (while :meth:`spikes` looks), or None
-        self.gate: NDArray | None = None
         #: the first cold start (:meth:`setup`): where a trapped noise restarts
         self.noise_ref: NDArray | None = None
 
     # -- the filter -------------------------------------------------------------------
-    def _objective(self, m: FilterModel, sl: slice, hole: NDArray | None, scales: NDArray, vib):
+    def _objective(
+        self, m: FilterModel, sl: slice, hole: NDArray | None, scales: NDArray, vib,
+        gate: NDArray | None = None,
+    ):  # fmt: skip
         """``run(z) -> (nll, v, S)`` on the samples ``sl`` with ``hole`` (a mask in the
-        slice) predicted through."""
+        slice) predicted through and the balance read as missing at ``gate`` (a mask of
+        the record: the encoder's update alone there)."""
         phi = self.phi[sl].copy()
         y = np.ascontiguousarray(m.balance[sl], dtype=float).copy()
         if hole is not None:
             phi[hole] = np.nan
             y[hole] = np.nan
-        if self.gate is not None:
-            y[self.gate[sl]] = np.nan
+        if gate is not None:
+            y[gate[sl]] = np.nan
         dp = np.diff(self.p[sl])
         if hole is not None:  # the rate's spread from the training samples only
             dp = dp[~(hole[1:] | hole[:-1])]
@@ -266,7 +268,7 @@ class InnovationScore:
         level: float = 5.0, echo: float = 4.0, rounds: int = 3,
     ) -> NDArray:  # fmt: skip
         """The balance's isolated spikes (a mask), found by the model ``m`` at ``z`` over
-        the whole record. The score's filters are left as they were (:attr:`gate` None).
+        the whole record.
 
         A spike is a single sample whose standardised balance innovation exceeds
         ``level`` (the first of a run of such samples) and after whose gating (the
@@ -298,7 +300,6 @@ class InnovationScore:
             nxt = np.maximum(e_t[np.minimum(heads + 1, n - 1)], e_t[np.minimum(heads + 2, n - 1)])
             gate[heads[nxt < echo]] = True
             e = e_t if np.array_equal(gate, trial) else self._balance_z(m, z, scales, vib, gate)
-        self.gate = None
         return gate
 
     def spike_free(
@@ -316,10 +317,9 @@ class InnovationScore:
         for k in np.flatnonzero(gate):
             others = gate.copy()
             others[k] = False
-            self.gate = others if others.any() else None
-            _, v, _ = self._counted(self._objective(m, slice(None), None, scales, vib), "score")(z)
+            run = self._objective(m, slice(None), None, scales, vib, others)
+            _, v, _ = self._counted(run, "score")(z)
             y[k] = m.balance[k] - v[k, 1]
-        self.gate = None
         return y
 
     def _balance_z(
@@ -327,8 +327,8 @@ class InnovationScore:
     ) -> NDArray:
         """|standardised balance innovation| of ``m`` at ``z`` with ``gate`` missing
         (0 on the first ``nskip`` samples and on the gated ones)."""
-        self.gate = gate if gate.any() else None
-        _, v, sv = self._counted(self._objective(m, slice(None), None, scales, vib), "score")(z)
+        run = self._objective(m, slice(None), None, scales, vib, gate)
+        _, v, sv = self._counted(run, "score")(z)
         e = np.abs(standardised(v, sv)[:, 1])
         e[: self.nskip] = 0.0
         e[gate] = 0.0

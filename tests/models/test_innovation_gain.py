@@ -222,7 +222,7 @@ def test_the_balances_spikes_are_found_and_replaced_and_a_misfit_is_not(scored):
     sustained offset (a misfit: its next samples stay far off) is not a spike."""
     t, phi, p, cl, labels, sc, m, scales, vib, z = scored
     clean = InnovationScore(t, phi, p, labels)
-    assert not clean.spikes(m, z, scales, vib).any() and clean.gate is None
+    assert not clean.spikes(m, z, scales, vib).any()
     at = np.array([700, 1900, 3100])
     spiky = cl.copy()
     spiky[at] += np.array([1, -1, 1]) * 40 * 2e-5
@@ -230,7 +230,9 @@ def test_the_balances_spikes_are_found_and_replaced_and_a_misfit_is_not(scored):
     m2 = FilterModel(m.aero, RIG, 0.0, 0.0, spiky)
     gate = sc2.spikes(m2, z, scales, vib)
     np.testing.assert_array_equal(np.flatnonzero(gate), at)
-    assert sc2.gate is None  # the score's filters read every sample again
+    # the score's own filters still read the balance there (the spikes, 9.6 sd)
+    _, v_all, s_all = sc2._objective(m2, slice(None), None, scales, vib)(z)
+    assert np.all(np.abs(v_all[at, 1]) > 5 * np.sqrt(s_all[at, 2]))
     fixed = sc2.spike_free(m2, z, scales, vib, gate)
     np.testing.assert_array_equal(np.delete(fixed, at), np.delete(spiky, at))
     _, _, sv = sc._objective(m, slice(None), None, scales, vib)(z)
