@@ -13,9 +13,9 @@ aerodynamic moment, the encoder the motion it drives), so the score sees what th
 balance-vs-inertia identity sees, through the whole model.
 
 Held out: for block ``b`` the model's free parameters (the correction and the noises) are
-fitted on the other blocks only, the filter predicting through block ``b`` without an
-update (its samples NaN; the kernel's missing samples) where ``b`` is inside the record,
-and the record cut where ``b`` is at an end; the table is refitted on the other blocks'
+fitted on the other blocks only: the record cut where ``b`` is at an end, and where it is
+inside, the likelihoods of the two segments around it summed, the filter started afresh
+on each (:meth:`InnovationScore._training`); the table is refitted on the other blocks'
 points by the caller. The fitted filter then runs over the whole record and the
 block's one-step terms are summed: ``nll_b = sum 0.5 (log det S_k + v_k' S_k^-1 v_k)``.
 Each fit starts from the all-data fit of the baseline (a warm start; the benchmark
@@ -166,22 +166,15 @@ class InnovationScore:
 
     # -- the filter -------------------------------------------------------------------
     def _objective(
-        self, m: FilterModel, sl: slice, hole: NDArray | None, scales: NDArray, vib,
-        gate: NDArray | None = None,
+        self, m: FilterModel, sl: slice, scales: NDArray, vib, gate: NDArray | None = None
     ):  # fmt: skip
-        """``run(z) -> (nll, v, S)`` on the samples ``sl`` with ``hole`` (a mask in the
-        slice) predicted through and the balance read as missing at ``gate`` (a mask of
-        the record: the encoder's update alone there)."""
+        """``run(z) -> (nll, v, S)`` on the samples ``sl``, the balance read as missing at
+        ``gate`` (a mask of the record: the encoder's update alone there)."""
         phi = self.phi[sl].copy()
         y = np.ascontiguousarray(m.balance[sl], dtype=float).copy()
-        if hole is not None:
-            phi[hole] = np.nan
-            y[hole] = np.nan
         if gate is not None:
             y[gate[sl]] = np.nan
         dp = np.diff(self.p[sl])
-        if hole is not None:  # the rate's spread from the training samples only
-            dp = dp[~(hole[1:] | hole[:-1])]
         p0, var_dp = float(self.p[sl][0]), float(np.var(dp))
         aero = m.aero
         tab = np.ascontiguousarray(aero.table, dtype=float)
@@ -235,8 +228,7 @@ class InnovationScore:
     ) -> tuple[NDArray, float, bool, NDArray]:
         """:meth:`fit`, the fitted negative log-likelihood on the training samples, whether
         the search converged and the information of the parameters."""
-        sl, hole = self._fold(block)
-        run = self._counted(self._objective(m, sl, hole, scales, vib), "fit")
+        run = self._counted(self._training(m, block, scales, vib), "fit")
         # a measurement noise run away to zero is restarted at its cold start (the
         # trap of :func:`untrapped_fit`; measured here: clean runs whose balance noise
         # ran to e^-46, their innovations failing the whiteness test at p 2e-10 with
@@ -254,7 +246,7 @@ class InnovationScore:
     ) -> tuple[NDArray, NDArray]:
         """Per block: the summed one-step negative log-likelihood (constants dropped) of
         the filter at ``z`` run over the whole record, and the samples it sums."""
-        run = self._counted(self._objective(m, slice(None), None, scales, vib), "score")
+        run = self._counted(self._objective(m, slice(None), scales, vib), "score")
         _, v, sv = run(z)
         det = sv[:, 0] * sv[:, 2] - sv[:, 1] ** 2
         quad = sv[:, 2] * v[:, 0] ** 2 - 2 * sv[:, 1] * v[:, 0] * v[:, 1] + sv[:, 0] * v[:, 1] ** 2
@@ -317,7 +309,7 @@ class InnovationScore:
         for k in np.flatnonzero(gate):
             others = gate.copy()
             others[k] = False
-            run = self._objective(m, slice(None), None, scales, vib, others)
+            run = self._objective(m, slice(None), scales, vib, others)
             _, v, _ = self._counted(run, "score")(z)
             y[k] = m.balance[k] - v[k, 1]
         return y
@@ -327,27 +319,46 @@ class InnovationScore:
     ) -> NDArray:
         """|standardised balance innovation| of ``m`` at ``z`` with ``gate`` missing
         (0 on the first ``nskip`` samples and on the gated ones)."""
-        run = self._objective(m, slice(None), None, scales, vib, gate)
+        run = self._objective(m, slice(None), scales, vib, gate)
         _, v, sv = self._counted(run, "score")(z)
         e = np.abs(standardised(v, sv)[:, 1])
         e[: self.nskip] = 0.0
         e[gate] = 0.0
         return e
 
-    def _fold(self, block: int) -> tuple[slice, NDArray | None]:
-        """The training samples of a fold: the record cut where ``block`` is at an end,
-        else the whole record with the block's samples a hole."""
+    def _fold(self, block: int) -> list[slice]:
+        """The training segments of a fold: the record without ``block``'s samples, one
+        segment where the block is at an end, two around it where it is inside."""
         if block < 0:
-            return slice(None), None
+            return [slice(None)]
         idx = np.flatnonzero(self.labels == block)
         lo, hi = int(idx[0]), int(idx[-1]) + 1
-        if lo == 0:
-            return slice(hi, None), None
-        if hi == self.labels.size:
-            return slice(0, lo), None
-        hole = np.zeros(self.labels.size, dtype=bool)
-        hole[lo:hi] = True
-        return slice(None), hole
+        return [s for s, n in ((slice(0, lo), lo), (slice(hi, None), self.labels.size - hi)) if n]
+
+    def _training(self, m: FilterModel, block: int, scales: NDArray, vib: bool):
+        """``run(z) -> (nll, v, S)`` on the training samples of a fold (:meth:`_fold`):
+        the segments' likelihoods summed, the filter started afresh on each from its
+        measured state.
+
+        Why not one pass predicting through the held-out block (an earlier version, its
+        samples missing): a stable run's block is 9-12 s, 40-60 of the motion's
+        correlation times, so the segments are independent to e^-40, and the open-loop
+        prediction of the mean through it diverged on a table refitted without the block
+        (session 18, driven 1e-4 bearing seed 25: nll 1e300 at the fold's start on
+        interior blocks 1 and 2, 6e8 on block 3), which ended the search at its start: the
+        interior folds had kept the all-data fit's noises and correction."""
+        runs = [self._objective(m, s, scales, vib) for s in self._fold(block)]
+        if len(runs) == 1:
+            return runs[0]
+
+        def run(z: NDArray) -> tuple[float, NDArray, NDArray]:
+            parts = [r(z) for r in runs]
+            nll = sum(p[0] for p in parts)
+            v = np.concatenate([p[1] for p in parts])
+            sv = np.concatenate([p[2] for p in parts])
+            return (nll if nll < 1e300 else 1e300), v, sv
+
+        return run
 
     def _counted(self, run, purpose: str):
         def counted(z: NDArray):

@@ -18,7 +18,6 @@ from numpy.typing import NDArray
 
 from rollpipe.models import loop as replay_loop
 from rollpipe.models.blocks import critical_t
-from rollpipe.models.determinism import envelope_test
 from rollpipe.models.loop_amplitude import AmplitudeScore
 from rollpipe.models.loop_innovations import InnovationLoop
 from rollpipe.models.replay import replay_run
@@ -115,12 +114,11 @@ def diagnose_run(
     # every cause is a candidate of every fold whose training blocks' identity makes it
     # one (t_min): the gate never sees the block it scores (issue 13)
     candidates = list(causes) if fit is not None else []
-    # 3.-4. extend and score each candidate on held-out blocks: the replay where the
-    # motion is deterministic, the filter's innovations where turbulence drives it
-    motion = envelope_test(loop.t, loop.phi)
-    kind = cfg.score
-    if kind == "auto":
-        kind = "replay" if motion.deterministic else "innovations"
+    # 3.-4. extend and score each candidate on held-out blocks: the filter's
+    # innovations wherever its baseline fits, the replay where it does not (auto; a
+    # limit cycle too since session 18: the 1e-4 m bearing on wing rock, whose replay
+    # gains of 3-10 % +- 2-6 % named it on 1 of 5 fresh seeds, docs/LOOP.md)
+    kind = "innovations" if cfg.score == "auto" else cfg.score
     try:  # the filter's baseline: the innovations score and the adequacy test
         inn: InnovationLoop | None = InnovationLoop(loop)
         inn_error = ""

@@ -106,9 +106,7 @@ class InnovationLoop:
         base_z = self.fold(b)[1]
         if base_z.size != own.size:
             return own
-        run = self.score._counted(
-            self.score._objective(m, *self.score._fold(b), self.scales, self.vib), "fit"
-        )
+        run = self.score._counted(self.score._training(m, b, self.scales, self.vib), "fit")
         return min((own, base_z), key=lambda z: run(z)[0])
 
     def table(self, b: int):  # noqa: ANN201
@@ -146,45 +144,89 @@ class InnovationLoop:
         except ValueError:  # too few moving samples outside the block
             return None
 
-    def fold(self, b: int) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray]:
-        """Block ``b``'s identity on the other blocks, the baseline's fitted parameters
-        and its per-block nll and sample counts."""
+    def fold(self, b: int) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, float]:
+        """Block ``b``'s identity on the other blocks, the baseline's fitted parameters,
+        its per-block nll and sample counts, and its fitted nll on the training samples."""
         if b not in self._folds:
             fit = self.identity(b)
             m = self.model((), fit.value, b)
-            z = self.score.fit(m, self._z0(m, ()), self.scales, self.vib, b)
+            z, train, _, _ = self.score.fit_nll(m, self._z0(m, ()), self.scales, self.vib, b)
             nll, n = self.score.block_nll(m, z, self.scales, self.vib)
-            self._folds[b] = (fit, z, nll, n)
+            self._folds[b] = (fit, z, nll, n, train)
         return self._folds[b]
 
+    def fold_fit(
+        self, causes: tuple[str, ...], fit: Any, b: int
+    ) -> tuple[np.ndarray, float, float]:
+        """The baseline extended by ``causes`` fitted on every block but ``b``: its
+        per-block nll, its fitted nll on the training samples and, with the bearing among
+        ``causes``, the bearing's mu r [m] the fit gave (NaN without it).
+
+        The bearing's Coulomb term is fitted by the filter with its other parameters
+        (``log f_c`` free, from the training identity's value, at least its SE): the
+        identity's value stands in for the inertia and the skew, whose evidence the
+        identity reads sharply, but not for the bearing, whose identity SE on a limit
+        cycle is 30-37 % against the filter's 9-11 % (session 17): a fold extended at the
+        identity's noisy value gains less than the bearing the training blocks carry.
+        Coulomb only, as :meth:`bearing_ml` starts: on a driven run the identity splits a
+        Coulomb bearing into a Coulomb and a spurious viscous part, and with that viscous
+        part held the folds' mu r read 4.3-5.8e-5 m for a 1e-4 m bearing (seed 25), 9e-5
+        without it; the viscous term is sized on the whole record by :meth:`bearing_ml`."""
+        if not causes:
+            _, _, nll, _, train = self.fold(b)
+            return nll, train, math.nan
+        m = self.model(causes, fit.value, b)
+        z0 = self._z0(m, causes, b)
+        if "bearing_friction" in causes:
+            se = fit.se["coulomb"] if math.isfinite(fit.se["coulomb"]) else 0.0
+            start = {**fit.value, "coulomb": max(fit.value["coulomb"], se), "viscous": 0.0}
+            fixed = self.model(causes, start, b)
+            m = replace(fixed, free=("fc",))
+            z0 = np.concatenate([self._z0(fixed, causes, b), m.start_logs()])
+        z, train, _, _ = self.score.fit_nll(m, z0, self.scales, self.vib, b)
+        nll, _ = self.score.block_nll(m, z, self.scales, self.vib)
+        mu_r = self.coulomb_m(m, z, causes, fit.value) if m.free else math.nan
+        return nll, train, mu_r
+
     def gain(self, cause: str, others: Sequence[str] = ()) -> dict[str, Any]:
-        """What ``cause`` adds to ``others`` (none: to the baseline) on held-out blocks."""
+        """What ``cause`` adds to ``others`` (none: to the baseline) on held-out blocks.
+
+        A fold's gate (what makes ``cause`` a candidate there, from its training blocks
+        alone): the identity's t (``t_min``) for the inertia and the skew; for the
+        bearing, fitted by the filter (:meth:`fold_fit`), the signed root of its
+        likelihood ratio on the training samples, ``sqrt(2 dnll) >= t_min``, the same
+        z-scale. A closed fold's extension is the model without ``cause``: it gains 0."""
+        others = tuple(others)
         both = (*others, cause)
         base_nll, ext_nll, counts, values, opened = [], [], [], [], 0
+        bearing = cause == "bearing_friction"
+        t_min = self.loop.cfg.t_min
         for b in range(self.loop.cfg.n_blocks):
             if not np.any(self.loop.labels == b):
                 continue
             fit = self.identity(b)
-            if fit is None or not significant(fit, cause, self.loop.cfg.t_min):
+            value = fit.value[CAUSES[cause][2]] if fit is not None else math.nan
+            if fit is None or (not bearing and not significant(fit, cause, t_min)):
                 # gated by the identity on the other blocks: no candidate in this fold
                 base_nll.append(0.0)
                 ext_nll.append(0.0)
                 counts.append(self.score.counts[b])
-                values.append(fit.value[CAUSES[cause][2]] if fit is not None else math.nan)
+                values.append(value)
                 continue
-            fit, _, nll_b, n = self.fold(b)
-            if others:
-                m0 = self.model(others, fit.value, b)
-                z0 = self.score.fit(m0, self._z0(m0, tuple(others), b), self.scales, self.vib, b)
-                nll_b, _ = self.score.block_nll(m0, z0, self.scales, self.vib)
-            opened += 1
-            m1 = self.model(both, fit.value, b)
-            z1 = self.score.fit(m1, self._z0(m1, both, b), self.scales, self.vib, b)
-            nll_e, _ = self.score.block_nll(m1, z1, self.scales, self.vib)
+            nll_b, train_b, _ = self.fold_fit(others, fit, b)
+            nll_e, train_e, mu_r = self.fold_fit(both, fit, b)
+            if bearing:
+                value = mu_r
+                if not math.sqrt(2.0 * max(train_b - train_e, 0.0)) >= t_min:
+                    nll_e = nll_b  # gated by the training blocks' likelihood
+                else:
+                    opened += 1
+            else:
+                opened += 1
             base_nll.append(nll_b[b])
             ext_nll.append(nll_e[b])
-            counts.append(n[b])
-            values.append(fit.value[CAUSES[cause][2]])
+            counts.append(self.score.counts[b])
+            values.append(value)
         nb, ne, nn = (np.asarray(x, dtype=float) for x in (base_nll, ext_nll, counts))
         total, per = block_gains(nb, ne, nn)
         se, jack = block_spread(per, values)
@@ -252,7 +294,7 @@ class InnovationLoop:
         # on the stable run, the identity's insignificant viscous 0.19 N m s/rad)
         viscous = viscous or nll_c > id_nll
         if viscous:
-            run_v = self.score._objective(m_v, slice(None), None, self.scales, self.vib)
+            run_v = self.score._objective(m_v, slice(None), self.scales, self.vib)
             # from the Coulomb-only optimum with the identity's viscous term, or from the
             # identity's bearing itself, whichever is the likelier start
             starts = (
@@ -269,7 +311,7 @@ class InnovationLoop:
         lr = 2.0 * (nll_c - nll_v)
         keep_v = bool(lr > 2.71)
         m, z, converged, nll = (m_v, z_v, conv_v, nll_v) if keep_v else (m_c, z_c, conv_c, nll_c)
-        run = self.score._objective(m, slice(None), None, self.scales, self.vib)
+        run = self.score._objective(m, slice(None), self.scales, self.vib)
         _, v, sv = run(z)
         # the information and gradient of the model given at its value (where the viscous
         # log ran to its floor, ``z`` came from the two-term search: the Coulomb-only
@@ -320,7 +362,7 @@ class InnovationLoop:
         ``alpha`` rejects at ``p < alpha``)."""
         m = self.model(tuple(causes), value, -1)
         z = self.start(tuple(causes))
-        run = self.score._objective(m, slice(None), None, self.scales, self.vib)
+        run = self.score._objective(m, slice(None), self.scales, self.vib)
         _, v, sv = run(z)
         return self._whiteness("+".join(causes) or "baseline", v, sv, lags)
 

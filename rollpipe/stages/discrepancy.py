@@ -92,8 +92,8 @@ class DiscrepancyConfig:
         "auto",
         choices=("auto", "replay", "innovations"),
         doc="held-out score of the candidates: window replays, the filter's innovations "
-        "likelihood, or auto (replay where the envelope test calls the motion "
-        "deterministic, innovations elsewhere)",
+        "likelihood, or auto (the innovations wherever the filter's baseline can be "
+        "fitted, the replay where it cannot)",
     )
     min_gain_pct: float = option(
         5.0,

@@ -154,7 +154,7 @@ def test_a_folds_fit_never_sees_its_block(scored, block):
 def test_the_block_sums_are_the_kernels_likelihood(scored):
     t, phi, p, cl, labels, sc, m, scales, vib, z = scored
     nll, n = sc.block_nll(m, z, scales, vib)
-    run = sc._objective(m, slice(None), None, scales, vib)
+    run = sc._objective(m, slice(None), scales, vib)
     assert float(np.sum(nll)) == pytest.approx(run(z)[0], rel=1e-10)
     assert int(np.sum(n)) == t.size - sc.nskip
 
@@ -231,11 +231,11 @@ def test_the_balances_spikes_are_found_and_replaced_and_a_misfit_is_not(scored):
     gate = sc2.spikes(m2, z, scales, vib)
     np.testing.assert_array_equal(np.flatnonzero(gate), at)
     # the score's own filters still read the balance there (the spikes, 9.6 sd)
-    _, v_all, s_all = sc2._objective(m2, slice(None), None, scales, vib)(z)
+    _, v_all, s_all = sc2._objective(m2, slice(None), scales, vib)(z)
     assert np.all(np.abs(v_all[at, 1]) > 5 * np.sqrt(s_all[at, 2]))
     fixed = sc2.spike_free(m2, z, scales, vib, gate)
     np.testing.assert_array_equal(np.delete(fixed, at), np.delete(spiky, at))
-    _, _, sv = sc._objective(m, slice(None), None, scales, vib)(z)
+    _, _, sv = sc._objective(m, slice(None), scales, vib)(z)
     assert np.all(np.abs(fixed[at] - cl[at]) < 4 * np.sqrt(sv[at, 2]))
     assert np.all(np.abs(spiky[at] - cl[at]) > 9 * np.sqrt(sv[at, 2]))  # 40 noise sd
     step = cl.copy()

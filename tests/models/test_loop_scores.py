@@ -122,10 +122,7 @@ class _Score:
         self.best = np.asarray(best, dtype=float)
         self.passes = {"fit": 0, "score": 0}
 
-    def _fold(self, b):
-        return slice(None), None
-
-    def _objective(self, m, sl, hole, scales, vib):
+    def _training(self, m, b, scales, vib):
         return lambda z: (float(np.sum((np.asarray(z) - self.best) ** 2)), None, None)
 
     def _counted(self, run, purpose):
@@ -145,13 +142,13 @@ def test_a_folds_extension_starts_where_the_folds_likelihood_is_higher():
     inn = object.__new__(InnovationLoop)
     inn.scales, inn.vib, inn.warm = None, False, True
     inn.start = lambda causes: own
-    inn.fold = lambda b: (None, base_fold, None, None)
+    inn.fold = lambda b: (None, base_fold, None, None, None)
     inn.score = _Score(best=[1.0, 1.2])  # nearer the baseline's fold fit
     assert inn._z0(None, ("time_skew",), 2) is base_fold
     inn.score = _Score(best=[0.0, 4.0])  # nearer the all-data fit
     assert inn._z0(None, ("time_skew",), 2) is own
     assert inn._z0(None, (), 2) is own and inn._z0(None, ("time_skew",)) is own
-    inn.fold = lambda b: (None, np.zeros(3), None, None)  # a free parameter more: own
+    inn.fold = lambda b: (None, np.zeros(3), None, None, None)  # a free parameter more: own
     assert inn._z0(None, ("time_skew",), 2) is own
     inn.warm = False
     np.testing.assert_array_equal(inn._z0(None, ("time_skew",), 2), [-9.0, -9.0])

@@ -29,7 +29,9 @@ HIDDEN = ROOT / "configs" / "synth" / "hidden_effects.yaml"
 #: the simulator model's argument order (rates in rad/s)
 NAMES = ("phi_rad", "p_rad_s", "alpha_rad", "beta_rad", "alphadot_rad_s", "betadot_rad_s")
 #: how the loop scores the hidden rig-effect runs (the envelope test's call on each)
-SCORE = {"hid_friction": "innovations", "hid_inertia": "replay", "hid_skew": "replay"}
+#: the held-out score each run is decided by: the filter's innovations wherever its
+#: baseline fits (auto, since session 18: the limit cycles too)
+SCORE = {"hid_friction": "innovations", "hid_inertia": "innovations", "hid_skew": "innovations"}
 
 
 @cache
@@ -41,9 +43,9 @@ def _chain(run_id: str):
 
 
 @cache
-def _loop(run_id: str):
+def _loop(run_id: str, score: str = "auto"):
     frame, meta, truth, up = _chain(run_id)
-    return discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(), up), truth
+    return discrepancy.run(frame, meta, discrepancy.DiscrepancyConfig(score=score), up), truth
 
 
 def test_nothing_hidden_comes_back_none():
@@ -71,8 +73,8 @@ def test_hidden_rig_effect_is_named_and_recovered(run_id, cause, truth_value, re
     assert abs(s["cause_value"] / truth_value - 1) < rel_tol, (s["cause_value"], truth_value)
     assert abs(s["cause_value"] - truth_value) < 4 * s["cause_stderr"] + 0.02 * truth_value
     # the extension is worth it on data the fit did not see, beyond its spread: the
-    # replay's windows on a limit cycle; the filter's innovations on the stick-slip cycle
-    # the envelope test does not call deterministic (its envelope is modulated)
+    # filter's innovations on every one of these runs (the replay's windows stand in
+    # only where the filter's baseline cannot be fitted)
     (best,) = [c for c in s["candidates"] if c["cause"] == cause]
     assert s["loop_score"] == best["score"] == SCORE[run_id]
     if best["score"] == "replay":
@@ -243,10 +245,13 @@ def test_the_damping_check_takes_the_likelihood_where_there_is_one(model_d, ref,
 
 @pytest.mark.parametrize("which", ["hid_inertia", "hid_skew"])
 def test_the_heldout_replay_columns_are_what_the_gain_was_computed_on(which):
-    """The report draws the accepted extension's held-out window replays: their SSE
-    against the measurement gives the gain; the baseline's are its windows' replays by
-    each fold's refit (close to the all-data baseline's, never the same fit)."""
-    result = _loop(which)[0]
+    """The report draws the accepted extension's held-out window replays where the replay
+    scored it: their SSE against the measurement gives the gain; the baseline's are its
+    windows' replays by each fold's refit (close to the all-data baseline's, never the
+    same fit). The replay score asked for here: auto scores these runs by the filter's
+    innovations, which draw no held-out replays (OUTPUT_FORMAT)."""
+    result = _loop(which, "replay")[0]
+    assert result.scalars["loop_score"] == "replay" and result.scalars["cause"] != "none"
     f, s = result.frame, result.scalars
     phi = f["phi_rad"].to_numpy()
     base, ext = f["phi_heldout_base_rad"].to_numpy(), f["phi_heldout_ext_rad"].to_numpy()
@@ -279,7 +284,10 @@ def test_a_large_skew_no_longer_makes_friction_and_inertia_candidates():
     drop-one fits named the skew at 0.86 of the truth. The identity's skew term is first
     order (``M(t - tau) = M - tau M'``), its remainder went to the inertia (1.06) and the
     viscous term (2.2 N m s/rad). Taken to its end (``identity_at_skew``), the skew reads
-    within 2 % and neither the bearing nor the inertia is a candidate any more."""
+    within 2 % and neither the bearing nor the inertia is a candidate of the identity any
+    more. Since session 18 the bearing's folds are gated by the filter's own likelihood on
+    the training blocks, and the filter's bearing takes part of the skew's misfit there
+    (13 % alone): drop-one is what keeps it out, as the issue asks."""
     from tools.validate_loop import Case, cases, spec_of
 
     (case,) = [c for c in cases() if c == Case("wing rock", "time_skew", 0.030)]
@@ -292,8 +300,8 @@ def test_a_large_skew_no_longer_makes_friction_and_inertia_candidates():
     t = s["identity_t"]
     assert t["skew"] > 50 and max(t["inertia"], t["coulomb"], t["viscous"]) < 2.0, t
     others = [c for c in s["candidates"] if c["cause"] != "time_skew"]
-    # a fold's identity may still open one (t >= 2 by chance): it gains next to nothing
-    assert all(c["gain_pct"] < 5.0 for c in others), others
+    # another candidate may gain alone; none adds anything to the skew
+    assert all(c.get("added_passes") is not True for c in others), others
 
 
 def _replay_loop(run_id: str):
