@@ -13,7 +13,7 @@ DOMAIN.md, "Simulation, discrepancy and extension"; docs/LOOP.md. The stage
   ``gain_pct = 100 (1 - SSE_ext / SSE_base)`` over the windows of held-out time
   blocks (:func:`rollpipe.models.blocks.block_labels`), its standard error from the
   spread over blocks, and the jackknife standard error of the cause's parameter;
-- :func:`spectral_check`: the model's damping against the spectrum's.
+- the damping check moved to :mod:`rollpipe.models.loop_check` (session 18).
 """
 
 from __future__ import annotations
@@ -213,6 +213,14 @@ class ReplayLoop:
             raise hit
         return hit
 
+    def fold_identity(self, b: int) -> IdentityFit | None:
+        """:meth:`identity` on every block but ``b`` (-1: on all), None where too few
+        moving samples are left."""
+        try:
+            return self.identity(use=self.labels != b if b >= 0 else None)
+        except ValueError:
+            return None
+
     def windows(self, aero: TabulatedAero, rig: RigParams, which: Sequence[int]) -> list[Window]:
         """Replay of the windows ``which`` (indices into :attr:`starts`) in ``rig``."""
         starts = [self.starts[i] for i in which]
@@ -381,9 +389,8 @@ def heldout_rig_gain(loop: ReplayLoop, cause: str) -> tuple[dict[str, Any], Held
     def fold(b: int, which: list[int]) -> tuple[float, list[Window], list[Window]]:
         train = loop.labels != b
         base = loop.windows(loop.fold_aero(train), loop.base_rig, which)
-        try:
-            fit = loop.identity(use=train)
-        except ValueError:  # too few moving samples outside the block
+        fit = loop.fold_identity(b)
+        if fit is None:  # too few moving samples outside the block
             opened.append(False)
             return math.nan, base, base
         opened.append(significant(fit, cause, loop.cfg.t_min))
@@ -428,73 +435,3 @@ def heldout_turbulence_gain(loop: ReplayLoop) -> tuple[dict[str, Any], HeldoutRe
         return loop.damping_median(iv), base, ext
 
     return heldout_score(loop, "iv_refit", fold)
-
-
-@dataclass(frozen=True)
-class DampingReference:
-    """What classify measured of a stationary stable run's damping (damping_total [-]):
-    the white-forcing resonance of the spectrum (the bearing's damping included, biased
-    low) and the maximum likelihood's (the bearing excluded, with its SE; None where its
-    status was not ok)."""
-
-    spectral: float | None = None
-    ml: float | None = None
-    ml_se: float | None = None
-
-
-def spectral_check(loop: ReplayLoop, model: Any, ref: DampingReference | None) -> dict[str, Any]:
-    """The model's damping against classify's (stationary stable runs).
-
-    A deterministic replay cannot arbitrate the damping of a turbulence-driven run (it
-    cannot reproduce the forcing and favours an under-damped model, docs/LOOP.md); the
-    stationary record's likelihood can. The reference is the maximum likelihood's
-    aerodynamic damping where classify fitted it (agreement: within 2 of its SEs), else
-    the spectrum's resonance (the bearing's damping in it, white forcing assumed: the same
-    sign and within a factor 2).
-
-    Returns
-    -------
-    dict
-        Empty without a reference; else ``model``, ``spectrum``, ``iv`` (damping_total [-]
-        of the model, of the spectrum, of the IV refit), ``reference`` (``maximum
-        likelihood`` or ``spectrum``), ``ml``, ``ml_se``, ``agree`` and the evidence
-        ``text``.
-    """
-    ref = ref or DampingReference()
-    ml_ok = ref.ml is not None and ref.ml_se is not None and math.isfinite(ref.ml)
-    ml_ok = ml_ok and math.isfinite(ref.ml_se) and ref.ml_se > 0
-    spec = ref.spectral
-    if spec is None and not ml_ok:
-        return {}
-    mine = loop.damping_median(model)
-    iv_d = loop.damping_median(loop.iv_model)
-    if ml_ok:
-        agree = abs(mine - ref.ml) <= 2.0 * ref.ml_se
-        text = (
-            f"likelihood check: model damping_total {mine:+.3f} "
-            + ("agrees with" if agree else "disagrees with")
-            + f" the stationary maximum likelihood's {ref.ml:+.3f} +- {ref.ml_se:.3f}"
-            " (aerodynamic, the bearing excluded; within 2 SE)"
-        )
-    else:
-        agree = mine < 0 and 0.5 < mine / spec < 2.0
-        text = (
-            f"spectral check: model damping_total {mine:+.3f} "
-            + ("agrees with" if agree else "disagrees with")
-            + f" the spectrum's {spec:+.3f} (which includes the bearing's damping)"
-        )
-    if not agree:
-        text += (
-            f" (equation-error turbulence bias; instrumental variables give {iv_d:+.3f}: "
-            "fuzzy_fit estimator iv or ml)"
-        )
-    return {
-        "model": mine,
-        "spectrum": float(spec) if spec is not None else None,
-        "iv": iv_d,
-        "reference": "maximum likelihood" if ml_ok else "spectrum",
-        "ml": float(ref.ml) if ml_ok else None,
-        "ml_se": float(ref.ml_se) if ml_ok else None,
-        "agree": bool(agree),
-        "text": text,
-    }

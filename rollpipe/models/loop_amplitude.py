@@ -79,10 +79,7 @@ class AmplitudeScore:
         for b in range(lp.cfg.n_blocks):
             if not np.any(lp.labels == b):
                 continue
-            try:
-                fit = lp.identity(use=lp.labels != b)
-            except ValueError:  # too few moving samples outside the block
-                fit = None
+            fit = lp.fold_identity(b)  # None: too few moving samples outside the block
             if fit is None or (not others and not significant(fit, cause, lp.cfg.t_min)):
                 d.append(0.0)  # no candidate in this fold
                 base_err.append(0.0)

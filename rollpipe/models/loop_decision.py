@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rollpipe.models import loop as replay_loop
+from rollpipe.models import loop_check
 from rollpipe.models.blocks import critical_t
 from rollpipe.models.loop_amplitude import AmplitudeScore
 from rollpipe.models.loop_innovations import InnovationLoop
@@ -70,7 +71,7 @@ def diagnose_run(
     loop: replay_loop.ReplayLoop,
     model: Any,
     estimator: str,
-    reference: replay_loop.DampingReference | None,
+    reference: loop_check.DampingReference | None,
     cfg: Any,
 ) -> LoopDiagnosis:
     """Show, name, extend and score (docs/LOOP.md) on one prepared loop.
@@ -250,7 +251,7 @@ def diagnose_run(
             cause = "unexplained"
     elif fails:
         cause = "unexplained"
-    check = replay_loop.spectral_check(loop, model, reference)
+    check = loop_check.spectral_check(loop, model, reference)
     d = LoopDiagnosis(
         cause=cause,
         parameter=param,

@@ -139,10 +139,7 @@ class InnovationLoop:
     def identity(self, b: int) -> Any:
         """The balance-vs-inertia identity on every block but ``b`` (None: too few moving
         samples there)."""
-        try:  # the loop keeps them
-            return self.loop.identity(use=self.loop.labels != b if b >= 0 else None)
-        except ValueError:  # too few moving samples outside the block
-            return None
+        return self.loop.fold_identity(b)  # the loop keeps them
 
     def fold(self, b: int) -> tuple[Any, np.ndarray, np.ndarray, np.ndarray, float]:
         """Block ``b``'s identity on the other blocks, the baseline's fitted parameters,

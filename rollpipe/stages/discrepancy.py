@@ -58,6 +58,7 @@ import pandas as pd
 
 from rollpipe.errors import RunDataError
 from rollpipe.models import loop as replay_loop
+from rollpipe.models import loop_check
 from rollpipe.models.loop_decision import LoopDiagnosis, diagnose_run
 from rollpipe.options import option
 from rollpipe.physics.verdict import SavedThresholds, diagnose
@@ -169,7 +170,7 @@ def run(
     loop = replay_loop.ReplayLoop(frame, meta, cfg, model, kept, nodes, f_dom)
     verdict = upstream.get(ClassifyOutcome)
     ref = (
-        replay_loop.DampingReference(
+        loop_check.DampingReference(
             verdict.spectral_damping_total, verdict.damping_ml, verdict.damping_ml_se
         )
         if verdict

@@ -14,7 +14,7 @@ import yaml
 
 from rollpipe.errors import RunDataError
 from rollpipe.io.runfile import read_run
-from rollpipe.models.loop import DampingReference, spectral_check
+from rollpipe.models.loop_check import DampingReference, spectral_check
 from rollpipe.models.replay import TabulatedAero, replay_run
 from rollpipe.physics.identity import identity_regression
 from rollpipe.physics.rig import rig_from_metadata
