@@ -161,7 +161,8 @@ class InnovationScore:
         self.counts = np.bincount(self.labels[self.nskip :], minlength=int(self.labels.max()) + 1)
         #: filter passes made, per purpose (``fit``, ``score``): the benchmark reads them
         self.passes = {"fit": 0, "score": 0}
-        #: the first cold start (:meth:`setup`): where a trapped noise restarts
+        #: where a trapped noise restarts (the caller's, e.g. the baseline's cold start,
+        #: :meth:`setup`; None: each fit's own start)
         self.noise_ref: NDArray | None = None
 
     # -- the filter -------------------------------------------------------------------
@@ -213,8 +214,6 @@ class InnovationScore:
         line = vibration_line(self.dt, resid, 15.0)
         z0 = FuzzyFilterML._start(resid, self.phi, self.dt, line, NA)
         z0 = np.concatenate([z0, m.start_logs()])
-        if self.noise_ref is None:
-            self.noise_ref = z0
         return np.array([k_scale, D_SCALE, c_scale]), z0, line is not None
 
     def fit(

@@ -161,12 +161,20 @@ def diagnose_run(
         return s["gain_pct"] > cfg.min_gain_pct
 
     accepted = [s for s in scored if passes(s)]
-    # drop-one: what each accepted candidate adds to the others, fitted jointly; an
-    # extension that gains only because another effect is there adds nothing to it
+    # rivals of the best: candidates that did not pass alone but whose held-out gain
+    # the best's does not beat (paired over the blocks); the best is named only if it
+    # adds to them too (session 18: a 0.3-0.5 ms skew on the limit cycle, a torque in
+    # phase with the rate like a bearing's, was named a bearing where the skew's own
+    # gain, as large, was too noisy to pass)
+    rivals = [s for s in scored if accepted and s not in accepted and _rival(accepted[0], s, cfg)]
+    # drop-one: what each accepted candidate (and rival) adds to the others, fitted
+    # jointly; an extension that gains only because another effect is there adds
+    # nothing to it
     needed = accepted
-    if len(accepted) >= 2:
-        names = [s["cause"] for s in accepted]
-        for s in accepted:
+    group = accepted + rivals
+    if len(group) >= 2:
+        names = [s["cause"] for s in group]
+        for s in group:
             others = [n for n in names if n != s["cause"]]
             if kind == "innovations":
                 added = inn.gain(s["cause"], others)
@@ -180,6 +188,8 @@ def diagnose_run(
             if "gain_nats" in added:
                 s["added_gain_nats"] = added["gain_nats"]
             s["added_passes"] = passes(added)
+        for s in rivals:
+            s["rival"] = True
         needed = [s for s in accepted if s["added_passes"]]
     estimators = None
     if estimator == "lstsq":
@@ -196,6 +206,8 @@ def diagnose_run(
         # the other (none adds to the rest), confounded
         best = needed[0] if needed else accepted[0]
         accepted = [best] + [s for s in accepted if s is not best]
+        if not needed:
+            accepted += rivals  # confounded with a rival: both in the evidence
         cause = best["cause"] if needed else "confounded"
         gain = best["gain_pct"]
         _, param, term = causes[best["cause"]]
@@ -286,6 +298,18 @@ def diagnose_run(
             d.phi_heldout_base_rad = _column(loop.t.size, held.base)
             d.phi_heldout_ext_rad = _column(loop.t.size, held.ext)
     return d
+
+
+def _rival(best: dict[str, Any], other: dict[str, Any], cfg: Any) -> bool:
+    """``other`` gains held out (> 0) and the best's per-block gains do not beat its
+    own by the t test over the blocks (the same level as the gains')."""
+    if not other["gain_pct"] > 0:
+        return False
+    d = np.asarray(best["block_gains_pct"], float) - np.asarray(other["block_gains_pct"], float)
+    if d.size < 2:
+        return False
+    se = float(np.std(d, ddof=1)) / math.sqrt(d.size)
+    return not float(np.mean(d)) > critical_t(d.size, cfg.gain_alpha) * se
 
 
 def relative_se(best: dict[str, Any], fit: IdentityFit) -> float:

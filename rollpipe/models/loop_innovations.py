@@ -31,7 +31,7 @@ import numpy as np
 
 from rollpipe.models.blocks import block_spread
 from rollpipe.models.innovation_gain import FilterModel, InnovationScore, block_gains, shifted
-from rollpipe.models.innovation_scoring import information, scoring, standardised, whiteness_p
+from rollpipe.models.innovation_scoring import information, standardised, whiteness_p
 from rollpipe.models.linear_ml import RigConstants
 from rollpipe.models.loop import CAUSES, ReplayLoop, significant
 from rollpipe.physics.stats import despike, ljung_box
@@ -52,6 +52,7 @@ class InnovationLoop:
         self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
         base = self.model((), {}, -1)
         self.scales, z_cold, self.vib = self.score.setup(base)
+        self.score.noise_ref = z_cold  # every fit's trapped noise restarts there
         #: each model's all-data fit (z, nll, converged, information): :meth:`start`
         self.start_fits = {(): self.score.fit_nll(base, z_cold, self.scales, self.vib)}
         # the balance's spikes, found by the baseline, replaced by its prediction for
@@ -299,7 +300,7 @@ class InnovationLoop:
                 np.concatenate([self.start(causes), m_v.start_logs()]),
             )
             zv0 = min(starts, key=lambda z: run_v(z)[0])
-            z_v, nll_v, _, conv_v = scoring(run_v, zv0, diff_step=m_v.steps(zv0))
+            z_v, nll_v, conv_v, _ = self.score.fit_nll(m_v, zv0, self.scales, self.vib)
         if viscous and z_v[-1] <= -19.0 and nll_v < nll_c:
             # the viscous log ran to its floor (no torque): the search found a better
             # Coulomb-only point, not a viscous term (session 16, seed 10 at 6e-4: 2 dnll

@@ -127,6 +127,7 @@ def scored():
     sc = InnovationScore(t, phi, p, labels)
     m = FilterModel(_linear_table(phi, p), RIG, 0.0, 0.0, cl)
     scales, z0, vib = sc.setup(m)
+    sc.noise_ref = z0
     z = sc.fit(m, z0, scales, vib)
     return t, phi, p, cl, labels, sc, m, scales, vib, z
 
@@ -134,7 +135,7 @@ def scored():
 @pytest.mark.parametrize("block", [0, 2, 4])
 def test_a_folds_fit_never_sees_its_block(scored, block):
     """Issue 13: held out. Whatever block ``b`` holds, the fold's fitted parameters are
-    the same (an end block cut off, an inner one predicted through)."""
+    the same (an end block cut off, an inner one's two sides fitted as two segments)."""
     t, phi, p, cl, labels, sc, m, scales, vib, z = scored
     z_b = sc.fit(m, z, scales, vib, block)
     rng = np.random.default_rng(block)

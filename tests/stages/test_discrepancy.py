@@ -431,3 +431,52 @@ def test_a_bearing_the_identity_cannot_size_is_sized_by_the_likelihood():
     assert s["cause"] == "bearing_friction", s["cause_evidence"]
     assert s["cause_value"] == ml["coulomb"] and best["relative_se"] < 0.3
     assert abs(s["cause_value"] - 4e-5) < 2 * s["cause_stderr"], s["cause_value"]
+
+
+@cache
+def _small_skew(tau_s: float, seed: int) -> dict:
+    """The loop's scalars on the suite's wing-rock run with a balance skew of ``tau_s``."""
+    from tools.validate_loop import Case, _effect_over, spec_of
+
+    case = Case("wing rock", "time_skew", tau_s, _effect_over("time_skew", tau_s))
+    (run,) = parse_spec(spec_of(case, seed), "test")
+    frame, meta, _ = simulate_run(run)
+    fitted, results = through_fuzzy_fit(frame, meta)
+    return discrepancy.run(fitted, meta, discrepancy.DiscrepancyConfig(), after(**results)).scalars
+
+
+def test_a_skew_the_likelihood_sees_but_the_identity_cannot_size_is_not_identifiable():
+    """Issue 13's ``not_identifiable``, on a run built for it: a 0.5 ms skew on the
+    limit cycle (seed 0). The filter's held-out likelihood sees it (44 nats over five
+    blocks, session 18), but the skew is sized by the identity, whose SE is ~0.15 ms at
+    every size (session 17): 30-40 % of it. The gain passes, the parameter does not: the
+    label, with the value (the truth within 2 of its SEs) and the SE in the evidence.
+    Over seeds 0-6 the label's rate is in docs/LOOP.md (session 18)."""
+    s = _small_skew(5e-4, 0)
+    cfg = discrepancy.DiscrepancyConfig()
+    assert s["cause"] == "not_identifiable", s["cause_evidence"]
+    (best,) = [c for c in s["candidates"] if c["cause"] == "time_skew"]
+    assert best["gain_nats"] > cfg.min_gain_nats and best["relative_se"] > cfg.max_value_se
+    assert s["cause_parameter"] == "skew_s"
+    assert abs(s["cause_value"] - 5e-4) < 2 * s["cause_stderr"], s["cause_value"]
+    assert s["cause_evidence"].startswith("not_identifiable: time_skew gains held out")
+
+
+def test_a_small_skew_and_a_bearing_are_confounded_on_the_limit_cycle():
+    """Issue 13's ``confounded``, on a run built for it: a 0.3 ms skew on the limit cycle
+    (seed 1). On a near-sinusoidal cycle the skew's moment error is
+    ``M(t - tau) - M ~ -tau dM/dt = tau I w^2 p``, a torque in phase with the rate: the
+    signature of a bearing's damping (a Coulomb bearing's describing function
+    ``4 f_c / (pi A w)`` times ``p``). Only the cycle's harmonics tell the two apart, and
+    at 0.3 ms they are too weak: the skew and the bearing (its ``f_c`` fitted by the
+    filter in each fold) both gain held out (25 and 22 nats, session 18), and neither
+    adds to the other in drop-one. Both are in the evidence; no cause is named."""
+    s = _small_skew(3e-4, 1)
+    cfg = discrepancy.DiscrepancyConfig()
+    assert s["cause"] == "confounded", s["cause_evidence"]
+    pair = {c["cause"]: c for c in s["candidates"] if "added_passes" in c}
+    assert set(pair) == {"time_skew", "bearing_friction"}, s["candidates"]
+    assert all(c["gain_nats"] > cfg.min_gain_nats for c in pair.values())
+    assert not any(c["added_passes"] for c in pair.values())
+    ev = s["cause_evidence"]
+    assert ev.startswith("confounded with ") and "time_skew" in ev and "bearing_friction" in ev
