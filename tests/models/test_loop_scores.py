@@ -91,7 +91,8 @@ def test_the_amplitude_score_is_the_paired_cut_in_amplitude_error(monkeypatch):
         a = ext_amp[b] if causes else 11.0
         return np.deg2rad(a) * np.sin(2 * np.pi * 2.0 * t)
 
-    lp.identity, lp.joint_extension = identity, joint_extension
+    lp.joint_extension = joint_extension
+    lp.fold_identity = lambda b: identity(lp.labels != b)
     monkeypatch.setattr(loop_amplitude, "replay_run", replay_run)
     g = AmplitudeScore(lp).gain("bearing_friction")
     np.testing.assert_allclose(g["block_gain_deg"], [0.8, 0.8, 0.8, 0.0], atol=5e-3)
