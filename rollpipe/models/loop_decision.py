@@ -112,8 +112,9 @@ def diagnose_run(
         fit = None
         why = str(exc)
     causes = replay_loop.CAUSES
-    # every cause is a candidate of every fold whose training blocks' identity makes it
-    # one (t_min): the gate never sees the block it scores (issue 13)
+    # every cause is a candidate of every fold whose training blocks make it one: the
+    # identity's t (t_min), for the bearing the filter's training likelihood; the gate
+    # never sees the block it scores (issue 13)
     candidates = list(causes) if fit is not None else []
     # 3.-4. extend and score each candidate on held-out blocks: the filter's
     # innovations wherever its baseline fits, the replay where it does not (auto; a

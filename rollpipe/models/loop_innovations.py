@@ -49,7 +49,7 @@ class InnovationLoop:
         load = loop.load
         self.load_n = float(np.nanmedian(np.abs(load))) if load is not None else 0.0
         self.ixx = float(loop.meta["ixx_kgm2"])
-        self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray, float]] = {}
         base = self.model((), {}, -1)
         self.scales, z_cold, self.vib = self.score.setup(base)
         self.score.noise_ref = z_cold  # every fit's trapped noise restarts there
@@ -173,14 +173,15 @@ class InnovationLoop:
         if not causes:
             _, _, nll, _, train = self.fold(b)
             return nll, train, math.nan
-        m = self.model(causes, fit.value, b)
-        z0 = self._z0(m, causes, b)
         if "bearing_friction" in causes:
             se = fit.se["coulomb"] if math.isfinite(fit.se["coulomb"]) else 0.0
             start = {**fit.value, "coulomb": max(fit.value["coulomb"], se), "viscous": 0.0}
             fixed = self.model(causes, start, b)
             m = replace(fixed, free=("fc",))
             z0 = np.concatenate([self._z0(fixed, causes, b), m.start_logs()])
+        else:
+            m = self.model(causes, fit.value, b)
+            z0 = self._z0(m, causes, b)
         z, train, _, _ = self.score.fit_nll(m, z0, self.scales, self.vib, b)
         nll, _ = self.score.block_nll(m, z, self.scales, self.vib)
         mu_r = self.coulomb_m(m, z, causes, fit.value) if m.free else math.nan

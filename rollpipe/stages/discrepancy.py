@@ -18,17 +18,20 @@ DOMAIN.md, "Simulation, discrepancy and extension". Needs ``fuzzy_fit`` (target
 4. **Measure the gain** on data the fit did not see: the run is cut into ``n_blocks``
    contiguous time blocks; for each block the candidate's parameter comes from the
    identity on the other blocks, the aerodynamic model is refitted on their points, and
-   the baseline and the extension are scored on the block. The score (``score``):
-   window replays where the envelope test calls the motion deterministic, ``gain_pct =
-   100 (1 - SSE_ext / SSE_base)`` over all held-out windows; elsewhere the extended
+   the baseline and the extension are scored on the block. The score (``score``, auto:
+   since session 18 the innovations wherever the filter's baseline fits): the extended
    Kalman filter's innovations log-likelihood of the block, the filter fitted on the
-   other blocks (:mod:`rollpipe.models.loop_innovations`), ``gain_nats`` and ``gain_pct
-   = 100 (1 - exp(-gain_nats / n))``. A candidate is accepted if the gain exceeds the
+   other blocks (:mod:`rollpipe.models.loop_innovations`; the bearing's Coulomb term
+   fitted by it in each fold, gated by its training likelihood), ``gain_nats`` and
+   ``gain_pct = 100 (1 - exp(-gain_nats / n))``; where the filter cannot be fitted (or
+   ``score: replay``), window replays, ``gain_pct = 100 (1 - SSE_ext / SSE_base)`` over
+   all held-out windows. A candidate is accepted if the gain exceeds the
    one-sided critical value of Student's t (the blocks less one degrees of freedom,
    level ``gain_alpha``) times its standard error over the blocks, and
    ``min_gain_pct`` (replay) or ``min_gain_nats`` (innovations). Where two or more are
    accepted, each is also scored by what it adds to the others (the joint extension
-   against the one without it: a drop-one gain, same test); the cause is the accepted
+   against the one without it: a drop-one gain, same test; a rival, a candidate that
+   did not pass but whose block gains the best's do not beat, joins it); the cause is the accepted
    candidate with the largest gain among those that add, ``confounded`` where none adds
    to the others, ``none`` where nothing is accepted.
 5. **Label what it cannot name.** A named cause whose parameter's relative standard
