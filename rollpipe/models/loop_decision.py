@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from rollpipe.models import loop as replay_loop
 from rollpipe.models import loop_check
-from rollpipe.models.blocks import critical_t
+from rollpipe.models.blocks import block_spread, critical_t
 from rollpipe.models.loop_amplitude import AmplitudeScore
 from rollpipe.models.loop_innovations import InnovationLoop
 from rollpipe.models.replay import replay_run
@@ -309,7 +309,7 @@ def _rival(best: dict[str, Any], other: dict[str, Any], cfg: Any) -> bool:
     d = np.asarray(best["block_gains_pct"], float) - np.asarray(other["block_gains_pct"], float)
     if d.size < 2:
         return False
-    se = float(np.std(d, ddof=1)) / math.sqrt(d.size)
+    se, _ = block_spread(d, ())
     return not float(np.mean(d)) > critical_t(d.size, cfg.gain_alpha) * se
 
 

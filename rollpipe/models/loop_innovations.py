@@ -50,6 +50,9 @@ class InnovationLoop:
         self.load_n = float(np.nanmedian(np.abs(load))) if load is not None else 0.0
         self.ixx = float(loop.meta["ixx_kgm2"])
         self._folds: dict[int, tuple[Any, np.ndarray, np.ndarray, np.ndarray, float]] = {}
+        #: :meth:`fold_fit` per (sorted causes, block): drop-one asks again for the
+        #: single candidates' folds and for each joint model once per member
+        self._fold_fits: dict[tuple[tuple[str, ...], int], tuple[np.ndarray, float, float]] = {}
         base = self.model((), {}, -1)
         self.scales, z_cold, self.vib = self.score.setup(base)
         self.score.noise_ref = z_cold  # every fit's trapped noise restarts there
@@ -173,6 +176,15 @@ class InnovationLoop:
         if not causes:
             _, _, nll, _, train = self.fold(b)
             return nll, train, math.nan
+        key = (tuple(sorted(causes)), b)
+        if key not in self._fold_fits:
+            self._fold_fits[key] = self._fit_fold(key[0], fit, b)
+        return self._fold_fits[key]
+
+    def _fit_fold(
+        self, causes: tuple[str, ...], fit: Any, b: int
+    ) -> tuple[np.ndarray, float, float]:
+        """:meth:`fold_fit`, computed."""
         if "bearing_friction" in causes:
             se = fit.se["coulomb"] if math.isfinite(fit.se["coulomb"]) else 0.0
             start = {**fit.value, "coulomb": max(fit.value["coulomb"], se), "viscous": 0.0}
